@@ -1,0 +1,26 @@
+# Two commands do everything on a fresh machine: `make demo` and `make test`.
+SHELL := /bin/bash
+RUN := source ./env.sh &&
+
+.PHONY: setup demo test test-unit test-system lint bench clean
+
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	@$(RUN) python launch_scripts/run_paper_cases.py --out runs/paper
+
+test: setup lint
+	@$(RUN) python -m pytest -q ros2_ws/src tests
+
+test-unit: setup
+	@$(RUN) python -m pytest -q ros2_ws/src
+
+test-system: setup
+	@$(RUN) python -m pytest -q tests
+
+lint: setup
+	@.venv/bin/ruff check .
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .venv/.stamps/build

@@ -1,0 +1,10 @@
+# What one node did during a run, published once when it stops (on /run_report).
+std_msgs/Header header
+
+string node                   # node name
+string[] topics               # topics this node published
+uint64[] published            # messages published on each of topics
+string[] input_topics         # topics this node subscribed to
+uint64[] received             # messages accepted on each of input_topics
+uint64[] dropped              # messages dropped (invalid or unexpected) on each of input_topics
+string status                 # "ok" or the error that ended the node's run
