@@ -1,0 +1,35 @@
+"""Reference-frame transforms of three-phase quantities (amplitude-invariant Clarke, Park).
+
+abc -> alpha beta (Clarke) -> d q (Park, rotor frame at electrical angle theta_e) and back.
+With the amplitude-invariant scaling, power is 3/2 (v_alpha i_alpha + v_beta i_beta) and
+3/2 (v_d i_d + v_q i_q). Used by the plant (inverter voltages in, phase currents out) and by
+the FOC current loop: each transform is written once, here.
+"""
+
+from __future__ import annotations
+
+import math
+
+SQRT3 = math.sqrt(3.0)
+
+
+def clarke(a: float, b: float, c: float) -> tuple[float, float]:
+    """Phase quantities (a, b, c) -> (alpha, beta); the zero-sequence part is dropped."""
+    return ((2.0 * a - b - c) / 3.0, (b - c) / SQRT3)
+
+
+def inverse_clarke(alpha: float, beta: float) -> tuple[float, float, float]:
+    """(alpha, beta) -> balanced phase quantities (a, b, c)."""
+    return (alpha, -0.5 * alpha + 0.5 * SQRT3 * beta, -0.5 * alpha - 0.5 * SQRT3 * beta)
+
+
+def park(alpha: float, beta: float, theta_e: float) -> tuple[float, float]:
+    """Stationary (alpha, beta) -> rotor frame (d, q) at electrical angle theta_e [rad]."""
+    c, s = math.cos(theta_e), math.sin(theta_e)
+    return (alpha * c + beta * s, -alpha * s + beta * c)
+
+
+def inverse_park(d: float, q: float, theta_e: float) -> tuple[float, float]:
+    """Rotor frame (d, q) -> stationary (alpha, beta) at electrical angle theta_e [rad]."""
+    c, s = math.cos(theta_e), math.sin(theta_e)
+    return (d * c - q * s, d * s + q * c)
