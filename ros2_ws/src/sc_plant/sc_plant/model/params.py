@@ -73,6 +73,13 @@ def default_config_path() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parents[2] / "config" / "plant.yaml"
 
 
+def load_cases(path: str | pathlib.Path | None = None) -> dict[str, dict[str, float]]:
+    """The paper's cases (``config/cases.yaml``): case name -> plant parameter values."""
+    path = pathlib.Path(path) if path is not None else default_config_path().with_name("cases.yaml")
+    with open(path) as stream:
+        return {name: dict(values) for name, values in yaml.safe_load(stream).items()}
+
+
 def load_node_config(path: str | pathlib.Path | None = None) -> dict:
     """All ``ros__parameters`` of plant_node in ``path`` (default: :func:`default_config_path`)."""
     path = pathlib.Path(path) if path is not None else default_config_path()

@@ -13,7 +13,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 from sc_plant.model.inverter import phase_voltages
-from sc_plant.model.mechanism import crank_dynamics, slider_kinematics, slider_friction_force
+from sc_plant.model.mechanism import crank_dynamics, slider_friction_force, slider_kinematics
 from sc_plant.model.motor import current_derivatives, electrical_angle, electromagnetic_torque, wrap_angle
 from sc_plant.model.params import PlantParams
 from sc_plant.model.transforms import clarke, inverse_clarke, inverse_park, park

@@ -1,0 +1,1 @@
+"""Pure control laws (no ROS imports): FOC, space-vector PWM, robust / adaptive computed torque."""

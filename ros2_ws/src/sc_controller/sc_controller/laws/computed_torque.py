@@ -1,0 +1,108 @@
+"""Robust and adaptive computed-torque position control of the crank (paper sections 3 and 4).
+
+    e = theta - theta_d,  S = de/dt + lambda_e e                      (eqns 29-30)
+    theta_ddot_ref = theta_ddot_d - lambda_e de/dt  (step command: theta_dot_d = theta_ddot_d = 0)
+    nominal model theta'' = f_n + G_n u + W_n, u = iq*               (eqns 22-23)
+    alpha = 1/G_n, beta = -1/G_n, gamma = -W_n/G_n                    (eqns 35-37)
+    robust:   u = alpha theta_ddot_ref + beta f_n + gamma - K S       (eqn 38)
+    adaptive: u = alpha theta_ddot_ref + beta_hat f_n + gamma_hat - K S         (eqn 42)
+              d beta_hat/dt = -eta_beta sgn(alpha) S f_n,  d gamma_hat/dt = -eta_gamma sgn(alpha) S
+                                                                      (eqns 48-49)
+The nominal model is the plant's own :func:`crank_dynamics` with the nominal parameters.
+The estimates advance on the sample stamps (forward Euler over the last interval, using the
+previous sample's S and f_n), so the law needs no rate parameter.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from sc_plant.model.mechanism import crank_dynamics
+from sc_plant.model.params import PlantParams
+
+MODES = ("robust", "adaptive")
+
+
+class ComputedTorqueGains(NamedTuple):
+    """Gains and limits in force."""
+
+    mode: str  # "robust" or "adaptive"
+    lambda_e: float  # [1/s], eqn 30
+    k_gain: float  # K [A s/rad], eqn 38
+    eta_beta: float  # adaptation gain of beta_hat, eqn 48
+    eta_gamma: float  # adaptation gain of gamma_hat, eqn 49
+    current_limit: float  # |iq*| limit of the drive [A]
+
+
+class NominalModel(NamedTuple):
+    """theta'' = f_n + G_n u + W_n at one state (eqn 23)."""
+
+    f_n: float  # [rad/s^2]
+    g_n: float  # [rad/(s^2 A)]
+    w_n: float  # [rad/s^2]
+
+
+def nominal_model(theta: float, theta_dot: float, nominal: PlantParams) -> NominalModel:
+    """f_n, G_n = n Kt / J_n, W_n = F_f,n x_B' / J_n from the plant's physics with nominal parameters."""
+    dyn = crank_dynamics(theta, theta_dot, nominal)
+    return NominalModel(dyn.f, dyn.g * nominal.torque_constant, dyn.w)
+
+
+class ControllerMemory(NamedTuple):
+    """What the law carries between samples (the adaptive estimates and the last sample)."""
+
+    mode: str
+    beta_hat: float  # [A s^2/rad]
+    gamma_hat: float  # [A]
+    sliding_surface: float  # S at the previous sample [rad/s]
+    f_n: float  # f_n at the previous sample [rad/s^2]
+    time: float  # previous sample time [s]
+
+
+class ControlOutput(NamedTuple):
+    """The command and the signals of eqns 29-42 at one sample."""
+
+    error: float  # e [rad]
+    error_rate: float  # de/dt [rad/s]
+    sliding_surface: float  # S [rad/s]
+    beta_hat: float  # beta or beta_hat [A s^2/rad]
+    gamma_hat: float  # gamma or gamma_hat [A]
+    iq_ref_unsaturated: float  # u [A]
+    iq_ref: float  # u limited to +-current_limit [A]
+
+
+def computed_torque_step(
+    theta: float,
+    theta_dot: float,
+    time: float,
+    target_crank_angle: float,
+    gains: ComputedTorqueGains,
+    nominal: PlantParams,
+    memory: ControllerMemory | None,
+) -> tuple[ControlOutput, ControllerMemory]:
+    """One position-loop sample: crank angle [rad] and speed [rad/s] at ``time`` [s] -> iq* [A].
+
+    ``memory`` is None at the first sample (and is reset when the mode changes): the adaptive
+    estimates then start from the nominal beta and gamma at the present state.
+    """
+    error = theta - target_crank_angle
+    error_rate = theta_dot  # step command: theta_dot_d = 0
+    sliding_surface = error_rate + gains.lambda_e * error
+    theta_ddot_ref = -gains.lambda_e * error_rate
+    model = nominal_model(theta, theta_dot, nominal)
+    alpha = 1.0 / model.g_n
+    beta, gamma = -alpha, -alpha * model.w_n
+    if gains.mode == "adaptive" and memory is not None and memory.mode == "adaptive":
+        dt = time - memory.time
+        sign_alpha = math.copysign(1.0, alpha)
+        beta_hat = memory.beta_hat - dt * gains.eta_beta * sign_alpha * memory.sliding_surface * memory.f_n
+        gamma_hat = memory.gamma_hat - dt * gains.eta_gamma * sign_alpha * memory.sliding_surface
+    else:
+        beta_hat, gamma_hat = beta, gamma
+    u = alpha * theta_ddot_ref + beta_hat * model.f_n + gamma_hat - gains.k_gain * sliding_surface
+    iq_ref = min(gains.current_limit, max(-gains.current_limit, u))
+    return (
+        ControlOutput(error, error_rate, sliding_surface, beta_hat, gamma_hat, u, iq_ref),
+        ControllerMemory(gains.mode, beta_hat, gamma_hat, sliding_surface, model.f_n, time),
+    )

@@ -1,0 +1,106 @@
+"""Field-oriented current control of the PM synchronous motor, in the order the signal flows.
+
+measure (i_a, i_b, i_c, theta_e) -> Clarke -> Park -> dq PI with decoupling feed-forward ->
+voltage-vector limit with anti-windup -> inverse Park -> space-vector PWM duties.
+
+The PI integrators advance on the sample stamps: the integral at sample k adds
+Ki (t_k - t_k-1) e_k-1, the classical forward-Euler PI, so the law needs no rate parameter.
+Anti-windup is conditional integration: while the voltage vector is limited the integrators
+hold (the reason: the integrator must not keep growing while the inverter cannot deliver more).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from sc_plant.model.inverter import max_voltage
+from sc_plant.model.params import PlantParams
+from sc_plant.model.transforms import clarke, inverse_park, park
+
+from sc_controller.laws.svpwm import space_vector_duties
+
+
+class FocGains(NamedTuple):
+    """PI gains per axis and the limits of the current loop."""
+
+    kp_d: float  # [V/A]
+    ki_d: float  # [V/(A s)]
+    kp_q: float  # [V/A]
+    ki_q: float  # [V/(A s)]
+    voltage_limit: float  # |v_dq| limit [V]; the inverter's Vdc/sqrt(3) applies as well
+    d_inductance: float  # Ld for decoupling [H]
+    q_inductance: float  # Lq for decoupling [H]
+    magnet_flux: float  # lambda_m for back-EMF feed-forward [V s/rad]
+    pole_pairs: int  # P
+
+
+def gains_from_bandwidth(bandwidth_hz: float, voltage_limit: float, motor: PlantParams) -> FocGains:
+    """PI gains by pole-zero cancellation: Kp = L wc, Ki = Rs wc, wc = 2 pi bandwidth [Hz]."""
+    wc = 2.0 * math.pi * bandwidth_hz
+    return FocGains(
+        motor.d_inductance * wc, motor.stator_resistance * wc,
+        motor.q_inductance * wc, motor.stator_resistance * wc,
+        voltage_limit, motor.d_inductance, motor.q_inductance, motor.magnet_flux, motor.pole_pairs,
+    )
+
+
+class FocMemory(NamedTuple):
+    """State the current loop carries from one sample to the next."""
+
+    integral_d: float = 0.0  # [V]
+    integral_q: float = 0.0  # [V]
+    error_d: float = 0.0  # e_d at the previous sample [A]
+    error_q: float = 0.0  # e_q at the previous sample [A]
+    saturated: bool = False  # voltage limited at the previous sample
+    time: float | None = None  # previous sample time [s]
+
+
+class FocOutput(NamedTuple):
+    """Duty cycles and the loop's internal signals of one sample."""
+
+    duties: tuple[float, float, float]
+    i_d: float  # measured [A]
+    i_q: float  # measured [A]
+    v_d: float  # applied (after the limit) [V]
+    v_q: float  # [V]
+    saturated: bool
+
+
+def foc_step(
+    i_abc: tuple[float, float, float],
+    electrical_angle: float,
+    rotor_speed: float,
+    dc_bus_voltage: float,
+    iq_ref: float,
+    id_ref: float,
+    time: float,
+    gains: FocGains,
+    memory: FocMemory,
+) -> tuple[FocOutput, FocMemory]:
+    """One current-loop sample at ``time`` [s]: phase currents [A], theta_e [rad], omega_r [rad/s], Vdc [V]."""
+    # Measure: Clarke and Park into the rotor frame.
+    i_d, i_q = park(*clarke(*i_abc), electrical_angle)
+    # PI integrators, forward Euler over the last sample interval, held while saturated.
+    integral_d, integral_q = memory.integral_d, memory.integral_q
+    if memory.time is not None and not memory.saturated:
+        dt = time - memory.time
+        integral_d += gains.ki_d * dt * memory.error_d
+        integral_q += gains.ki_q * dt * memory.error_q
+    error_d, error_q = id_ref - i_d, iq_ref - i_q
+    # Decoupling feed-forward of the dq voltage equations (eqns 1-2).
+    omega_e = gains.pole_pairs * rotor_speed
+    v_d = gains.kp_d * error_d + integral_d - omega_e * gains.q_inductance * i_q
+    v_q = gains.kp_q * error_q + integral_q + omega_e * (gains.d_inductance * i_d + gains.magnet_flux)
+    # Voltage-vector limit: the smaller of the configured limit and the inverter's Vdc/sqrt(3).
+    limit = min(gains.voltage_limit, max_voltage(dc_bus_voltage))
+    magnitude = math.hypot(v_d, v_q)
+    saturated = magnitude > limit
+    if saturated:
+        v_d, v_q = v_d * limit / magnitude, v_q * limit / magnitude
+    # Back to the stator frame and on to the inverter.
+    duties = space_vector_duties(*inverse_park(v_d, v_q, electrical_angle), dc_bus_voltage)
+    return (
+        FocOutput(duties, i_d, i_q, v_d, v_q, saturated),
+        FocMemory(integral_d, integral_q, error_d, error_q, saturated, time),
+    )

@@ -1,0 +1,118 @@
+"""Single-process reference loop: the same pure blocks as the distributed system, chained without ROS.
+
+Step k at t_k = k Tc, as in the lock-step protocol (ARCHITECTURE.md):
+measure the drive; at a position tick measure the joints and compute iq*; the FOC computes
+the duty cycles from the latest iq*; the plant integrates over [t_k, t_k+1) with them held.
+The distributed run must reproduce this loop to round-off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time as wall
+from typing import NamedTuple
+
+import numpy as np
+from sc_plant.model.mechanism import crank_angle_for_slider
+from sc_plant.model.params import PlantParams, load_cases, load_node_config, params_from_mapping
+from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
+from sc_plant.timing import StepSchedule, seconds
+
+from sc_controller.config import FOC_KEY, computed_torque_gains, foc_gains, load_config
+from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step
+from sc_controller.laws.foc import FocGains, FocMemory, foc_step
+
+TRACE_FIELDS = (
+    "time", "crank_angle", "crank_speed", "slider_position", "error", "sliding_surface",
+    "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q",
+)
+
+
+class Setup(NamedTuple):
+    """Everything a run needs, resolved from the YAML files and overrides."""
+
+    plant: PlantParams
+    nominal: PlantParams
+    schedule: StepSchedule
+    substeps: int
+    initial_crank_angle: float
+    gains: ComputedTorqueGains
+    target_position: float
+    foc: FocGains
+
+
+def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: dict | None = None,
+               controller_overrides: dict | None = None, foc_overrides: dict | None = None) -> Setup:
+    """Resolve a scenario from config/plant.yaml, config/cases.yaml and config/controller.yaml."""
+    plant_cfg = load_node_config()
+    nominal = params_from_mapping(plant_cfg).nominal()
+    plant_cfg.update(load_cases()[case])
+    plant_cfg.update(plant_overrides or {})
+    ctrl_cfg = load_config("position_controller_node")
+    ctrl_cfg.update({"mode": mode, **(controller_overrides or {})})
+    foc_cfg = load_config(FOC_KEY)
+    foc_cfg.update(foc_overrides or {})
+    return Setup(
+        plant=params_from_mapping(plant_cfg),
+        nominal=nominal,
+        schedule=StepSchedule(plant_cfg["current_loop_rate"], plant_cfg["position_loop_rate"], plant_cfg["clock_rate"]),
+        substeps=int(plant_cfg["rk4_substeps"]),
+        initial_crank_angle=float(plant_cfg["initial_crank_angle"]),
+        gains=computed_torque_gains(ctrl_cfg),
+        target_position=float(ctrl_cfg["target_position"]),
+        foc=foc_gains(foc_cfg, nominal),
+    )
+
+
+def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
+    """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS."""
+    sched = setup.schedule
+    p = setup.plant
+    state = initial_state(setup.initial_crank_angle)
+    target_angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.initial_crank_angle)
+    ct_memory = None
+    foc_memory = FocMemory()
+    iq_ref, id_ref = 0.0, 0.0
+    rows = []
+    for k in range(sched.steps_for(duration) + 1):
+        t = seconds(sched.stamp_ns(k))
+        drive = measure_drive(state, p)
+        if sched.is_position_tick(k):
+            joints = measure_joints(state, p)
+            out, ct_memory = computed_torque_step(
+                joints.crank_angle, joints.crank_speed, t, target_angle, setup.gains, setup.nominal, ct_memory
+            )
+            iq_ref = out.iq_ref
+            rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, out.error,
+                         out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref,
+                         state.i_q))
+        foc_out, foc_memory = foc_step(
+            (drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed, p.dc_bus_voltage,
+            iq_ref, id_ref, t, setup.foc, foc_memory,
+        )
+        state, _ = advance(state, foc_out.duties, sched.period, setup.substeps, p)
+    data = np.array(rows)
+    return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: run one scenario without ROS and print its end state."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--controller", choices=("robust", "adaptive"), default="adaptive")
+    parser.add_argument("--case", choices=tuple(load_cases()), default="nominal")
+    parser.add_argument("--duration", type=float, default=3.0)
+    args = parser.parse_args(argv)
+    setup = make_setup(args.controller, args.case)
+    start = wall.perf_counter()
+    trace = run_reference(setup, args.duration)
+    elapsed = wall.perf_counter() - start
+    err = trace["slider_position"][-1] - setup.target_position
+    print(f"{args.controller}/{args.case}: X = {trace['slider_position'][-1]:.5f} m, error {err * 1e3:+.3f} mm, "
+          f"S(0) = {trace['sliding_surface'][0]:.3f} 1/s, peak |iq*| = {np.abs(trace['iq_ref']).max():.3f} A, "
+          f"real-time factor {args.duration / elapsed:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
