@@ -9,7 +9,8 @@ position_controller_node:
     eta_gamma: 1.0              # eta_gamma
     target_position: 0.4425     # slider target X* [m]: theta* = 5.760 rad, the paper's 0.1 m stroke
     current_limit: 8.0          # |iq*| limit [A] (assumed: about twice the 3.9 A rating)
-    lockstep: true              # answer every /joint_states sample (false: real-time mode)
+    expected_command_subscribers: 1   # subscribers of /drive/current_command to wait for (FOC [+ recorder])
+    expected_state_subscribers: 0     # subscribers of /controller/state to wait for ([recorder])
 foc_node:
   ros__parameters:
     current_bandwidth: 500.0    # closed-loop current bandwidth [Hz]; PI by pole-zero cancellation
@@ -18,3 +19,4 @@ foc_node:
     voltage_limit: 179.0        # |v_dq| limit [V] (the inverter's Vdc/sqrt(3) = 179.6 V also applies)
     lockstep: true              # wait for the current command at position ticks (false: real time)
     command_timeout: 10.0       # lock-step: wall-clock seconds to wait for a current command [s]
+    expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])

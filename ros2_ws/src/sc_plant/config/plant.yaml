@@ -38,6 +38,7 @@ plant_node:
     lockstep: true              # true: wait for every command (deterministic); false: real time
     step_timeout: 10.0          # lock-step: wall-clock seconds to wait for a command before failing [s]
     start_timeout: 30.0         # seconds to wait for every peer to be matched before the first step [s]
-    expected_state_subscribers: 1   # subscribers of /drive/state to wait for (FOC, + recorder)
-    expected_joint_subscribers: 1   # subscribers of /joint_states to wait for (controller, + recorder)
+    expected_state_subscribers: 1   # subscribers of /drive/state to wait for before step 0 (FOC [+ recorder])
+    expected_joint_subscribers: 1   # subscribers of /joint_states to wait for (controller [+ recorder])
+    expected_clock_subscribers: 0   # subscribers of /clock to wait for ([recorder])
     duration: 0.0               # stop after this much simulated time, 0 = run until shut down [s]

@@ -1,0 +1,164 @@
+"""foc_node: the field-oriented current loop of the drive.
+
+    parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V] (run time);
+                lockstep, command_timeout (read-only)
+    subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand)
+    publishes   /drive/pwm_command (sc_interfaces/PwmCommand) answering every DriveState
+In lock-step, a DriveState with position_tick waits for the current command of the same stamp.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
+from sc_plant.lockstep import (
+    LOCKSTEP_QOS, TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PWM, LockstepTimeout, all_finite, from_stamp,
+    wait_for_subscribers,
+)
+from sc_plant.model.params import load_plant_params
+from sc_plant.node_runtime import Counts, declare, init_process, publish_report
+from sc_plant.timing import seconds
+
+from sc_controller.config import FOC_KEY, foc_gains, load_config
+from sc_controller.laws.foc import FocMemory, foc_step
+
+RUNTIME = {
+    "current_bandwidth": ("closed-loop current bandwidth [Hz]; PI gains by pole-zero cancellation", 1.0, 2500.0),
+    "kp": ("PI proportional gain [V/A]; 0 = from current_bandwidth", 0.0, 1000.0),
+    "ki": ("PI integral gain [V/(A s)]; 0 = from current_bandwidth", 0.0, 1.0e6),
+    "voltage_limit": ("|v_dq| limit [V]; the inverter's Vdc/sqrt(3) also applies", 0.1, 1000.0),
+}
+MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
+
+
+class FocNode(Node):
+    """Answers every DriveState sample with PWM duty cycles."""
+
+    def __init__(self) -> None:
+        super().__init__("foc_node")
+        defaults = load_config(FOC_KEY)
+        self.values = {}
+        for name, (text, low, high) in RUNTIME.items():
+            self.values[name] = declare(self, name, float(defaults[name]), text, low=low, high=high)
+        self.lockstep = declare(self, "lockstep", bool(defaults["lockstep"]), "wait for current commands",
+                                read_only=True)
+        self.command_timeout = declare(self, "command_timeout", float(defaults["command_timeout"]),
+                                       "lock-step wait for a current command [s]", read_only=True)
+        self.expected_pwm_subscribers = declare(self, "expected_pwm_subscribers",
+                                                int(defaults["expected_pwm_subscribers"]),
+                                                "subscribers of /drive/pwm_command to wait for", read_only=True)
+        self.motor = load_plant_params().nominal()
+        self.gains = foc_gains(self.values, self.motor)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.pwm_pub = self.create_publisher(PwmCommand, TOPIC_PWM, LOCKSTEP_QOS)
+        self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, LOCKSTEP_QOS)
+        self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, LOCKSTEP_QOS)
+        self.counts = Counts()
+        self.memory = FocMemory()
+        self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
+        self.command_stamp: int | None = None
+        self.waiting: tuple[DriveState, float] | None = None  # (sample, wall time it started waiting)
+        self.last_stamp: int | None = None
+        self._ready = False
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        values = dict(self.values)
+        for param in parameters:
+            if param.name not in RUNTIME:
+                return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
+            if isinstance(param.value, bool) or not isinstance(param.value, float):
+                return SetParametersResult(successful=False, reason=f"{param.name} must be a double")
+            if not math.isfinite(param.value):
+                return SetParametersResult(successful=False, reason=f"{param.name} must be finite")
+            values[param.name] = param.value
+        self.values = values
+        self.gains = foc_gains(values, self.motor)  # takes effect at the next sample
+        return SetParametersResult(successful=True)
+
+    def _on_command(self, msg: CurrentCommand) -> None:
+        if not all_finite(msg.iq_ref, msg.id_ref):
+            self.counts.drop(TOPIC_CURRENT_COMMAND, "non-finite current reference")
+            return
+        if abs(msg.iq_ref) > MAX_CURRENT_REFERENCE or abs(msg.id_ref) > MAX_CURRENT_REFERENCE:
+            self.counts.drop(TOPIC_CURRENT_COMMAND, f"current reference beyond {MAX_CURRENT_REFERENCE} A")
+            return
+        stamp = from_stamp(msg.header.stamp)
+        if self.command_stamp is not None and stamp <= self.command_stamp:
+            self.counts.drop(TOPIC_CURRENT_COMMAND, "stamp not newer than the command in force")
+            return
+        self.counts.received[TOPIC_CURRENT_COMMAND] += 1
+        self.command = (msg.iq_ref, msg.id_ref)
+        self.command_stamp = stamp
+        if self.waiting is not None and from_stamp(self.waiting[0].header.stamp) == stamp:
+            sample = self.waiting[0]
+            self.waiting = None
+            self._answer(sample)
+
+    def _on_state(self, msg: DriveState) -> None:
+        values = (msg.i_a, msg.i_b, msg.i_c, msg.electrical_angle, msg.rotor_speed, msg.dc_bus_voltage)
+        if not all_finite(*values) or msg.dc_bus_voltage <= 0.0:
+            self.counts.drop(TOPIC_DRIVE_STATE, "non-finite value or no DC bus")
+            return
+        stamp = from_stamp(msg.header.stamp)
+        if self.last_stamp is not None and stamp <= self.last_stamp:
+            self.counts.drop(TOPIC_DRIVE_STATE, "stamp not newer than the last sample")
+            return
+        self.counts.received[TOPIC_DRIVE_STATE] += 1
+        self.last_stamp = stamp
+        if self.lockstep and msg.position_tick and self.command_stamp != stamp:
+            self.waiting = (msg, time.monotonic())
+            return
+        self._answer(msg)
+
+    def _answer(self, msg: DriveState) -> None:
+        if not self._ready:
+            self._ready = wait_for_subscribers(self.pwm_pub, self.expected_pwm_subscribers, self.command_timeout)
+        out, self.memory = foc_step(
+            (msg.i_a, msg.i_b, msg.i_c), msg.electrical_angle, msg.rotor_speed, msg.dc_bus_voltage,
+            self.command[0], self.command[1], seconds(from_stamp(msg.header.stamp)), self.gains, self.memory,
+        )
+        pwm = PwmCommand()
+        pwm.header.stamp = msg.header.stamp
+        pwm.duty_a, pwm.duty_b, pwm.duty_c = out.duties
+        self.pwm_pub.publish(pwm)
+        self.counts.published[TOPIC_PWM] += 1
+
+    def run(self, stop) -> str:
+        """Spin until stopped; in lock-step fail when a current command is overdue."""
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        try:
+            while not stop():
+                executor.spin_once(timeout_sec=0.05)
+                if self.waiting is not None and time.monotonic() - self.waiting[1] > self.command_timeout:
+                    stamp = seconds(from_stamp(self.waiting[0].header.stamp))
+                    raise LockstepTimeout(
+                        f"timed out after {self.command_timeout:g} s waiting for {TOPIC_CURRENT_COMMAND} from "
+                        f"position_controller_node with stamp {stamp:.6f} s")
+            return "ok"
+        except LockstepTimeout as error:
+            self.get_logger().error(f"foc_node: {error}")
+            return f"foc_node: {error}"
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run sc_controller foc_node``."""
+    stop = init_process(args)
+    node = FocNode()
+    status = node.run(stop)
+    publish_report(node, node.counts, status)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0 if status == "ok" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

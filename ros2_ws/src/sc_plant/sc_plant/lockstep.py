@@ -1,0 +1,104 @@
+"""The lock-step protocol between plant, FOC and position controller, in one place.
+
+Step k, t_k = k Tc (integer nanoseconds, see ``timing``). Every wait is keyed on a stamp:
+
+    plant       publish /drive/state(t_k) [position_tick], at position ticks /joint_states(t_k),
+                at clock ticks /clock(t_k)
+                WAIT /drive/pwm_command with stamp t_k          (from foc_node)
+                hold the duties over [t_k, t_k+1), integrate, k += 1
+    controller  on /joint_states(t_k): iq*(t_k) -> /drive/current_command(t_k), /controller/state(t_k)
+    foc         on /drive/state(t_k): if position_tick WAIT /drive/current_command with stamp t_k
+                (from position_controller_node); duties from the latest command -> /drive/pwm_command(t_k)
+
+A message whose stamp is not the one waited for is dropped and counted. A wait longer than
+its wall-clock timeout ends the node's run with :class:`LockstepTimeout`, naming the node
+waited for and the stamp. Before the first step the plant waits until every subscriber it
+needs is matched; each node waits for its own publisher to be matched before its first
+publication, so no message of a run is lost. Real-time mode (lockstep false): nothing waits,
+the plant steps on the wall clock and uses the latest command.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from sc_plant.timing import NS_PER_S
+
+# Hot topics: reliable, deep enough that a slow reader (the recorder) never loses a sample.
+LOCKSTEP_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+)
+# End-of-run reports: kept for late joiners.
+REPORT_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+)
+
+TOPIC_DRIVE_STATE = "/drive/state"
+TOPIC_PWM = "/drive/pwm_command"
+TOPIC_JOINTS = "/joint_states"
+TOPIC_CURRENT_COMMAND = "/drive/current_command"
+TOPIC_CONTROLLER_STATE = "/controller/state"
+TOPIC_CLOCK = "/clock"
+TOPIC_RUN_REPORT = "/run_report"
+
+
+class LockstepTimeout(RuntimeError):
+    """A lock-step wait passed its wall-clock timeout."""
+
+
+def to_stamp(stamp_ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    return Time(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S)
+
+
+def from_stamp(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def all_finite(*values: float) -> bool:
+    """True when every value is a finite number."""
+    return all(math.isfinite(v) for v in values)
+
+
+def spin_until(executor, done: Callable[[], bool], timeout: float, what: str,
+               stop: Callable[[], bool] = lambda: False) -> bool:
+    """Spin ``executor`` until ``done()``; False if ``stop()`` became true first.
+
+    Raises LockstepTimeout with ``what`` when ``timeout`` wall-clock seconds pass.
+    """
+    deadline = time.monotonic() + timeout
+    while not done():
+        if stop():
+            return False
+        remaining = deadline - time.monotonic()
+        if remaining <= 0.0:
+            raise LockstepTimeout(f"timed out after {timeout:g} s waiting for {what}")
+        executor.spin_once(timeout_sec=min(remaining, 0.05))
+    return True
+
+
+def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[], bool] = lambda: False) -> bool:
+    """Block until ``publisher`` is matched by ``count`` subscriptions (DDS matches without spinning)."""
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() < count:
+        if stop():
+            return False
+        if time.monotonic() > deadline:
+            raise LockstepTimeout(
+                f"timed out after {timeout:g} s waiting for {count} subscriber(s) of {publisher.topic_name} "
+                f"(have {publisher.get_subscription_count()})"
+            )
+        time.sleep(0.005)
+    return True

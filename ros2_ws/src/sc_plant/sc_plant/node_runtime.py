@@ -1,0 +1,93 @@
+"""What every node process of the system shares: parameter declaration, stop signals, run reports."""
+
+from __future__ import annotations
+
+import math
+import signal
+from collections import Counter
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.node import Node
+from sc_interfaces.msg import RunReport
+
+from sc_plant.lockstep import REPORT_QOS, TOPIC_RUN_REPORT
+
+_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+          float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+
+
+def declare(node: Node, name: str, default, description: str, *, read_only: bool = False,
+            low: float | None = None, high: float | None = None):
+    """Declare a parameter with a typed descriptor (and a range when ``low``/``high`` are given)."""
+    descriptor = ParameterDescriptor(name=name, type=_TYPES[type(default)], description=description,
+                                     read_only=read_only)
+    if low is not None or high is not None:
+        if isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if low is None else float(low),
+                to_value=math.inf if high is None else float(high), step=0.0)]
+        elif isinstance(default, int) and not isinstance(default, bool):
+            descriptor.integer_range = [IntegerRange(
+                from_value=-(2**63) if low is None else int(low), to_value=2**63 - 1 if high is None else int(high),
+                step=1)]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+class StopFlag:
+    """Set by SIGINT or SIGTERM, so a node can finish its step, report and close cleanly."""
+
+    def __init__(self) -> None:
+        self.stopped = False
+        signal.signal(signal.SIGINT, self._set)
+        signal.signal(signal.SIGTERM, self._set)
+
+    def _set(self, signum, frame) -> None:  # noqa: ARG002
+        self.stopped = True
+
+    def __call__(self) -> bool:
+        return self.stopped
+
+
+def init_process(args=None) -> StopFlag:
+    """rclpy.init without rclpy's signal handlers (ours let the node report before shutting down)."""
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    return StopFlag()
+
+
+class Counts:
+    """Messages published, accepted and dropped per topic, reported at the end of a run."""
+
+    def __init__(self) -> None:
+        self.published: Counter[str] = Counter()
+        self.received: Counter[str] = Counter()
+        self.dropped: Counter[str] = Counter()
+        self.drop_reasons: Counter[str] = Counter()
+
+    def drop(self, topic: str, reason: str) -> None:
+        """Count a dropped message on ``topic`` and why."""
+        self.dropped[topic] += 1
+        self.drop_reasons[f"{topic}: {reason}"] += 1
+
+
+def publish_report(node: Node, counts: Counts, status: str, metrics: dict[str, float] | None = None,
+                   stamp=None) -> None:
+    """Publish the node's RunReport on /run_report and wait (briefly) until it is acknowledged."""
+    publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS)
+    msg = RunReport()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.node = node.get_name()
+    msg.topics = sorted(counts.published)
+    msg.published = [counts.published[t] for t in msg.topics]
+    msg.input_topics = sorted(set(counts.received) | set(counts.dropped))
+    msg.received = [counts.received[t] for t in msg.input_topics]
+    msg.dropped = [counts.dropped[t] for t in msg.input_topics]
+    msg.status = status
+    metrics = dict(metrics or {})
+    msg.metric_names = list(metrics)
+    msg.metric_values = [float(v) for v in metrics.values()]
+    publisher.publish(msg)
+    publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=2.0))
+    for reason, n in counts.drop_reasons.items():
+        node.get_logger().warning(f"dropped {n} message(s) on {reason}")

@@ -1,0 +1,262 @@
+"""plant_node: the drive's power stage, the PM synchronous motor and the slider-crank mechanism.
+
+The time master of the lock-step protocol (see ``sc_plant.lockstep``).
+    parameters  the physical values of config/plant.yaml (read-only), and at run time
+                load_mass [kg], external_force [N], friction_coefficient [-]
+    subscribes  /drive/pwm_command (sc_interfaces/PwmCommand)
+    publishes   /drive/state (sc_interfaces/DriveState) every step, /joint_states
+                (sensor_msgs/JointState) at position ticks, /clock at clock ticks,
+                /run_report at the end
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock
+from sc_interfaces.msg import DriveState, PwmCommand
+from sensor_msgs.msg import JointState
+
+from sc_plant.lockstep import (
+    LOCKSTEP_QOS, TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM, LockstepTimeout, all_finite,
+    from_stamp, spin_until, to_stamp, wait_for_subscribers,
+)
+from sc_plant.model.params import check_params, load_node_config, params_from_mapping
+from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
+from sc_plant.node_runtime import Counts, declare, init_process, publish_report
+from sc_plant.timing import StepSchedule, seconds
+
+RUNTIME_PARAMETERS = ("load_mass", "external_force", "friction_coefficient")
+DESCRIPTIONS = {
+    "load_mass": ("mass added to the slider [kg]", 0.0, 100.0),
+    "external_force": ("external force F_E on the slider along +x [N]", -1000.0, 1000.0),
+    "friction_coefficient": ("dry friction coefficient mu slider/foundation [-]", 0.0, 2.0),
+}
+
+
+class PlantNode(Node):
+    """Integrates the plant over each current-loop period with the duty cycles it was sent."""
+
+    def __init__(self) -> None:
+        super().__init__("plant_node")
+        defaults = load_node_config()
+        values = {}
+        for name, default in defaults.items():
+            if name in DESCRIPTIONS:
+                text, low, high = DESCRIPTIONS[name]
+                values[name] = declare(self, name, default, text, low=low, high=high)
+            else:
+                values[name] = declare(self, name, default, f"see config/plant.yaml ({name})", read_only=True)
+        self.params = params_from_mapping(values)
+        self.schedule = StepSchedule(values["current_loop_rate"], values["position_loop_rate"], values["clock_rate"])
+        self.substeps = int(values["rk4_substeps"])
+        self.lockstep = bool(values["lockstep"])
+        self.step_timeout = float(values["step_timeout"])
+        self.start_timeout = float(values["start_timeout"])
+        self.expected_state_subscribers = int(values["expected_state_subscribers"])
+        self.expected_joint_subscribers = int(values["expected_joint_subscribers"])
+        self.expected_clock_subscribers = int(values["expected_clock_subscribers"])
+        self.duration = float(values["duration"])
+        self.state = initial_state(values["initial_crank_angle"])
+        self._pending: dict[str, float] = {}
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.state_pub = self.create_publisher(DriveState, TOPIC_DRIVE_STATE, LOCKSTEP_QOS)
+        self.joint_pub = self.create_publisher(JointState, TOPIC_JOINTS, LOCKSTEP_QOS)
+        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, LOCKSTEP_QOS)
+        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, LOCKSTEP_QOS)
+        self.counts = Counts()
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+
+        self.k = 0
+        self.duties = (0.5, 0.5, 0.5)  # zero voltage until the first command
+        self._pwm_for_k: tuple[float, float, float] | None = None
+        self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
+        self.wall_start = self.wall_end = None
+        # Real-time statistics.
+        self._publish_wall: dict[int, float] = {}
+        self.latencies: list[float] = []
+        self.missed_deadlines = 0
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Validate run-time changes; apply them together at the next step boundary."""
+        changes = {}
+        for param in parameters:
+            if param.name not in RUNTIME_PARAMETERS:
+                return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
+            value = param.value
+            if isinstance(value, bool) or not isinstance(value, float):
+                return SetParametersResult(successful=False, reason=f"{param.name} must be a double")
+            if not math.isfinite(value):
+                return SetParametersResult(successful=False, reason=f"{param.name} must be finite, got {value}")
+            changes[param.name] = value
+        try:
+            check_params(dataclasses.replace(self.params, **self._pending, **changes))
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._pending.update(changes)
+        return SetParametersResult(successful=True)
+
+    def _apply_pending(self) -> None:
+        if self._pending:
+            self.params = dataclasses.replace(self.params, **self._pending)
+            self.get_logger().info(f"step {self.k}: applied {self._pending}")
+            self._pending = {}
+
+    # -- messages -----------------------------------------------------------------------------
+    def _on_pwm(self, msg: PwmCommand) -> None:
+        duties = (msg.duty_a, msg.duty_b, msg.duty_c)
+        if not all_finite(*duties):
+            self.counts.drop(TOPIC_PWM, "non-finite duty cycle")
+            return
+        if not all(0.0 <= d <= 1.0 for d in duties):
+            self.counts.drop(TOPIC_PWM, "duty cycle outside [0, 1]")
+            return
+        stamp = from_stamp(msg.header.stamp)
+        expected = self.schedule.stamp_ns(self.k)
+        if self.lockstep:
+            if stamp != expected or self._pwm_for_k is not None:
+                self.counts.drop(TOPIC_PWM, "stamp is not the step waited for")
+                return
+            self._pwm_for_k = duties
+        else:
+            if stamp > expected or (self._latest_pwm is not None and stamp <= self._latest_pwm[0]):
+                self.counts.drop(TOPIC_PWM, "stamp from the future or not newer than the last")
+                return
+            self._latest_pwm = (stamp, duties)
+            sent = self._publish_wall.pop(stamp, None)
+            if sent is not None:
+                self.latencies.append(time.perf_counter() - sent)
+        self.counts.received[TOPIC_PWM] += 1
+
+    def _publish_sample(self, stamp_ns: int, v_abc: tuple[float, float, float]) -> None:
+        stamp = to_stamp(stamp_ns)
+        position_tick = self.schedule.is_position_tick(self.k)
+        if self.schedule.is_clock_tick(self.k):
+            self.clock_pub.publish(Clock(clock=stamp))
+            self.counts.published[TOPIC_CLOCK] += 1
+        if position_tick:
+            j = measure_joints(self.state, self.params)
+            msg = JointState()
+            msg.header.stamp = stamp
+            msg.name = ["crank_joint", "slider_joint"]
+            msg.position = [j.crank_angle, j.slider_position]
+            msg.velocity = [j.crank_speed, j.slider_velocity]
+            msg.effort = [j.crank_torque, j.slider_force]
+            self.joint_pub.publish(msg)
+            self.counts.published[TOPIC_JOINTS] += 1
+        m = measure_drive(self.state, self.params)
+        msg = DriveState()
+        msg.header.stamp = stamp
+        msg.i_a, msg.i_b, msg.i_c = m.i_a, m.i_b, m.i_c
+        msg.electrical_angle = m.electrical_angle
+        msg.rotor_speed = m.rotor_speed
+        msg.dc_bus_voltage = self.params.dc_bus_voltage
+        msg.v_a, msg.v_b, msg.v_c = v_abc
+        msg.torque = m.torque
+        msg.position_tick = position_tick
+        self.state_pub.publish(msg)
+        self.counts.published[TOPIC_DRIVE_STATE] += 1
+
+    # -- the run ------------------------------------------------------------------------------
+    def wait_for_peers(self, stop) -> bool:
+        """Block until the FOC, the controller (and the recorder, if expected) are matched."""
+        ok = wait_for_subscribers(self.state_pub, self.expected_state_subscribers, self.start_timeout, stop)
+        ok = ok and wait_for_subscribers(self.joint_pub, self.expected_joint_subscribers, self.start_timeout, stop)
+        ok = ok and wait_for_subscribers(self.clock_pub, self.expected_clock_subscribers, self.start_timeout, stop)
+        ok = ok and spin_until(self.executor_, lambda: self.pwm_sub.get_publisher_count() > 0, self.start_timeout,
+                               f"a publisher of {TOPIC_PWM} (foc_node)", stop)
+        return ok
+
+    def run(self, stop) -> str:
+        """Step until ``duration`` (or a stop signal); return "ok" or the error that ended the run."""
+        try:
+            if not self.wait_for_peers(stop):
+                return "ok"
+            last_step = self.schedule.steps_for(self.duration) if self.duration > 0 else None
+            self.get_logger().info(
+                f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
+                + (f" for {self.duration:g} s" if last_step else ""))
+            v_abc = (0.0, 0.0, 0.0)
+            self.wall_start = time.perf_counter()
+            while not stop():
+                self._apply_pending()
+                stamp_ns = self.schedule.stamp_ns(self.k)
+                self._pwm_for_k = None
+                if not self.lockstep:
+                    self._publish_wall[stamp_ns] = time.perf_counter()
+                self._publish_sample(stamp_ns, v_abc)
+                if self.lockstep:
+                    if not spin_until(self.executor_, lambda: self._pwm_for_k is not None, self.step_timeout,
+                                      f"{TOPIC_PWM} from foc_node with stamp {seconds(stamp_ns):.6f} s "
+                                      f"(step {self.k})", stop):
+                        break
+                    self.duties = self._pwm_for_k
+                else:
+                    self._wait_real_time(stamp_ns)
+                if self.k == last_step:
+                    break
+                self.state, v_abc = advance(self.state, self.duties, self.schedule.period, self.substeps, self.params)
+                self.k += 1
+            self.wall_end = time.perf_counter()
+            return "ok"
+        except LockstepTimeout as error:
+            self.wall_end = time.perf_counter()
+            self.get_logger().error(f"plant_node: {error}")
+            return f"plant_node: {error}"
+
+    def _wait_real_time(self, stamp_ns: int) -> None:
+        """Real-time mode: spin until this period's wall-clock deadline; take the latest command."""
+        deadline = self.wall_start + seconds(stamp_ns) + self.schedule.period
+        while True:
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0:
+                break
+            self.executor_.spin_once(timeout_sec=remaining)
+        if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
+            self.missed_deadlines += 1
+        if self._latest_pwm is not None:
+            self.duties = self._latest_pwm[1]
+        stale = [s for s in self._publish_wall if s < stamp_ns - 100 * self.schedule.period_ns]
+        for s in stale:
+            del self._publish_wall[s]
+
+    def metrics(self) -> dict[str, float]:
+        """End-of-run figures for the report."""
+        sim = seconds(self.schedule.stamp_ns(self.k))
+        wall_time = (self.wall_end - self.wall_start) if self.wall_start and self.wall_end else 0.0
+        out = {"simulated_time": sim, "wall_time": wall_time, "steps": float(self.k),
+               "real_time_factor": sim / wall_time if wall_time > 0 else 0.0}
+        if not self.lockstep:
+            lat = sorted(self.latencies)
+            out["missed_deadlines"] = float(self.missed_deadlines)
+            out["achieved_rate"] = self.k / wall_time if wall_time > 0 else 0.0
+            if lat:
+                out["latency_p50"] = lat[len(lat) // 2]
+                out["latency_p99"] = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
+                out["latency_max"] = lat[-1]
+        return out
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run sc_plant plant_node``."""
+    stop = init_process(args)
+    node = PlantNode()
+    status = node.run(stop)
+    publish_report(node, node.counts, status, node.metrics(), to_stamp(node.schedule.stamp_ns(node.k)))
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0 if status == "ok" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

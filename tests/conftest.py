@@ -1,0 +1,143 @@
+"""System-test fixtures: an isolated ROS domain per test session, process reaping, a DDS probe."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+RUN_SYSTEM = ROOT / "launch_scripts" / "run_system.py"
+DOMAIN_ID = str(101 + os.getpid() % 100)  # one domain per test session; Fast DDS allows 0-232
+
+
+def _processes_in_domain(domain: str) -> list[int]:
+    """PIDs (other than this one) whose environment has ROS_DOMAIN_ID=domain."""
+    marker = f"ROS_DOMAIN_ID={domain}".encode()
+    pids = []
+    for entry in pathlib.Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            if marker in (entry / "environ").read_bytes().split(b"\0"):
+                pids.append(int(entry.name))
+        except OSError:
+            continue
+    return pids
+
+
+def reap_domain(domain: str = DOMAIN_ID) -> list[int]:
+    """Kill every process left in the test domain; return their PIDs."""
+    left = _processes_in_domain(domain)
+    for pid in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    return left
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_domain():
+    """Every process of this test session runs in its own ROS domain, discovery on localhost only."""
+    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    yield DOMAIN_ID
+    reap_domain()
+
+
+@pytest.fixture(autouse=True)
+def no_process_left_behind():
+    """Each test stops what it started, also when it fails."""
+    yield
+    time.sleep(0.2)
+    reap_domain()
+
+
+def run_system(out: pathlib.Path, *args: str, timeout: float = 240.0) -> tuple[subprocess.CompletedProcess, dict]:
+    """Run launch_scripts/run_system.py to completion; return the process result and its run.json."""
+    proc = subprocess.Popen([sys.executable, str(RUN_SYSTEM), "--out", str(out), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        stdout, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            stdout, _ = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, _ = proc.communicate()
+        raise AssertionError(f"run_system did not finish in {timeout} s:\n{stdout}") from None
+    completed = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, "")
+    run_json = out / "run.json"
+    return completed, (json.loads(run_json.read_text()) if run_json.exists() else {})
+
+
+def start_run_system(out: pathlib.Path, *args: str) -> subprocess.Popen:
+    """Start run_system.py in the background (the test must wait for or stop it)."""
+    return subprocess.Popen([sys.executable, str(RUN_SYSTEM), "--out", str(out), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+class Probe:
+    """An rclpy node in the test process, in its own context, recording topics in a thread."""
+
+    def __init__(self, name: str = "probe") -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.messages: dict[str, list] = {}
+        self.lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._running = False
+
+    def record(self, msg_type, topic: str) -> None:
+        """Keep every message of ``topic``."""
+        from sc_plant.lockstep import LOCKSTEP_QOS
+
+        self.messages[topic] = []
+
+        def keep(msg, topic=topic):
+            with self.lock:
+                self.messages[topic].append(msg)
+
+        self.node.create_subscription(msg_type, topic, keep, LOCKSTEP_QOS)
+
+    def __enter__(self) -> Probe:
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        return self
+
+    def _spin(self) -> None:
+        while self._running:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, future, timeout: float = 10.0):
+        """Wait for a future completed by the spinning thread."""
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise TimeoutError("no answer from the service")
+            time.sleep(0.01)
+        return future.result()
+
+    def __exit__(self, *exc) -> None:
+        self._running = False
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        self.node.destroy_node()
+        self.context.try_shutdown()
