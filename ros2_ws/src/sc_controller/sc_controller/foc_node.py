@@ -19,7 +19,13 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_plant.lockstep import (
-    LOCKSTEP_QOS, TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PWM, LockstepTimeout, all_finite, from_stamp,
+    LOCKSTEP_QOS,
+    TOPIC_CURRENT_COMMAND,
+    TOPIC_DRIVE_STATE,
+    TOPIC_PWM,
+    LockstepTimeoutError,
+    all_finite,
+    from_stamp,
     wait_for_subscribers,
 )
 from sc_plant.model.params import load_plant_params
@@ -140,11 +146,11 @@ class FocNode(Node):
                 executor.spin_once(timeout_sec=0.05)
                 if self.waiting is not None and time.monotonic() - self.waiting[1] > self.command_timeout:
                     stamp = seconds(from_stamp(self.waiting[0].header.stamp))
-                    raise LockstepTimeout(
+                    raise LockstepTimeoutError(
                         f"timed out after {self.command_timeout:g} s waiting for {TOPIC_CURRENT_COMMAND} from "
                         f"position_controller_node with stamp {stamp:.6f} s")
             return "ok"
-        except LockstepTimeout as error:
+        except LockstepTimeoutError as error:
             self.get_logger().error(f"foc_node: {error}")
             return f"foc_node: {error}"
 

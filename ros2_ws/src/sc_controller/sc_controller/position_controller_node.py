@@ -18,7 +18,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_plant.lockstep import (
-    LOCKSTEP_QOS, TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_JOINTS, all_finite, from_stamp,
+    LOCKSTEP_QOS,
+    TOPIC_CONTROLLER_STATE,
+    TOPIC_CURRENT_COMMAND,
+    TOPIC_JOINTS,
+    all_finite,
+    from_stamp,
     wait_for_subscribers,
 )
 from sc_plant.model.mechanism import crank_angle_for_slider

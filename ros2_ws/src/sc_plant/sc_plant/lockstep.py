@@ -11,7 +11,7 @@ Step k, t_k = k Tc (integer nanoseconds, see ``timing``). Every wait is keyed on
                 (from position_controller_node); duties from the latest command -> /drive/pwm_command(t_k)
 
 A message whose stamp is not the one waited for is dropped and counted. A wait longer than
-its wall-clock timeout ends the node's run with :class:`LockstepTimeout`, naming the node
+its wall-clock timeout ends the node's run with :class:`LockstepTimeoutError`, naming the node
 waited for and the stamp. Before the first step the plant waits until every subscriber it
 needs is matched; each node waits for its own publisher to be matched before its first
 publication, so no message of a run is lost. Real-time mode (lockstep false): nothing waits,
@@ -53,7 +53,7 @@ TOPIC_CLOCK = "/clock"
 TOPIC_RUN_REPORT = "/run_report"
 
 
-class LockstepTimeout(RuntimeError):
+class LockstepTimeoutError(RuntimeError):
     """A lock-step wait passed its wall-clock timeout."""
 
 
@@ -76,7 +76,7 @@ def spin_until(executor, done: Callable[[], bool], timeout: float, what: str,
                stop: Callable[[], bool] = lambda: False) -> bool:
     """Spin ``executor`` until ``done()``; False if ``stop()`` became true first.
 
-    Raises LockstepTimeout with ``what`` when ``timeout`` wall-clock seconds pass.
+    Raises LockstepTimeoutError with ``what`` when ``timeout`` wall-clock seconds pass.
     """
     deadline = time.monotonic() + timeout
     while not done():
@@ -84,7 +84,7 @@ def spin_until(executor, done: Callable[[], bool], timeout: float, what: str,
             return False
         remaining = deadline - time.monotonic()
         if remaining <= 0.0:
-            raise LockstepTimeout(f"timed out after {timeout:g} s waiting for {what}")
+            raise LockstepTimeoutError(f"timed out after {timeout:g} s waiting for {what}")
         executor.spin_once(timeout_sec=min(remaining, 0.05))
     return True
 
@@ -96,7 +96,7 @@ def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[
         if stop():
             return False
         if time.monotonic() > deadline:
-            raise LockstepTimeout(
+            raise LockstepTimeoutError(
                 f"timed out after {timeout:g} s waiting for {count} subscriber(s) of {publisher.topic_name} "
                 f"(have {publisher.get_subscription_count()})"
             )

@@ -17,16 +17,25 @@ import sys
 import time
 
 import rclpy
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState, PwmCommand
 from sensor_msgs.msg import JointState
 
 from sc_plant.lockstep import (
-    LOCKSTEP_QOS, TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM, LockstepTimeout, all_finite,
-    from_stamp, spin_until, to_stamp, wait_for_subscribers,
+    LOCKSTEP_QOS,
+    TOPIC_CLOCK,
+    TOPIC_DRIVE_STATE,
+    TOPIC_JOINTS,
+    TOPIC_PWM,
+    LockstepTimeoutError,
+    all_finite,
+    from_stamp,
+    spin_until,
+    to_stamp,
+    wait_for_subscribers,
 )
 from sc_plant.model.params import check_params, load_node_config, params_from_mapping
 from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
@@ -209,7 +218,7 @@ class PlantNode(Node):
                 self.k += 1
             self.wall_end = time.perf_counter()
             return "ok"
-        except LockstepTimeout as error:
+        except LockstepTimeoutError as error:
             self.wall_end = time.perf_counter()
             self.get_logger().error(f"plant_node: {error}")
             return f"plant_node: {error}"
