@@ -99,9 +99,10 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
 
     lockstep = args.mode == "lockstep"
     params: dict[str, dict[str, object]] = {
-        "plant": {**load_cases()[args.case], "duration": float(args.duration), "lockstep": lockstep},
+        "plant": {**load_cases()[args.case], "duration": float(args.duration), "lockstep": lockstep,
+                  "expected_report_subscribers": 1},
         "foc": {"lockstep": lockstep, "use_sim_time": True},
-        "controller": {"mode": args.controller, "use_sim_time": True},
+        "controller": {"mode": args.controller, "lockstep": lockstep, "use_sim_time": True},
     }
     for text in args.param:
         node, name, value = parse_param(text, defaults)
@@ -125,11 +126,13 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path) -> 
     return procs
 
 
-def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 10.0) -> None:
-    """SIGINT every process still running, then SIGKILL what has not exited after ``timeout``."""
+def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 10.0, wait: bool = True) -> None:
+    """SIGINT every process still running, then (``wait``) SIGKILL what has not exited after ``timeout``."""
     for proc in procs.values():
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
+    if not wait:
+        return
     deadline = time.monotonic() + timeout
     for proc in procs.values():
         try:
@@ -174,8 +177,8 @@ def run(args: argparse.Namespace) -> RunResult:
     try:
         while not interrupted:
             executor.spin_once(timeout_sec=0.05)
-            if procs["plant"].poll() is not None:
-                break
+            if "plant_node" in result.reports or procs["plant"].poll() is not None:
+                break  # the plant has finished (or died)
             dead = [s for s in ("foc", "controller") if procs[s].poll() is not None]
             if dead:
                 result.failures += [f"{NODE_NAMES[s]} exited with code {procs[s].returncode} during the run"
@@ -188,7 +191,7 @@ def run(args: argparse.Namespace) -> RunResult:
             result.failures.append("interrupted (SIGINT/SIGTERM)")
         # The plant finished (or something failed): wait for its report, then stop the others.
         _spin_for(executor, lambda: "plant_node" in result.reports or procs["plant"].poll() is not None, 5.0)
-        stop_processes({s: p for s, p in procs.items() if s != "plant"})
+        stop_processes({s: p for s, p in procs.items() if s != "plant"}, wait=False)
         stop_processes(procs)
         _spin_for(executor, lambda: all(NODE_NAMES[s] in result.reports for s in procs), 5.0)
     finally:
@@ -202,7 +205,9 @@ def run(args: argparse.Namespace) -> RunResult:
         result.exit_codes[NODE_NAMES[short]] = proc.returncode
         report = result.reports.get(NODE_NAMES[short])
         if report is None:
-            result.failures.append(f"{NODE_NAMES[short]} sent no report (exit code {proc.returncode})")
+            log_lines = (out / "logs" / f"{short}.log").read_text(errors="replace").strip().splitlines()
+            last = f": {log_lines[-1].strip()}" if log_lines else ""
+            result.failures.append(f"{NODE_NAMES[short]} sent no report (exit code {proc.returncode}){last}")
         elif report["status"] != "ok":
             result.failures.append(report["status"])
         elif proc.returncode not in (0, None):

@@ -9,6 +9,7 @@ position_controller_node:
     eta_gamma: 1.0              # eta_gamma
     target_position: 0.4425     # slider target X* [m]: theta* = 5.760 rad, the paper's 0.1 m stroke
     current_limit: 8.0          # |iq*| limit [A] (assumed: about twice the 3.9 A rating)
+    lockstep: true              # answer every /joint_states sample (false: real time, newest sample only)
     expected_command_subscribers: 1   # subscribers of /drive/current_command to wait for (FOC [+ recorder])
     expected_state_subscribers: 0     # subscribers of /controller/state to wait for ([recorder])
 foc_node:

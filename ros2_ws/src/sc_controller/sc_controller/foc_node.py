@@ -19,17 +19,17 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_plant.lockstep import (
-    LOCKSTEP_QOS,
     TOPIC_CURRENT_COMMAND,
     TOPIC_DRIVE_STATE,
     TOPIC_PWM,
     LockstepTimeoutError,
     all_finite,
     from_stamp,
+    loop_qos,
     wait_for_subscribers,
 )
 from sc_plant.model.params import load_plant_params
-from sc_plant.node_runtime import Counts, declare, init_process, publish_report
+from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
 from sc_plant.timing import seconds
 
 from sc_controller.config import FOC_KEY, foc_gains, load_config
@@ -64,10 +64,12 @@ class FocNode(Node):
         self.gains = foc_gains(self.values, self.motor)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.pwm_pub = self.create_publisher(PwmCommand, TOPIC_PWM, LOCKSTEP_QOS)
-        self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, LOCKSTEP_QOS)
-        self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, LOCKSTEP_QOS)
+        qos = loop_qos(self.lockstep)
+        self.pwm_pub = self.create_publisher(PwmCommand, TOPIC_PWM, qos)
+        self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos)
+        self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos)
         self.counts = Counts()
+        self.reporter = RunReporter(self)
         self.memory = FocMemory()
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
@@ -160,7 +162,7 @@ def main(args=None) -> int:
     stop = init_process(args)
     node = FocNode()
     status = node.run(stop)
-    publish_report(node, node.counts, status)
+    node.reporter.publish(node.counts, status)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

@@ -18,17 +18,17 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_plant.lockstep import (
-    LOCKSTEP_QOS,
     TOPIC_CONTROLLER_STATE,
     TOPIC_CURRENT_COMMAND,
     TOPIC_JOINTS,
     all_finite,
     from_stamp,
+    loop_qos,
     wait_for_subscribers,
 )
 from sc_plant.model.mechanism import crank_angle_for_slider
 from sc_plant.model.params import load_node_config, params_from_mapping
-from sc_plant.node_runtime import Counts, declare, init_process, publish_report
+from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
 from sc_plant.timing import seconds
 from sensor_msgs.msg import JointState
 
@@ -61,6 +61,8 @@ class PositionControllerNode(Node):
             declare(self, "expected_state_subscribers", int(defaults["expected_state_subscribers"]),
                     "subscribers of /controller/state to wait for", read_only=True),
         )
+        self.lockstep = declare(self, "lockstep", bool(defaults["lockstep"]),
+                                "answer every sample (false: real time, newest sample only)", read_only=True)
         plant_cfg = load_node_config()
         self.nominal = params_from_mapping(plant_cfg).nominal()
         self.branch_angle = float(plant_cfg["initial_crank_angle"])  # the half-turn the motion stays in
@@ -69,10 +71,12 @@ class PositionControllerNode(Node):
         self.target_angle = crank_angle_for_slider(self.values["target_position"], self.nominal, self.branch_angle)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.command_pub = self.create_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, LOCKSTEP_QOS)
-        self.state_pub = self.create_publisher(ControllerState, TOPIC_CONTROLLER_STATE, LOCKSTEP_QOS)
-        self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, LOCKSTEP_QOS)
+        qos = loop_qos(self.lockstep)
+        self.command_pub = self.create_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
+        self.state_pub = self.create_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
+        self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
         self.counts = Counts()
+        self.reporter = RunReporter(self)
         self.memory = None
         self.last_stamp: int | None = None
         self._ready = False
@@ -176,7 +180,7 @@ def main(args=None) -> int:
     stop = init_process(args)
     node = PositionControllerNode()
     status = node.run(stop)
-    publish_report(node, node.counts, status, node.final)
+    node.reporter.publish(node.counts, status, node.final)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

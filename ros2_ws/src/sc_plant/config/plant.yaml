@@ -41,4 +41,5 @@ plant_node:
     expected_state_subscribers: 1   # subscribers of /drive/state to wait for before step 0 (FOC [+ recorder])
     expected_joint_subscribers: 1   # subscribers of /joint_states to wait for (controller [+ recorder])
     expected_clock_subscribers: 0   # subscribers of /clock to wait for ([recorder])
+    expected_report_subscribers: 0  # subscribers of /run_report to wait for ([run_system])
     duration: 0.0               # stop after this much simulated time, 0 = run until shut down [s]

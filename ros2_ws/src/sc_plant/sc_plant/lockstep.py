@@ -29,13 +29,30 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from sc_plant.timing import NS_PER_S
 
-# Hot topics: reliable, deep enough that a slow reader (the recorder) never loses a sample.
+# Hot topics in lock-step: reliable, deep enough that a slow reader (the recorder) never loses a
+# sample, and transient-local: a publisher sees a subscription as matched before that subscription
+# has matched the publisher, and a volatile reader drops what was sent in between. Transient-local
+# readers get those samples from the writer's history instead, so the first step is never lost.
 LOCKSTEP_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
     depth=1000,
 )
+# Real-time mode: only the newest sample matters; a reader that falls behind skips stale ones.
+REALTIME_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+)
+
+
+def loop_qos(lockstep: bool) -> QoSProfile:
+    """QoS of the hot topics in the given mode."""
+    return LOCKSTEP_QOS if lockstep else REALTIME_QOS
+
+
 # End-of-run reports: kept for late joiners.
 REPORT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import signal
+import time
 from collections import Counter
 
 import rclpy
@@ -70,24 +71,33 @@ class Counts:
         self.drop_reasons[f"{topic}: {reason}"] += 1
 
 
-def publish_report(node: Node, counts: Counts, status: str, metrics: dict[str, float] | None = None,
-                   stamp=None) -> None:
-    """Publish the node's RunReport on /run_report and wait (briefly) until it is acknowledged."""
-    publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS)
-    msg = RunReport()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.node = node.get_name()
-    msg.topics = sorted(counts.published)
-    msg.published = [counts.published[t] for t in msg.topics]
-    msg.input_topics = sorted(set(counts.received) | set(counts.dropped))
-    msg.received = [counts.received[t] for t in msg.input_topics]
-    msg.dropped = [counts.dropped[t] for t in msg.input_topics]
-    msg.status = status
-    metrics = dict(metrics or {})
-    msg.metric_names = list(metrics)
-    msg.metric_values = [float(v) for v in metrics.values()]
-    publisher.publish(msg)
-    publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=2.0))
-    for reason, n in counts.drop_reasons.items():
-        node.get_logger().warning(f"dropped {n} message(s) on {reason}")
+class RunReporter:
+    """The node's end-of-run report on /run_report (created with the node, so it is matched early)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS)
+
+    def publish(self, counts: Counts, status: str, metrics: dict[str, float] | None = None, stamp=None,
+                wait: float = 1.0) -> None:
+        """Publish the report and wait (at most ``wait`` s) for a listener to acknowledge it."""
+        msg = RunReport()
+        if stamp is not None:
+            msg.header.stamp = stamp
+        msg.node = self.node.get_name()
+        msg.topics = sorted(counts.published)
+        msg.published = [counts.published[t] for t in msg.topics]
+        msg.input_topics = sorted(set(counts.received) | set(counts.dropped))
+        msg.received = [counts.received[t] for t in msg.input_topics]
+        msg.dropped = [counts.dropped[t] for t in msg.input_topics]
+        msg.status = status
+        metrics = dict(metrics or {})
+        msg.metric_names = list(metrics)
+        msg.metric_values = [float(v) for v in metrics.values()]
+        deadline = time.monotonic() + wait
+        while self.publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)  # nobody listening yet (a listener may still be discovering us)
+        self.publisher.publish(msg)
+        self.publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=wait))
+        for reason, n in counts.drop_reasons.items():
+            self.node.get_logger().warning(f"dropped {n} message(s) on {reason}")

@@ -25,7 +25,6 @@ from sc_interfaces.msg import DriveState, PwmCommand
 from sensor_msgs.msg import JointState
 
 from sc_plant.lockstep import (
-    LOCKSTEP_QOS,
     TOPIC_CLOCK,
     TOPIC_DRIVE_STATE,
     TOPIC_JOINTS,
@@ -33,13 +32,14 @@ from sc_plant.lockstep import (
     LockstepTimeoutError,
     all_finite,
     from_stamp,
+    loop_qos,
     spin_until,
     to_stamp,
     wait_for_subscribers,
 )
 from sc_plant.model.params import check_params, load_node_config, params_from_mapping
 from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
-from sc_plant.node_runtime import Counts, declare, init_process, publish_report
+from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
 from sc_plant.timing import StepSchedule, seconds
 
 RUNTIME_PARAMETERS = ("load_mass", "external_force", "friction_coefficient")
@@ -72,16 +72,19 @@ class PlantNode(Node):
         self.expected_state_subscribers = int(values["expected_state_subscribers"])
         self.expected_joint_subscribers = int(values["expected_joint_subscribers"])
         self.expected_clock_subscribers = int(values["expected_clock_subscribers"])
+        self.expected_report_subscribers = int(values["expected_report_subscribers"])
         self.duration = float(values["duration"])
         self.state = initial_state(values["initial_crank_angle"])
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.state_pub = self.create_publisher(DriveState, TOPIC_DRIVE_STATE, LOCKSTEP_QOS)
-        self.joint_pub = self.create_publisher(JointState, TOPIC_JOINTS, LOCKSTEP_QOS)
-        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, LOCKSTEP_QOS)
-        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, LOCKSTEP_QOS)
+        qos = loop_qos(self.lockstep)
+        self.state_pub = self.create_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
+        self.joint_pub = self.create_publisher(JointState, TOPIC_JOINTS, qos)
+        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, qos)
+        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos)
         self.counts = Counts()
+        self.reporter = RunReporter(self)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
 
@@ -182,6 +185,8 @@ class PlantNode(Node):
         ok = wait_for_subscribers(self.state_pub, self.expected_state_subscribers, self.start_timeout, stop)
         ok = ok and wait_for_subscribers(self.joint_pub, self.expected_joint_subscribers, self.start_timeout, stop)
         ok = ok and wait_for_subscribers(self.clock_pub, self.expected_clock_subscribers, self.start_timeout, stop)
+        ok = ok and wait_for_subscribers(self.reporter.publisher, self.expected_report_subscribers,
+                                         self.start_timeout, stop)
         ok = ok and spin_until(self.executor_, lambda: self.pwm_sub.get_publisher_count() > 0, self.start_timeout,
                                f"a publisher of {TOPIC_PWM} (foc_node)", stop)
         return ok
@@ -261,7 +266,7 @@ def main(args=None) -> int:
     stop = init_process(args)
     node = PlantNode()
     status = node.run(stop)
-    publish_report(node, node.counts, status, node.metrics(), to_stamp(node.schedule.stamp_ns(node.k)))
+    node.reporter.publish(node.counts, status, node.metrics(), to_stamp(node.schedule.stamp_ns(node.k)))
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

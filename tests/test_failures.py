@@ -1,0 +1,95 @@
+"""A node that stops answering or dies ends the run with an error that names it."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import time
+
+from conftest import DOMAIN_ID, _processes_in_domain, start_run_system
+
+
+def _pid_of(executable: str, timeout: float = 30.0) -> int:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for pid in _processes_in_domain(DOMAIN_ID):
+            try:
+                cmdline = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if f"/{executable}".encode() in cmdline.split(b"\0")[0] + b"\0" + cmdline:
+                return pid
+        time.sleep(0.05)
+    raise AssertionError(f"{executable} did not start")
+
+
+def _wait_for_steps(out: pathlib.Path, timeout: float = 60.0) -> None:
+    """Wait until the plant logged that it is stepping."""
+    deadline = time.monotonic() + timeout
+    log = out / "logs" / "plant.log"
+    while not (log.exists() and "stepping" in log.read_text()):
+        assert time.monotonic() < deadline, "the plant did not start stepping"
+        time.sleep(0.05)
+    time.sleep(0.5)
+
+
+def test_a_frozen_foc_times_out_naming_the_node_and_the_stamp(tmp_path):
+    run = start_run_system(tmp_path, "--duration", "3.0", "--param", "plant.step_timeout=1.0")
+    try:
+        foc = _pid_of("foc_node")
+        _wait_for_steps(tmp_path)
+        os.kill(foc, signal.SIGSTOP)  # alive, but it answers nothing any more
+        stdout, _ = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+    assert run.returncode == 1
+    assert "plant_node: timed out after 1 s waiting for /drive/pwm_command from foc_node with stamp" in stdout
+    assert "FAILED" in stdout
+    assert _processes_in_domain(DOMAIN_ID) == []  # everything stopped, the frozen node included
+
+
+def test_a_killed_controller_ends_the_run_and_everything_stops(tmp_path):
+    run = start_run_system(tmp_path, "--duration", "3.0")
+    try:
+        controller = _pid_of("position_controller_node")
+        _wait_for_steps(tmp_path)
+        os.kill(controller, signal.SIGKILL)
+        stdout, _ = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+    assert run.returncode == 1
+    assert "position_controller_node exited with code -9 during the run" in stdout
+    assert _processes_in_domain(DOMAIN_ID) == []
+
+
+def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+    run = start_run_system(tmp_path, "--duration", "3.0")
+    try:
+        _wait_for_steps(tmp_path)
+        run.send_signal(signal.SIGINT)
+        stdout, _ = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+    assert run.returncode == 1  # an interrupted run is not a successful one
+    assert "interrupted" in stdout
+    assert "Traceback" not in stdout
+    assert _processes_in_domain(DOMAIN_ID) == []
+
+
+def test_real_time_mode_runs_and_reports_its_timing(tmp_path):
+    from conftest import run_system
+
+    result, run = run_system(tmp_path, "--mode", "realtime", "--duration", "0.5")
+    assert result.returncode == 0, result.stdout
+    plant = run["reports"]["plant_node"]["metrics"]
+    assert plant["simulated_time"] == 0.5
+    assert plant["achieved_rate"] > 0 and plant["latency_p99"] >= plant["latency_p50"] > 0
+    assert 0 <= plant["missed_deadlines"] <= 2500
+    assert "missed deadlines" in result.stdout
