@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Run the paper's six cases (robust and adaptive x nominal, load, load_disturbance) as distributed runs.
+
+Each case is one run_system.py run into OUT/<controller>_<case>/; the table of results is
+printed at the end and written to OUT/summary.md and OUT/summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import run_system  # noqa: E402
+
+CONTROLLERS = ("robust", "adaptive")
+CASES = ("nominal", "load", "load_disturbance")
+
+
+def table(rows: list[dict]) -> str:
+    """The summary table in Markdown."""
+    lines = ["| controller | case | final X [m] | final error [mm] | final S [1/s] | peak abs(iq*) [A] | "
+             "real-time factor | result |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['controller']} | {r['case']} | {r['final_slider_position']:.5f} | "
+                     f"{r['final_slider_error_mm']:+.3f} | {r['final_sliding_surface']:+.4f} | "
+                     f"{r['peak_iq_ref']:.3f} | {r['real_time_factor']:.2f} | {r['result']} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/paper")
+    parser.add_argument("--duration", type=float, default=3.0)
+    args = parser.parse_args(argv)
+    out = pathlib.Path(args.out)
+    rows, failed = [], False
+    cases = [(c, k) for k in CASES for c in CONTROLLERS]
+    for i, (controller, case) in enumerate(cases, 1):
+        print(f"[{i}/{len(cases)}] {controller} / {case}: running {args.duration:g} s ...", flush=True)
+        run_args = run_system.build_parser().parse_args(
+            ["--controller", controller, "--case", case, "--duration", str(args.duration),
+             "--out", str(out / f"{controller}_{case}")])
+        start = time.monotonic()
+        result = run_system.run(run_args)
+        ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})
+        plant = result.reports.get("plant_node", {}).get("metrics", {})
+        failed |= not result.ok
+        row = {"controller": controller, "case": case,
+               "final_slider_position": ctrl.get("final_slider_position", float("nan")),
+               "final_slider_error_mm": ctrl.get("final_slider_error", float("nan")) * 1e3,
+               "final_sliding_surface": ctrl.get("final_sliding_surface", float("nan")),
+               "peak_iq_ref": ctrl.get("peak_iq_ref", float("nan")),
+               "real_time_factor": plant.get("real_time_factor", float("nan")),
+               "result": "ok" if result.ok else "FAILED: " + "; ".join(result.failures)}
+        rows.append(row)
+        print(f"      error {row['final_slider_error_mm']:+.3f} mm, peak |iq*| {row['peak_iq_ref']:.2f} A, "
+              f"{time.monotonic() - start:.1f} s, {row['result']}", flush=True)
+    text = table(rows)
+    (out / "summary.md").write_text(text + "\n")
+    (out / "summary.json").write_text(json.dumps(rows, indent=2))
+    print("\n" + text)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
