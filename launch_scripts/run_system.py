@@ -25,11 +25,13 @@ from dataclasses import dataclass, field
 import yaml
 
 NODES = {  # short name -> (package, executable)
+    "recorder": ("sc_bag", "recorder"),
     "plant": ("sc_plant", "plant_node"),
     "foc": ("sc_controller", "foc_node"),
     "controller": ("sc_controller", "position_controller_node"),
 }
-NODE_NAMES = {"plant": "plant_node", "foc": "foc_node", "controller": "position_controller_node"}
+NODE_NAMES = {"plant": "plant_node", "foc": "foc_node", "controller": "position_controller_node",
+              "recorder": "recorder"}
 
 
 def executable_path(package: str, executable: str) -> pathlib.Path:
@@ -61,8 +63,8 @@ def parse_param(text: str, defaults: dict[str, dict]) -> tuple[str, str, object]
         node, name = target.split(".", 1)
     except ValueError:
         raise SystemExit(f"run_system: --param {text!r} is not NODE.NAME=VALUE") from None
-    if node not in NODES:
-        raise SystemExit(f"run_system: --param {text!r}: NODE must be one of {', '.join(NODES)}")
+    if node not in ("plant", "foc", "controller"):
+        raise SystemExit(f"run_system: --param {text!r}: NODE must be one of plant, foc, controller")
     value = yaml.safe_load(raw)
     default = defaults[node].get(name)
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
@@ -94,16 +96,23 @@ class RunResult:
 
 
 def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict[str, dict[str, object]]:
-    """The ROS parameters each node is started with."""
+    """The ROS parameters each node is started with (the recorder's too, when recording)."""
     from sc_plant.model.params import load_cases
 
     lockstep = args.mode == "lockstep"
+    rec = 0 if args.no_record else 1  # the recorder is one more subscriber every publisher waits for
     params: dict[str, dict[str, object]] = {
         "plant": {**load_cases()[args.case], "duration": float(args.duration), "lockstep": lockstep,
-                  "expected_report_subscribers": 1},
-        "foc": {"lockstep": lockstep, "use_sim_time": True},
-        "controller": {"mode": args.controller, "lockstep": lockstep, "use_sim_time": True},
+                  "expected_state_subscribers": 1 + rec, "expected_joint_subscribers": 1 + rec,
+                  "expected_clock_subscribers": 2 + rec,  # foc and controller use sim time
+                  "expected_report_subscribers": 1 + rec},
+        "foc": {"lockstep": lockstep, "use_sim_time": True, "expected_pwm_subscribers": 1 + rec},
+        "controller": {"mode": args.controller, "lockstep": lockstep, "use_sim_time": True,
+                       "expected_command_subscribers": 1 + rec, "expected_state_subscribers": rec},
     }
+    if not args.no_record:
+        params["recorder"] = {"output": str(pathlib.Path(args.out).resolve()), "compression": args.compression,
+                              "lockstep": lockstep}
     for text in args.param:
         node, name, value = parse_param(text, defaults)
         params[node][name] = value
@@ -111,10 +120,12 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
 
 
 def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path) -> dict[str, subprocess.Popen]:
-    """Start the three node processes, controller and FOC first, plant (the time master) last."""
+    """Start the node processes: recorder, controller and FOC first, plant (the time master) last."""
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
-    for short in ("controller", "foc", "plant"):
+    for short in ("recorder", "controller", "foc", "plant"):
+        if short not in params:
+            continue
         package, executable = NODES[short]
         argv = [str(executable_path(package, executable)), "--ros-args"]
         for name, value in params[short].items():
@@ -179,7 +190,7 @@ def run(args: argparse.Namespace) -> RunResult:
             executor.spin_once(timeout_sec=0.05)
             if "plant_node" in result.reports or procs["plant"].poll() is not None:
                 break  # the plant has finished (or died)
-            dead = [s for s in ("foc", "controller") if procs[s].poll() is not None]
+            dead = [s for s in ("foc", "controller", "recorder") if s in procs and procs[s].poll() is not None]
             if dead:
                 result.failures += [f"{NODE_NAMES[s]} exited with code {procs[s].returncode} during the run"
                                     for s in dead]
@@ -191,9 +202,13 @@ def run(args: argparse.Namespace) -> RunResult:
             result.failures.append("interrupted (SIGINT/SIGTERM)")
         # The plant finished (or something failed): wait for its report, then stop the others.
         _spin_for(executor, lambda: "plant_node" in result.reports or procs["plant"].poll() is not None, 5.0)
-        stop_processes({s: p for s, p in procs.items() if s != "plant"}, wait=False)
-        stop_processes(procs)
-        _spin_for(executor, lambda: all(NODE_NAMES[s] in result.reports for s in procs), 5.0)
+        nodes = {s: p for s, p in procs.items() if s != "recorder"}
+        stop_processes({s: p for s, p in nodes.items() if s != "plant"}, wait=False)
+        stop_processes(nodes)
+        _spin_for(executor, lambda: all(NODE_NAMES[s] in result.reports for s in nodes), 5.0)
+        if "recorder" in procs:  # last, so that it has everything the nodes sent, their reports included
+            stop_processes({"recorder": procs["recorder"]}, timeout=30.0)
+            _spin_for(executor, lambda: "recorder" in result.reports, 5.0)
     finally:
         stop_processes(procs, timeout=2.0)
         for sig, handler in previous_handlers.items():
@@ -256,7 +271,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--case", choices=("nominal", "load", "load_disturbance"), default="nominal")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds (default 3.0)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    parser.add_argument("--out", default="runs/latest", help="directory for logs and run.json")
+    parser.add_argument("--out", default="runs/latest",
+                        help="run directory: the bag (metadata.yaml + .mcap), logs/ and run.json")
+    parser.add_argument("--no-record", action="store_true", help="do not record the run")
+    parser.add_argument("--compression", choices=("none", "lz4", "zstd"), default="zstd",
+                        help="MCAP chunk compression of the recording")
     parser.add_argument("--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                         help="node parameter (NODE: plant, foc or controller); repeatable")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")

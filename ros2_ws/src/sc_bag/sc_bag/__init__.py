@@ -1,0 +1,1 @@
+"""Recording of runs to rosbag2-layout MCAP bags, replay and analysis."""

@@ -1,0 +1,109 @@
+"""Read a bag (a rosbag2 directory or a bare .mcap file), strictly or up to where a cut-short file ends.
+
+Errors are :class:`BagError` with one line that says what is wrong.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from collections.abc import Iterable, Iterator
+from typing import NamedTuple
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import NonSeekingReader, SeekingReader
+from mcap_ros2.decoder import DecoderFactory
+
+
+class BagError(Exception):
+    """A bag that cannot be read; str() is one line for the user."""
+
+
+class RawMessage(NamedTuple):
+    """One message as stored."""
+
+    topic: str
+    type: str  # pkg/msg/Name
+    log_time: int  # [ns]
+    data: bytes  # CDR
+
+
+def mcap_path(path: str | pathlib.Path) -> pathlib.Path:
+    """The .mcap file of a bag directory (via metadata.yaml) or the path itself if it is one."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such file or directory")
+    if path.is_file():
+        if path.suffix != ".mcap":
+            raise BagError(f"{path}: not a bag (neither a rosbag2 directory nor a .mcap file)")
+        return path
+    meta = path / "metadata.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            files = [path / pathlib.PurePath(p).name for p in info["relative_file_paths"]]
+        except (yaml.YAMLError, KeyError, TypeError) as error:
+            raise BagError(f"{meta}: not rosbag2 metadata ({type(error).__name__})") from None
+        if info.get("storage_identifier") != "mcap":
+            raise BagError(f"{path}: storage {info.get('storage_identifier')!r} is not mcap")
+        if not files or not files[0].is_file():
+            raise BagError(f"{path}: metadata.yaml names {files[0].name if files else 'no file'}, which is missing")
+        return files[0]
+    found = sorted(path.glob("*.mcap"))
+    if not found:
+        raise BagError(f"{path}: not a bag (no metadata.yaml and no .mcap file)")
+    return found[0]
+
+
+class Bag:
+    """A bag opened for reading. ``recover``: read a cut-short file up to its last complete record."""
+
+    def __init__(self, path: str | pathlib.Path, recover: bool = False) -> None:
+        self.path = mcap_path(path)
+        self.recover = recover
+        self.truncated = False
+        if not recover:
+            try:
+                with open(self.path, "rb") as stream:
+                    summary = SeekingReader(stream).get_summary()
+            except (McapError, ValueError, OSError, EOFError, AssertionError) as error:
+                raise BagError(f"{self.path}: the MCAP file is truncated or corrupt ({error}); "
+                               "--recover reads it up to its last complete chunk") from None
+            if summary is None:
+                raise BagError(f"{self.path}: the MCAP file has no summary (cut short?); "
+                               "--recover reads it up to its last complete chunk")
+
+    def _reader(self, stream):
+        if self.recover:
+            return NonSeekingReader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        return SeekingReader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
+
+    def _iterate(self, topics: Iterable[str] | None, decoded: bool) -> Iterator:
+        wanted = list(topics) if topics is not None else None
+        with open(self.path, "rb") as stream:
+            reader = self._reader(stream)
+            it = (reader.iter_decoded_messages(topics=wanted, log_time_order=False) if decoded
+                  else reader.iter_messages(topics=wanted, log_time_order=False))
+            try:
+                yield from it
+            except Exception as error:  # the mcap readers raise several types on a broken tail
+                if not self.recover:
+                    raise BagError(f"{self.path}: unreadable record ({error})") from None
+                self.truncated = True  # a cut-short file: everything before this point was read
+
+    def raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+        """Messages in file order (the recorder writes in arrival order)."""
+        for schema, channel, message in self._iterate(topics, decoded=False):
+            yield RawMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
+
+    def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, object]]:
+        """(topic, log_time [ns], decoded message) in file order."""
+        for _schema, channel, message, ros_msg in self._iterate(topics, decoded=True):
+            yield channel.topic, message.log_time, ros_msg
+
+    def topic_counts(self) -> dict[str, int]:
+        """Messages per topic, counted by reading the file."""
+        counts: dict[str, int] = {}
+        for msg in self.raw():
+            counts[msg.topic] = counts.get(msg.topic, 0) + 1
+        return counts
