@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Run the paper's six cases (robust and adaptive x nominal, load, load_disturbance) as distributed runs.
+"""Run the paper's six cases (robust and adaptive x nominal, load, load_disturbance) as recorded runs.
 
-Each case is one run_system.py run into OUT/<controller>_<case>/; the table of results is
-printed at the end and written to OUT/summary.md and OUT/summary.json.
+Each case is one distributed, recorded run_system.py run into OUT/<controller>_<case>/ (a
+rosbag2 directory). Then ``sc_bag analyze`` of the six bags writes the report into
+OUT/report/ (metrics, the paper's four panels per run, robust-vs-adaptive overlays per case)
+and the summary table is printed.
 """
 
 from __future__ import annotations
@@ -60,10 +62,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"      error {row['final_slider_error_mm']:+.3f} mm, peak |iq*| {row['peak_iq_ref']:.2f} A, "
               f"{time.monotonic() - start:.1f} s, {row['result']}", flush=True)
     text = table(rows)
-    (out / "summary.md").write_text(text + "\n")
-    (out / "summary.json").write_text(json.dumps(rows, indent=2))
+    (out / "runs.md").write_text(text + "\n")
+    (out / "runs.json").write_text(json.dumps(rows, indent=2))
     print("\n" + text)
-    return 1 if failed else 0
+    if failed:
+        return 1
+    from sc_bag.analyze import analyze, summary_markdown
+
+    print(f"\nanalysing the bags into {out / 'report'} ...", flush=True)
+    metrics = analyze([str(out / f"{c}_{k}") for c, k in cases], out / "report")
+    print("\n" + summary_markdown(metrics))
+    return 0
 
 
 if __name__ == "__main__":

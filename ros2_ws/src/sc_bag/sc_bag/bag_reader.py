@@ -10,7 +10,6 @@ from collections.abc import Iterable, Iterator
 from typing import NamedTuple
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, SeekingReader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -66,7 +65,7 @@ class Bag:
             try:
                 with open(self.path, "rb") as stream:
                     summary = SeekingReader(stream).get_summary()
-            except (McapError, ValueError, OSError, EOFError, AssertionError) as error:
+            except Exception as error:  # mcap raises McapError, struct.error, EOFError... on a broken file
                 raise BagError(f"{self.path}: the MCAP file is truncated or corrupt ({error}); "
                                "--recover reads it up to its last complete chunk") from None
             if summary is None:

@@ -1,7 +1,9 @@
 """sc_bag play BAG: republish a bag's messages on their topics, in order, with /clock.
 
 What ``ros2 bag play --clock`` does: messages keep their recorded bytes (and so their
-stamps); --rate 1 replays at recorded speed, 0 as fast as the subscribers take them;
+stamps); --rate 1 replays at recorded speed, 0 as fast as the subscribers acknowledge them
+(in windows of --window messages; DDS acknowledges a sample when it is in the reader's queue,
+so a subscriber that processes slower than that needs a queue of at least --window or a rate);
 --topics, --start and --end [s from the bag's start] select what is replayed. /clock is
 published from the messages' log times (--clock-rate per simulated second) unless --no-clock;
 a recorded /clock is then not replayed twice. Bad input: one line on stderr, exit code 2.
@@ -32,7 +34,7 @@ def select(bag: Bag, topics: list[str] | None, start: float | None, end: float |
 
 def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, start: float | None = None,
          end: float | None = None, clock: bool = True, clock_rate: float = 1000.0, wait_for_subscribers: float = 0.0,
-         recover: bool = False) -> int:
+         recover: bool = False, window: int = 50) -> int:
     """Replay; return the number of messages published (without /clock)."""
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -67,7 +69,10 @@ def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, star
         wall0 = time.monotonic()
         clock_period = round(NS / clock_rate)
         next_clock = t0
-        for m in messages:
+        for i, m in enumerate(messages):
+            if rate == 0 and i and i % window == 0:
+                for p in publishers.values():
+                    p.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
             if rate > 0:
                 delay = wall0 + (m.log_time - t0) / NS / rate - time.monotonic()
                 if delay > 0:
@@ -96,13 +101,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="SECONDS",
                         help="wait until every replayed topic has a subscriber")
     parser.add_argument("--recover", action="store_true", help="replay a cut-short file up to where it ends")
+    parser.add_argument("--window", type=int, default=50, help="--rate 0: messages between acknowledgement waits")
     args = parser.parse_args(argv)
     if args.rate < 0:
         print("play: --rate must be >= 0", file=sys.stderr)
         return 2
     try:
         n = play(args.bag, args.rate, args.topics, args.start, args.end, not args.no_clock, args.clock_rate,
-                 args.wait_for_subscribers, args.recover)
+                 args.wait_for_subscribers, args.recover, max(1, args.window))
     except BagError as error:
         print(f"play: {error}", file=sys.stderr)
         return 2

@@ -47,7 +47,8 @@ class Recorder(Node):
         output = declare(self, "output", "runs/bag", "bag directory to write", read_only=True)
         compression = declare(self, "compression", "zstd", "MCAP chunk compression: none, lz4 or zstd",
                               read_only=True)
-        chunk_size = declare(self, "chunk_size", 1 << 20, "MCAP chunk size [bytes]", read_only=True, low=1024)
+        chunk_size = declare(self, "chunk_size", 1 << 18, "MCAP chunk size [bytes]: a crash loses at most one",
+                             read_only=True, low=1024)
         lockstep = declare(self, "lockstep", True, "the run's mode (QoS of the loop topics)", read_only=True)
         self.writer = BagWriter(output, compression, chunk_size)
         self.counts = Counts()
