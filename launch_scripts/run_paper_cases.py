@@ -68,6 +68,12 @@ def main(argv: list[str] | None = None) -> int:
     if failed:
         return 1
     from sc_bag.analyze import analyze, summary_markdown
+    from sc_bag.verify import verify_bag
+
+    for c, k in cases:
+        verify_bag(out / f"{c}_{k}")
+    print(f"\nthe {len(cases)} bags verified: rosbags and mcap_ros2 read the counts of metadata.yaml "
+          "and decode the same values")
 
     print(f"\nanalysing the bags into {out / 'report'} ...", flush=True)
     metrics = analyze([str(out / f"{c}_{k}") for c, k in cases], out / "report")

@@ -70,7 +70,10 @@ def test_zero_loss_every_count_equals_what_the_publisher_sent(recorded):
 
 
 def test_rosbags_reads_the_bag_and_decodes_what_the_recorder_received(recorded):
+    from sc_bag.verify import verify_bag
+
     bag, _, live = recorded
+    assert verify_bag(bag)["/drive/state"] == EXPECTED_COUNTS["/drive/state"]
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         assert {c.topic: c.msgcount for c in reader.connections}["/joint_states"] == EXPECTED_COUNTS["/joint_states"]
         joints = [c for c in reader.connections if c.topic == "/joint_states"]
