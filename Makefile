@@ -19,6 +19,9 @@ test-unit: setup
 test-system: setup
 	@$(RUN) python -m pytest -q tests
 
+bench: setup
+	@$(RUN) python scripts/bench.py
+
 lint: setup
 	@.venv/bin/ruff check .
 

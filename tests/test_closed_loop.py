@@ -21,8 +21,8 @@ def _recorded_run(out, controller, case):
         probe.record(JointState, "/joint_states")
         probe.record(ControllerState, "/controller/state")
         result, run = run_system(out, "--controller", controller, "--case", case, "--duration", str(DURATION),
-                                 "--param", "plant.expected_joint_subscribers=2",
-                                 "--param", "controller.expected_state_subscribers=1")
+                                 "--param", "plant.expected_joint_subscribers=3",
+                                 "--param", "controller.expected_state_subscribers=2")
     assert result.returncode == 0, result.stdout
     return probe.messages, run, result.stdout
 

@@ -91,5 +91,5 @@ def test_real_time_mode_runs_and_reports_its_timing(tmp_path):
     plant = run["reports"]["plant_node"]["metrics"]
     assert plant["simulated_time"] == 0.5
     assert plant["achieved_rate"] > 0 and plant["latency_p99"] >= plant["latency_p50"] > 0
-    assert 0 <= plant["missed_deadlines"] <= 2500
+    assert 0 <= plant["missed_deadlines"] <= plant["steps"] + 1  # every step, the last included, can miss
     assert "missed deadlines" in result.stdout

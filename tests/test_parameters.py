@@ -30,6 +30,15 @@ BAD_VALUES = [
     ("foc_node", "voltage_limit", math.nan),
     ("foc_node", "current_bandwidth", -5.0),
     ("foc_node", "kp", 3),  # an integer for a double
+    ("plant_node", "load_mass", 1000.0),  # beyond the declared range
+    ("plant_node", "rk4_substeps", 8),  # read-only
+    ("plant_node", "external_force", "5 N"),  # wrong type
+    ("position_controller_node", "target_position", math.nan),
+    ("position_controller_node", "current_limit", 0.0),
+    ("position_controller_node", "mode", 3),  # wrong type
+    ("foc_node", "voltage_limit", -1.0),
+    ("foc_node", "ki", math.inf),
+    ("foc_node", "lockstep", False),  # read-only
 ]
 
 
@@ -48,8 +57,8 @@ def test_gain_and_load_changes_take_effect_and_bad_values_are_refused(tmp_path):
         clients = {name: AsyncParameterClient(probe.node, name)
                    for name in ("plant_node", "position_controller_node", "foc_node")}
         run = start_run_system(tmp_path, "--controller", "adaptive", "--case", "nominal", "--duration", "4.0",
-                               "--param", "plant.expected_joint_subscribers=2",
-                               "--param", "controller.expected_state_subscribers=1")
+                               "--param", "plant.expected_joint_subscribers=3",
+                               "--param", "controller.expected_state_subscribers=2")
         try:
             for client in clients.values():
                 assert client.wait_for_services(timeout_sec=30.0)
@@ -86,7 +95,8 @@ def test_gain_and_load_changes_take_effect_and_bad_values_are_refused(tmp_path):
             if run.poll() is None:
                 run.terminate()
                 run.communicate(timeout=30)
-    assert len(set(reasons)) >= 10  # reasons that say what is wrong, not one generic refusal
+    assert len(BAD_VALUES) >= 20
+    assert len(set(reasons)) >= 15  # reasons that say what is wrong, not one generic refusal
     states = probe.messages["/controller/state"]
     assert states[0].k_gain == 0.5 and states[-1].k_gain == 0.8  # the new gain is in force and published
     assert all(not (a.k_gain == 0.8 and b.k_gain == 0.5) for a, b in zip(states, states[1:], strict=False))

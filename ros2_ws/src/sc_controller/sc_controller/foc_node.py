@@ -10,6 +10,7 @@ In lock-step, a DriveState with position_tick waits for the current command of t
 from __future__ import annotations
 
 import math
+import struct
 import sys
 import time
 
@@ -18,13 +19,14 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
+from sc_plant.cdr import CdrError, decode_current_command, decode_drive_state, encode_pwm
 from sc_plant.lockstep import (
     TOPIC_CURRENT_COMMAND,
     TOPIC_DRIVE_STATE,
     TOPIC_PWM,
+    HotLoop,
     LockstepTimeoutError,
     all_finite,
-    from_stamp,
     loop_qos,
     wait_for_subscribers,
 )
@@ -66,14 +68,15 @@ class FocNode(Node):
 
         qos = loop_qos(self.lockstep)
         self.pwm_pub = self.create_publisher(PwmCommand, TOPIC_PWM, qos)
-        self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos)
-        self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos)
+        self.state_sub = self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos, raw=True)
+        self.command_sub = self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
+                                                    raw=True)
         self.counts = Counts()
         self.reporter = RunReporter(self)
         self.memory = FocMemory()
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
-        self.waiting: tuple[DriveState, float] | None = None  # (sample, wall time it started waiting)
+        self.waiting: tuple[int, tuple, float] | None = None  # (stamp, sample, wall time it started waiting)
         self.last_stamp: int | None = None
         self._ready = False
 
@@ -91,63 +94,70 @@ class FocNode(Node):
         self.gains = foc_gains(values, self.motor)  # takes effect at the next sample
         return SetParametersResult(successful=True)
 
-    def _on_command(self, msg: CurrentCommand) -> None:
-        if not all_finite(msg.iq_ref, msg.id_ref):
+    def _on_command(self, data: bytes) -> None:
+        try:
+            stamp, iq_ref, id_ref = decode_current_command(data)
+        except (CdrError, struct.error):
+            self.counts.drop(TOPIC_CURRENT_COMMAND, "malformed message")
+            return
+        if not all_finite(iq_ref, id_ref):
             self.counts.drop(TOPIC_CURRENT_COMMAND, "non-finite current reference")
             return
-        if abs(msg.iq_ref) > MAX_CURRENT_REFERENCE or abs(msg.id_ref) > MAX_CURRENT_REFERENCE:
+        if abs(iq_ref) > MAX_CURRENT_REFERENCE or abs(id_ref) > MAX_CURRENT_REFERENCE:
             self.counts.drop(TOPIC_CURRENT_COMMAND, f"current reference beyond {MAX_CURRENT_REFERENCE} A")
             return
-        stamp = from_stamp(msg.header.stamp)
         if self.command_stamp is not None and stamp <= self.command_stamp:
             self.counts.drop(TOPIC_CURRENT_COMMAND, "stamp not newer than the command in force")
             return
         self.counts.received[TOPIC_CURRENT_COMMAND] += 1
-        self.command = (msg.iq_ref, msg.id_ref)
+        self.command = (iq_ref, id_ref)
         self.command_stamp = stamp
-        if self.waiting is not None and from_stamp(self.waiting[0].header.stamp) == stamp:
-            sample = self.waiting[0]
+        if self.waiting is not None and self.waiting[0] == stamp:
+            sample = self.waiting
             self.waiting = None
-            self._answer(sample)
+            self._answer(sample[0], sample[1])
 
-    def _on_state(self, msg: DriveState) -> None:
-        values = (msg.i_a, msg.i_b, msg.i_c, msg.electrical_angle, msg.rotor_speed, msg.dc_bus_voltage)
-        if not all_finite(*values) or msg.dc_bus_voltage <= 0.0:
+    def _on_state(self, data: bytes) -> None:
+        try:
+            stamp, values, position_tick = decode_drive_state(data)
+        except (CdrError, struct.error):
+            self.counts.drop(TOPIC_DRIVE_STATE, "malformed message")
+            return
+        if not all_finite(*values[:6]) or values[5] <= 0.0:
             self.counts.drop(TOPIC_DRIVE_STATE, "non-finite value or no DC bus")
             return
-        stamp = from_stamp(msg.header.stamp)
         if self.last_stamp is not None and stamp <= self.last_stamp:
             self.counts.drop(TOPIC_DRIVE_STATE, "stamp not newer than the last sample")
             return
         self.counts.received[TOPIC_DRIVE_STATE] += 1
         self.last_stamp = stamp
-        if self.lockstep and msg.position_tick and self.command_stamp != stamp:
-            self.waiting = (msg, time.monotonic())
+        if self.lockstep and position_tick and self.command_stamp != stamp:
+            self.waiting = (stamp, values, time.monotonic())
             return
-        self._answer(msg)
+        self._answer(stamp, values)
 
-    def _answer(self, msg: DriveState) -> None:
+    def _answer(self, stamp: int, values: tuple[float, ...]) -> None:
+        """PWM duties for the sample (i_a, i_b, i_c, theta_e, omega_r, Vdc, ...) taken at ``stamp`` [ns]."""
         if not self._ready:
             self._ready = wait_for_subscribers(self.pwm_pub, self.expected_pwm_subscribers, self.command_timeout)
         out, self.memory = foc_step(
-            (msg.i_a, msg.i_b, msg.i_c), msg.electrical_angle, msg.rotor_speed, msg.dc_bus_voltage,
-            self.command[0], self.command[1], seconds(from_stamp(msg.header.stamp)), self.gains, self.memory,
+            values[0:3], values[3], values[4], values[5], self.command[0], self.command[1], seconds(stamp),
+            self.gains, self.memory,
         )
-        pwm = PwmCommand()
-        pwm.header.stamp = msg.header.stamp
-        pwm.duty_a, pwm.duty_b, pwm.duty_c = out.duties
-        self.pwm_pub.publish(pwm)
+        self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
         self.counts.published[TOPIC_PWM] += 1
 
     def run(self, stop) -> str:
         """Spin until stopped; in lock-step fail when a current command is overdue."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
+        hot = HotLoop(self, executor, [self.state_sub, self.command_sub])
         try:
             while not stop():
-                executor.spin_once(timeout_sec=0.05)
-                if self.waiting is not None and time.monotonic() - self.waiting[1] > self.command_timeout:
-                    stamp = seconds(from_stamp(self.waiting[0].header.stamp))
+                hot.take_all()
+                hot.wait(0.05)
+                if self.waiting is not None and time.monotonic() - self.waiting[2] > self.command_timeout:
+                    stamp = seconds(self.waiting[0])
                     raise LockstepTimeoutError(
                         f"timed out after {self.command_timeout:g} s waiting for {TOPIC_CURRENT_COMMAND} from "
                         f"position_controller_node with stamp {stamp:.6f} s")

@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import math
+import struct
 import sys
 
 import rclpy
@@ -17,12 +18,13 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import ControllerState, CurrentCommand
+from sc_plant.cdr import CdrError, decode_joint_state, encode_controller_state, encode_current_command
 from sc_plant.lockstep import (
     TOPIC_CONTROLLER_STATE,
     TOPIC_CURRENT_COMMAND,
     TOPIC_JOINTS,
+    HotLoop,
     all_finite,
-    from_stamp,
     loop_qos,
     wait_for_subscribers,
 )
@@ -74,7 +76,7 @@ class PositionControllerNode(Node):
         qos = loop_qos(self.lockstep)
         self.command_pub = self.create_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
         self.state_pub = self.create_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
-        self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
+        self.joint_sub = self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos, raw=True)
         self.counts = Counts()
         self.reporter = RunReporter(self)
         self.memory = None
@@ -115,15 +117,19 @@ class PositionControllerNode(Node):
         self.target_angle = crank_angle_for_slider(values["target_position"], self.nominal, self.branch_angle)
         return SetParametersResult(successful=True)
 
-    def _on_joints(self, msg: JointState) -> None:
-        if list(msg.name[:2]) != JOINT_NAMES or len(msg.position) < 2 or len(msg.velocity) < 2:
+    def _on_joints(self, data: bytes) -> None:
+        try:
+            stamp, names, positions, velocities = decode_joint_state(data)
+        except (CdrError, struct.error):
+            self.counts.drop(TOPIC_JOINTS, "malformed message")
+            return
+        if names[:2] != JOINT_NAMES or len(positions) < 2 or len(velocities) < 2:
             self.counts.drop(TOPIC_JOINTS, "not the crank_joint/slider_joint layout")
             return
-        theta, theta_dot, slider = msg.position[0], msg.velocity[0], msg.position[1]
+        theta, theta_dot, slider = positions[0], velocities[0], positions[1]
         if not all_finite(theta, theta_dot, slider):
             self.counts.drop(TOPIC_JOINTS, "non-finite joint value")
             return
-        stamp = from_stamp(msg.header.stamp)
         if self.last_stamp is not None and stamp <= self.last_stamp:
             self.counts.drop(TOPIC_JOINTS, "stamp not newer than the last sample")
             return
@@ -135,43 +141,29 @@ class PositionControllerNode(Node):
         if not self._ready:
             self._ready = (wait_for_subscribers(self.command_pub, self.expected_subscribers[0], 30.0)
                            and wait_for_subscribers(self.state_pub, self.expected_subscribers[1], 30.0))
-        command = CurrentCommand()
-        command.header.stamp = msg.header.stamp
-        command.iq_ref = out.iq_ref
-        command.id_ref = 0.0
-        self.command_pub.publish(command)
+        self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
-        self._publish_state(msg, out, slider)
+        g, target = self.gains, self.values["target_position"]
+        self.state_pub.publish(encode_controller_state(stamp, g.mode, (
+            target, self.target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface, out.beta_hat,
+            out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref, g.lambda_e, g.k_gain, g.eta_beta, g.eta_gamma,
+            g.current_limit)))
+        self.counts.published[TOPIC_CONTROLLER_STATE] += 1
         self.peak_iq_ref = max(self.peak_iq_ref, abs(out.iq_ref))
         self.final = {"final_time": seconds(stamp), "final_slider_position": slider,
-                      "final_slider_error": slider - self.values["target_position"],
+                      "final_slider_error": slider - target,
                       "final_crank_angle": theta, "final_sliding_surface": out.sliding_surface,
                       "peak_iq_ref": self.peak_iq_ref, "final_beta_hat": out.beta_hat,
                       "final_gamma_hat": out.gamma_hat}
-
-    def _publish_state(self, joints: JointState, out, slider: float) -> None:
-        g = self.gains
-        msg = ControllerState()
-        msg.header.stamp = joints.header.stamp
-        msg.mode = g.mode
-        msg.target_position = self.values["target_position"]
-        msg.target_crank_angle = self.target_angle
-        msg.crank_angle = joints.position[0]
-        msg.slider_position = slider
-        msg.error, msg.error_rate, msg.sliding_surface = out.error, out.error_rate, out.sliding_surface
-        msg.beta_hat, msg.gamma_hat = out.beta_hat, out.gamma_hat
-        msg.iq_ref_unsaturated, msg.iq_ref = out.iq_ref_unsaturated, out.iq_ref
-        msg.lambda_e, msg.k_gain, msg.eta_beta, msg.eta_gamma = g.lambda_e, g.k_gain, g.eta_beta, g.eta_gamma
-        msg.current_limit = g.current_limit
-        self.state_pub.publish(msg)
-        self.counts.published[TOPIC_CONTROLLER_STATE] += 1
 
     def run(self, stop) -> str:
         """Spin until stopped."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
+        hot = HotLoop(self, executor, [self.joint_sub])
         while not stop():
-            executor.spin_once(timeout_sec=0.05)
+            hot.take_all()
+            hot.wait(0.05)
         return "ok"
 
 

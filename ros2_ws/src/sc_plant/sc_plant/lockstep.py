@@ -119,3 +119,68 @@ def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[
             )
         time.sleep(0.005)
     return True
+
+
+class HotLoop:
+    """Wait for and take messages of a node's hot subscriptions without the executor.
+
+    rclpy's executor rebuilds its wait set and walks every entity of the node at each
+    spin_once (about 100 us here); the lock-step loop waits on one or two subscriptions
+    thousands of times a second. This waits on just those and hands each message to the
+    subscription's own callback, so the executor path and this path process a message the
+    same way. Everything else (parameter services, /clock) is served by ``service()``, which
+    spins the executor once without blocking every ``service_every`` waits.
+    """
+
+    def __init__(self, node, executor, subscriptions, service_every: int = 50) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        self._subscriptions = list(subscriptions)
+        self._executor = executor
+        self._context_handle = node.context.handle
+        self._wait_set = _rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0, self._context_handle)
+        self._service_every = service_every
+        self._waits = 0
+
+    def take_all(self) -> int:
+        """Run the callback of every message already received; return how many."""
+        n = 0
+        for sub in self._subscriptions:
+            while True:
+                with sub.handle:
+                    info = sub.handle.take_message(sub.msg_type, sub.raw)
+                if info is None:
+                    break
+                sub.callback(info[0])
+                n += 1
+        return n
+
+    def wait(self, timeout: float) -> None:
+        """Block until one of the subscriptions has data or ``timeout`` [s] passes."""
+        self._waits += 1
+        if self._waits % self._service_every == 0:
+            self.service()
+        ws = self._wait_set
+        ws.clear_entities()
+        for sub in self._subscriptions:
+            ws.add_subscription(sub.handle)
+        ws.wait(int(timeout * 1e9))
+
+    def service(self) -> None:
+        """Serve parameter services, /clock and the rest once, without blocking."""
+        self._executor.spin_once(timeout_sec=0.0)
+
+    def run_until(self, done: Callable[[], bool], timeout: float, what: str,
+                  stop: Callable[[], bool] = lambda: False) -> bool:
+        """Take messages until ``done()``; False if ``stop()`` first; LockstepTimeoutError after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self.take_all()
+            if done():
+                return True
+            if stop():
+                return False
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                raise LockstepTimeoutError(f"timed out after {timeout:g} s waiting for {what}")
+            self.wait(min(remaining, 0.05))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import struct
 import sys
 import time
 
@@ -24,14 +25,15 @@ from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState, PwmCommand
 from sensor_msgs.msg import JointState
 
+from sc_plant.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
 from sc_plant.lockstep import (
     TOPIC_CLOCK,
     TOPIC_DRIVE_STATE,
     TOPIC_JOINTS,
     TOPIC_PWM,
+    HotLoop,
     LockstepTimeoutError,
     all_finite,
-    from_stamp,
     loop_qos,
     spin_until,
     to_stamp,
@@ -82,7 +84,8 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
         self.joint_pub = self.create_publisher(JointState, TOPIC_JOINTS, qos)
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, qos)
-        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos)
+        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, raw=True)
+        self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
         self.counts = Counts()
         self.reporter = RunReporter(self)
         self.executor_ = SingleThreadedExecutor()
@@ -96,6 +99,10 @@ class PlantNode(Node):
         # Real-time statistics.
         self._publish_wall: dict[int, float] = {}
         self.latencies: list[float] = []
+        # Lock-step: wall time from publishing /drive/state(t_k) to taking /drive/pwm_command(t_k) [s],
+        # at plain steps (plant -> FOC -> plant) and at position ticks (with the controller's round trip).
+        self.exchange_latencies: dict[bool, list[float]] = {False: [], True: []}
+        self._published_at = 0.0
         self.missed_deadlines = 0
 
     # -- parameters ---------------------------------------------------------------------------
@@ -125,21 +132,26 @@ class PlantNode(Node):
             self._pending = {}
 
     # -- messages -----------------------------------------------------------------------------
-    def _on_pwm(self, msg: PwmCommand) -> None:
-        duties = (msg.duty_a, msg.duty_b, msg.duty_c)
+    def _on_pwm(self, data: bytes) -> None:
+        try:
+            stamp, duties = decode_pwm(data)
+        except (CdrError, struct.error):
+            self.counts.drop(TOPIC_PWM, "malformed message")
+            return
         if not all_finite(*duties):
             self.counts.drop(TOPIC_PWM, "non-finite duty cycle")
             return
         if not all(0.0 <= d <= 1.0 for d in duties):
             self.counts.drop(TOPIC_PWM, "duty cycle outside [0, 1]")
             return
-        stamp = from_stamp(msg.header.stamp)
         expected = self.schedule.stamp_ns(self.k)
         if self.lockstep:
             if stamp != expected or self._pwm_for_k is not None:
                 self.counts.drop(TOPIC_PWM, "stamp is not the step waited for")
                 return
             self._pwm_for_k = duties
+            self.exchange_latencies[self.schedule.is_position_tick(self.k)].append(
+                time.perf_counter() - self._published_at)
         else:
             if stamp > expected or (self._latest_pwm is not None and stamp <= self._latest_pwm[0]):
                 self.counts.drop(TOPIC_PWM, "stamp from the future or not newer than the last")
@@ -151,32 +163,21 @@ class PlantNode(Node):
         self.counts.received[TOPIC_PWM] += 1
 
     def _publish_sample(self, stamp_ns: int, v_abc: tuple[float, float, float]) -> None:
-        stamp = to_stamp(stamp_ns)
         position_tick = self.schedule.is_position_tick(self.k)
         if self.schedule.is_clock_tick(self.k):
-            self.clock_pub.publish(Clock(clock=stamp))
+            self.clock_pub.publish(encode_clock(stamp_ns))
             self.counts.published[TOPIC_CLOCK] += 1
         if position_tick:
             j = measure_joints(self.state, self.params)
-            msg = JointState()
-            msg.header.stamp = stamp
-            msg.name = ["crank_joint", "slider_joint"]
-            msg.position = [j.crank_angle, j.slider_position]
-            msg.velocity = [j.crank_speed, j.slider_velocity]
-            msg.effort = [j.crank_torque, j.slider_force]
-            self.joint_pub.publish(msg)
+            self.joint_pub.publish(self._encode_joints(
+                stamp_ns, (j.crank_angle, j.slider_position), (j.crank_speed, j.slider_velocity),
+                (j.crank_torque, j.slider_force)))
             self.counts.published[TOPIC_JOINTS] += 1
         m = measure_drive(self.state, self.params)
-        msg = DriveState()
-        msg.header.stamp = stamp
-        msg.i_a, msg.i_b, msg.i_c = m.i_a, m.i_b, m.i_c
-        msg.electrical_angle = m.electrical_angle
-        msg.rotor_speed = m.rotor_speed
-        msg.dc_bus_voltage = self.params.dc_bus_voltage
-        msg.v_a, msg.v_b, msg.v_c = v_abc
-        msg.torque = m.torque
-        msg.position_tick = position_tick
-        self.state_pub.publish(msg)
+        self.state_pub.publish(encode_drive_state(
+            stamp_ns, (m.i_a, m.i_b, m.i_c, m.electrical_angle, m.rotor_speed, self.params.dc_bus_voltage, *v_abc,
+                       m.torque), position_tick, DriveState.FAULT_NONE))
+        self._published_at = time.perf_counter()
         self.counts.published[TOPIC_DRIVE_STATE] += 1
 
     # -- the run ------------------------------------------------------------------------------
@@ -201,6 +202,7 @@ class PlantNode(Node):
                 f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
                 + (f" for {self.duration:g} s" if last_step else ""))
             v_abc = (0.0, 0.0, 0.0)
+            hot = HotLoop(self, self.executor_, [self.pwm_sub])
             self.wall_start = time.perf_counter()
             while not stop():
                 self._apply_pending()
@@ -210,9 +212,9 @@ class PlantNode(Node):
                     self._publish_wall[stamp_ns] = time.perf_counter()
                 self._publish_sample(stamp_ns, v_abc)
                 if self.lockstep:
-                    if not spin_until(self.executor_, lambda: self._pwm_for_k is not None, self.step_timeout,
-                                      f"{TOPIC_PWM} from foc_node with stamp {seconds(stamp_ns):.6f} s "
-                                      f"(step {self.k})", stop):
+                    if not hot.run_until(lambda: self._pwm_for_k is not None, self.step_timeout,
+                                         f"{TOPIC_PWM} from foc_node with stamp {seconds(stamp_ns):.6f} s "
+                                         f"(step {self.k})", stop):
                         break
                     self.duties = self._pwm_for_k
                 else:
@@ -250,6 +252,11 @@ class PlantNode(Node):
         wall_time = (self.wall_end - self.wall_start) if self.wall_start and self.wall_end else 0.0
         out = {"simulated_time": sim, "wall_time": wall_time, "steps": float(self.k),
                "real_time_factor": sim / wall_time if wall_time > 0 else 0.0}
+        for tick, name in ((False, "exchange"), (True, "exchange_position_tick")):
+            lat = sorted(self.exchange_latencies[tick])
+            if lat:
+                out[f"{name}_p50"] = lat[len(lat) // 2]
+                out[f"{name}_p99"] = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
         if not self.lockstep:
             lat = sorted(self.latencies)
             out["missed_deadlines"] = float(self.missed_deadlines)

@@ -1,0 +1,166 @@
+"""CDR encoding and decoding of the hot messages, without rclpy's message conversion.
+
+The lock-step loop publishes and takes ~14 000 messages per simulated second; converting
+each between Python objects and C structures costs tens of microseconds. These functions
+write the bytes the middleware itself puts on the wire (XCDR1 little endian, encapsulation
+0x0001, zero padding, the payload padded to a multiple of 4) and read them back with one
+``struct`` call each. Layouts: std_msgs/Header = int32 sec, uint32 nanosec, string frame_id
+(uint32 length incl. NUL, bytes, NUL); float64 aligned to 8 from the end of the 4-byte
+encapsulation header. Only an empty frame_id is written; any frame_id is read.
+"""
+
+from __future__ import annotations
+
+import struct
+
+ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little endian
+NS = 1_000_000_000
+
+
+class CdrError(ValueError):
+    """Bytes that are not the expected message."""
+
+
+def _pad(n: int, align: int) -> int:
+    return (-n) % align
+
+
+_HEADER = "<4siII1s"  # encapsulation, sec, nanosec, frame_id length (1), NUL  -> body offset 13
+_DRIVE_STATE = struct.Struct(_HEADER + "3x10d?B2xI1s3x")
+_PWM = struct.Struct(_HEADER + "3x3d")
+_CURRENT = struct.Struct(_HEADER + "3x2d")
+_CLOCK = struct.Struct("<4siI")
+_JOINTS_PREFIX = struct.Struct(_HEADER + "3xI")  # ... + number of names
+
+
+def _stamp(stamp_ns: int) -> tuple[int, int]:
+    return stamp_ns // NS, stamp_ns % NS
+
+
+def encode_drive_state(stamp_ns: int, values: tuple[float, ...], position_tick: bool, fault: int) -> bytes:
+    """sc_interfaces/DriveState: values = (i_a, i_b, i_c, electrical_angle, rotor_speed, dc_bus_voltage,
+    v_a, v_b, v_c, torque); empty frame_id and fault_reason."""
+    return _DRIVE_STATE.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", *values, position_tick, fault, 1, b"\0")
+
+
+def encode_pwm(stamp_ns: int, duty_a: float, duty_b: float, duty_c: float) -> bytes:
+    """sc_interfaces/PwmCommand."""
+    return _PWM.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", duty_a, duty_b, duty_c)
+
+
+def encode_current_command(stamp_ns: int, iq_ref: float, id_ref: float) -> bytes:
+    """sc_interfaces/CurrentCommand."""
+    return _CURRENT.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", iq_ref, id_ref)
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/Clock."""
+    return _CLOCK.pack(ENCAPSULATION, *_stamp(stamp_ns))
+
+
+def _string_sequence(strings: list[str], offset: int) -> tuple[bytes, int]:
+    """CDR of a string[] body (after its count) starting at body ``offset``; return (bytes, new offset)."""
+    out = bytearray()
+    for text in strings:
+        raw = text.encode() + b"\0"
+        pad = _pad(offset, 4)
+        out += b"\0" * pad + struct.pack("<I", len(raw)) + raw
+        offset += pad + 4 + len(raw)
+    return bytes(out), offset
+
+
+def joint_state_encoder(names: list[str]):
+    """A function (stamp_ns, positions, velocities, efforts) -> sensor_msgs/JointState bytes for fixed names."""
+    n = len(names)
+    names_bytes, offset = _string_sequence(names, 20)  # body offset after header (16) and the count (4)
+    pieces = []
+    for _ in range(3):  # position, velocity, effort: uint32 count (aligned 4), float64[] (aligned 8)
+        pad4 = _pad(offset, 4)
+        offset += pad4 + 4
+        pad8 = _pad(offset, 8)
+        offset += pad8 + 8 * n
+        pieces.append(f"{pad4}xI{pad8}x{n}d" if n else f"{pad4}xI")
+    tail = _pad(offset, 4)
+    body = struct.Struct("<" + "".join(pieces) + (f"{tail}x" if tail else ""))
+    prefix = names_bytes
+
+    def encode(stamp_ns: int, positions, velocities, efforts) -> bytes:
+        head = _JOINTS_PREFIX.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", n)
+        return head + prefix + body.pack(n, *positions, n, *velocities, n, *efforts)
+
+    return encode
+
+
+def encode_controller_state(stamp_ns: int, mode: str, values: tuple[float, ...]) -> bytes:
+    """sc_interfaces/ControllerState: mode, then its 16 float64 fields in message order."""
+    raw = mode.encode() + b"\0"
+    offset = 16 + 4 + len(raw)  # body: header (16 with the empty frame_id padded to 16), length, text
+    pad = _pad(offset, 8)
+    return (struct.pack(_HEADER + "3xI", ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", len(raw)) + raw
+            + b"\0" * pad + struct.pack(f"<{len(values)}d", *values))
+
+
+def _header(data: bytes) -> tuple[int, int]:
+    """(stamp [ns], body offset just after frame_id) of a message that starts with std_msgs/Header."""
+    if data[:2] != b"\x00\x01":
+        raise CdrError("not little-endian CDR")
+    sec, nanosec, length = struct.unpack_from("<iII", data, 4)
+    end = 4 + 12 + length
+    if length < 1 or end > len(data):
+        raise CdrError("bad frame_id")
+    return sec * NS + nanosec, end - 4
+
+
+def _doubles(data: bytes, body_offset: int, count: int) -> tuple[tuple[float, ...], int]:
+    body_offset += _pad(body_offset, 8)
+    end = 4 + body_offset + 8 * count
+    if end > len(data):
+        raise CdrError("message too short")
+    return struct.unpack_from(f"<{count}d", data, 4 + body_offset), body_offset + 8 * count
+
+
+def decode_drive_state(data: bytes) -> tuple[int, tuple[float, ...], bool]:
+    """(stamp [ns], (i_a ... torque), position_tick) of sc_interfaces/DriveState bytes."""
+    stamp, off = _header(data)
+    values, off = _doubles(data, off, 10)
+    if 4 + off + 2 > len(data):
+        raise CdrError("message too short")
+    return stamp, values, data[4 + off] != 0
+
+
+def decode_pwm(data: bytes) -> tuple[int, tuple[float, float, float]]:
+    """(stamp [ns], (duty_a, duty_b, duty_c)) of sc_interfaces/PwmCommand bytes."""
+    stamp, off = _header(data)
+    values, _ = _doubles(data, off, 3)
+    return stamp, values
+
+
+def decode_current_command(data: bytes) -> tuple[int, float, float]:
+    """(stamp [ns], iq_ref, id_ref) of sc_interfaces/CurrentCommand bytes."""
+    stamp, off = _header(data)
+    (iq_ref, id_ref), _ = _doubles(data, off, 2)
+    return stamp, iq_ref, id_ref
+
+
+def decode_joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...]]:
+    """(stamp [ns], names, positions, velocities) of sensor_msgs/JointState bytes."""
+    stamp, off = _header(data)
+    names = []
+    off += _pad(off, 4)
+    (count,) = struct.unpack_from("<I", data, 4 + off)
+    off += 4
+    for _ in range(count):
+        off += _pad(off, 4)
+        (length,) = struct.unpack_from("<I", data, 4 + off)
+        start = 4 + off + 4
+        if length < 1 or start + length > len(data):
+            raise CdrError("bad joint name")
+        names.append(data[start:start + length - 1].decode(errors="replace"))
+        off += 4 + length
+    sequences = []
+    for _ in range(2):  # position, velocity
+        off += _pad(off, 4)
+        (n,) = struct.unpack_from("<I", data, 4 + off)
+        values, off = _doubles(data, off + 4, n)
+        sequences.append(values)
+    return stamp, names, sequences[0], sequences[1]

@@ -1,0 +1,81 @@
+"""The CDR codec against rclpy's own (de)serialization of the same messages."""
+
+import math
+import random
+
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sc_interfaces.msg import ControllerState, CurrentCommand, DriveState, PwmCommand
+from sc_plant import cdr
+from sensor_msgs.msg import JointState
+
+RNG = random.Random(7)
+STAMPS = [0, 200_000, 2_999_800_000, 1_234_567_890_123]
+
+
+def _r():
+    return RNG.uniform(-1e3, 1e3)
+
+
+def _aligned_and_zero_padded(data: bytes) -> bool:
+    return len(data) % 4 == 0 and data[:4] == cdr.ENCAPSULATION
+
+
+@pytest.mark.parametrize("stamp", STAMPS)
+def test_drive_state(stamp):
+    values = tuple(_r() for _ in range(10))
+    data = cdr.encode_drive_state(stamp, values, True, 2)
+    msg = deserialize_message(data, DriveState)
+    assert (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec) == stamp
+    assert (msg.i_a, msg.i_b, msg.i_c, msg.electrical_angle, msg.rotor_speed, msg.dc_bus_voltage, msg.v_a,
+            msg.v_b, msg.v_c, msg.torque) == values
+    assert msg.position_tick is True and msg.fault == 2 and msg.fault_reason == ""
+    assert _aligned_and_zero_padded(data) and len(data) == 112
+    assert cdr.decode_drive_state(data) == (stamp, values, True)
+    # What rclpy serialises decodes the same (its padding bytes are not zeroed, its length not padded).
+    assert cdr.decode_drive_state(serialize_message(msg)) == (stamp, values, True)
+
+
+@pytest.mark.parametrize("stamp", STAMPS)
+def test_pwm_current_clock(stamp):
+    duties = (RNG.random(), RNG.random(), RNG.random())
+    pwm = deserialize_message(cdr.encode_pwm(stamp, *duties), PwmCommand)
+    assert (pwm.duty_a, pwm.duty_b, pwm.duty_c) == duties
+    assert cdr.decode_pwm(serialize_message(pwm)) == (stamp, duties)
+    cmd = deserialize_message(cdr.encode_current_command(stamp, 4.5, -0.25), CurrentCommand)
+    assert (cmd.iq_ref, cmd.id_ref) == (4.5, -0.25)
+    assert cdr.decode_current_command(serialize_message(cmd)) == (stamp, 4.5, -0.25)
+    clock = deserialize_message(cdr.encode_clock(stamp), Clock)
+    assert clock.clock.sec * 10**9 + clock.clock.nanosec == stamp
+    assert all(_aligned_and_zero_padded(d) for d in (cdr.encode_pwm(stamp, *duties), cdr.encode_clock(stamp)))
+
+
+@pytest.mark.parametrize("names", [["crank_joint", "slider_joint"], ["a"], ["abc", "de", "fghij"]])
+def test_joint_state(names):
+    n = len(names)
+    encode = cdr.joint_state_encoder(names)
+    pos, vel, eff = ([_r() for _ in range(n)] for _ in range(3))
+    data = encode(2_000_000, pos, vel, eff)
+    msg = deserialize_message(data, JointState)
+    assert list(msg.name) == names and list(msg.position) == pos and list(msg.velocity) == vel
+    assert list(msg.effort) == eff and _aligned_and_zero_padded(data)
+    assert cdr.decode_joint_state(data) == (2_000_000, names, tuple(pos), tuple(vel))
+    assert cdr.decode_joint_state(serialize_message(msg)) == (2_000_000, names, tuple(pos), tuple(vel))
+
+
+@pytest.mark.parametrize("mode", ["robust", "adaptive", ""])
+def test_controller_state(mode):
+    values = tuple(_r() for _ in range(16))
+    msg = deserialize_message(cdr.encode_controller_state(5_000_000, mode, values), ControllerState)
+    fields = ("target_position", "target_crank_angle", "crank_angle", "slider_position", "error", "error_rate",
+              "sliding_surface", "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "lambda_e", "k_gain",
+              "eta_beta", "eta_gamma", "current_limit")
+    assert msg.mode == mode and tuple(getattr(msg, f) for f in fields) == values
+
+
+def test_malformed_bytes_are_refused():
+    good = cdr.encode_drive_state(0, (math.nan,) * 10, False, 0)
+    for bad in (good[:20], b"\x00\x00" + good[2:], good[:4] + b"\xff" * 12):
+        with pytest.raises((cdr.CdrError, Exception)):
+            cdr.decode_drive_state(bad)

@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""make bench: the lock-step loop's speed against its floor, measured side by side in one run.
+
+Per trial (trials interleaved, so machine noise hits every row alike): the rclpy round-trip
+floor between two processes; the single-process reference loop; the distributed lock-step
+run at 5 kHz / 1 kHz without and with the recorder; the real-time mode with the recorder.
+Then the analysis speed: the project's bag reader against rosbags' AnyReader on one bag.
+Reports medians and [min, max] over the trials, writes runs/bench/bench.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+OUT = ROOT / "runs" / "bench"
+
+
+def floor(n: int) -> dict[str, float]:
+    """Round trip DriveState -> PwmCommand between two processes [s]."""
+    echo = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "pingpong.py"), "echo", "120"])
+    try:
+        ping = subprocess.run([sys.executable, str(ROOT / "scripts" / "pingpong.py"), "ping", str(n)],
+                              capture_output=True, text=True, timeout=120, check=True)
+    finally:
+        echo.kill()
+        echo.wait()
+    samples = sorted(json.loads(ping.stdout))
+    return {"p50": samples[len(samples) // 2], "p99": samples[int(0.99 * len(samples))]}
+
+
+def reference(duration: float) -> dict[str, float]:
+    from sc_controller.reference_loop import make_setup, run_reference
+
+    setup = make_setup("adaptive", "nominal")
+    start = time.perf_counter()
+    run_reference(setup, duration)
+    return {"real_time_factor": duration / (time.perf_counter() - start)}
+
+
+def distributed(name: str, duration: float, *extra: str) -> dict:
+    out = OUT / name
+    result = subprocess.run([sys.executable, str(ROOT / "launch_scripts" / "run_system.py"), "--duration",
+                             str(duration), "--out", str(out), *extra], capture_output=True, text=True, timeout=600)
+    run = json.loads((out / "run.json").read_text())
+    if result.returncode != 0:
+        raise RuntimeError(f"{name}: {result.stdout}")
+    plant = run["reports"]["plant_node"]["metrics"]
+    ctrl = run["reports"]["position_controller_node"]["metrics"]
+    lost = {}
+    if "recorder" in run["reports"]:
+        recorded = run["reports"]["recorder"]["received"]
+        for node in ("plant_node", "foc_node", "position_controller_node"):
+            for topic, n in run["reports"][node]["published"].items():
+                if recorded.get(topic, 0) != n:
+                    lost[topic] = n - recorded.get(topic, 0)
+    return {**plant, "final_slider_error": ctrl["final_slider_error"], "lost": lost, "out": str(out)}
+
+
+def iae(bag: str) -> float:
+    from sc_bag.analyze import load_run, run_metrics
+
+    return run_metrics(load_run(bag))["iae"]
+
+
+def analysis_speed(bag: str) -> dict[str, float]:
+    """Read and decode every message of one bag: sc_bag's reader vs rosbags' AnyReader [s]."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    from sc_bag.bag_reader import Bag
+
+    start = time.perf_counter()
+    n_ours = sum(1 for _ in Bag(bag).decoded())
+    ours = time.perf_counter() - start
+    start = time.perf_counter()
+    with AnyReader([pathlib.Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        n_theirs = sum(1 for c, _, raw in reader.messages() if reader.deserialize(raw, c.msgtype) is not None)
+    theirs = time.perf_counter() - start
+    assert n_ours == n_theirs
+    return {"messages": n_ours, "sc_bag_s": ours, "rosbags_s": theirs}
+
+
+def stats(values: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=3.0)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    OUT.mkdir(parents=True, exist_ok=True)
+    rows: dict[str, list] = {k: [] for k in ("floor", "reference", "lockstep", "lockstep_rec", "realtime_rec")}
+    for trial in range(args.trials):
+        print(f"trial {trial + 1}/{args.trials} ...", flush=True)
+        rows["floor"].append(floor(3000))
+        rows["reference"].append(reference(1.0))
+        rows["lockstep"].append(distributed(f"lockstep_{trial}", args.duration, "--no-record"))
+        rows["lockstep_rec"].append(distributed(f"lockstep_rec_{trial}", args.duration))
+        rows["realtime_rec"].append(distributed(f"realtime_rec_{trial}", args.duration, "--mode", "realtime"))
+    rt_iae = [iae(r["out"]) - iae(lk["out"]) for r, lk in zip(rows["realtime_rec"], rows["lockstep_rec"], strict=True)]
+    speed = analysis_speed(rows["lockstep_rec"][0]["out"])
+    table = {
+        "floor round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor"]]),
+        "floor round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor"]]),
+        "reference loop real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
+    }
+    for key, label in (("lockstep", "lock-step"), ("lockstep_rec", "lock-step + recorder")):
+        r = rows[key]
+        table[f"{label}: real-time factor"] = stats([x["real_time_factor"] for x in r])
+        table[f"{label}: step (plant->FOC->plant) p50 [us]"] = stats([x["exchange_p50"] * 1e6 for x in r])
+        table[f"{label}: step p99 [us]"] = stats([x["exchange_p99"] * 1e6 for x in r])
+        table[f"{label}: position tick (+ controller) p50 [us]"] = stats(
+            [x["exchange_position_tick_p50"] * 1e6 for x in r])
+        table[f"{label}: position tick p99 [us]"] = stats([x["exchange_position_tick_p99"] * 1e6 for x in r])
+        table[f"{label}: step p50 / floor p50"] = stats(
+            [x["exchange_p50"] / f["p50"] for x, f in zip(r, rows["floor"], strict=True)])
+    table["recorder overhead (RTF without / with)"] = stats(
+        [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["lockstep"], rows["lockstep_rec"],
+                                                                      strict=True)])
+    table["messages lost with the recorder"] = stats([float(sum(x["lost"].values())) for x in rows["lockstep_rec"]])
+    r = rows["realtime_rec"]
+    table["real time: achieved loop rate [Hz]"] = stats([x["achieved_rate"] for x in r])
+    table["real time: command latency p50 [us]"] = stats([x.get("latency_p50", float("nan")) * 1e6 for x in r])
+    table["real time: command latency p99 [us]"] = stats([x.get("latency_p99", float("nan")) * 1e6 for x in r])
+    table["real time: command latency max [us]"] = stats([x.get("latency_max", float("nan")) * 1e6 for x in r])
+    table["real time: missed deadlines [% of steps]"] = stats([100 * x["missed_deadlines"] / x["steps"] for x in r])
+    table["real time - lock-step: final error [mm]"] = stats(
+        [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["lockstep_rec"],
+                                                                                 strict=True)])
+    table["real time - lock-step: IAE [rad s]"] = stats(rt_iae)
+    table[f"analysis: sc_bag read+decode {speed['messages']} msgs [s]"] = stats([speed["sc_bag_s"]])
+    table["analysis: rosbags AnyReader read+decode [s]"] = stats([speed["rosbags_s"]])
+    table["analysis: rosbags / sc_bag time"] = stats([speed["rosbags_s"] / speed["sc_bag_s"]])
+    width = max(len(k) for k in table)
+    lines = [f"{'measure'.ljust(width)}   median   [min, max]   ({args.trials} trials, {args.duration:g} s runs)"]
+    for key, s in table.items():
+        lines.append(f"{key.ljust(width)}  {s['median']:8.3f}   [{s['min']:.3f}, {s['max']:.3f}]")
+    text = "\n".join(lines)
+    print(text)
+    (OUT / "bench.json").write_text(json.dumps({"table": table, "trials": rows}, indent=2, default=str))
+    (OUT / "bench.txt").write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
