@@ -202,7 +202,7 @@ class PlantNode(Node):
                 f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
                 + (f" for {self.duration:g} s" if last_step else ""))
             v_abc = (0.0, 0.0, 0.0)
-            hot = HotLoop(self, self.executor_, [self.pwm_sub])
+            hot = self._hot = HotLoop(self, self.executor_, [self.pwm_sub])
             self.wall_start = time.perf_counter()
             while not stop():
                 self._apply_pending()
@@ -234,10 +234,11 @@ class PlantNode(Node):
         """Real-time mode: spin until this period's wall-clock deadline; take the latest command."""
         deadline = self.wall_start + seconds(stamp_ns) + self.schedule.period
         while True:
+            self._hot.take_all()
             remaining = deadline - time.perf_counter()
             if remaining <= 0.0:
                 break
-            self.executor_.spin_once(timeout_sec=remaining)
+            self._hot.wait(remaining)
         if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
             self.missed_deadlines += 1
         if self._latest_pwm is not None:
