@@ -5,7 +5,7 @@ from __future__ import annotations
 import pathlib
 
 import yaml
-from sc_plant.model.params import PlantParams
+from sc_plant.model.params import PlantParams, package_config_path
 
 from sc_controller.laws.computed_torque import ComputedTorqueGains
 from sc_controller.laws.foc import FocGains, gains_from_bandwidth
@@ -15,16 +15,8 @@ FOC_KEY = "foc_node"
 
 
 def default_config_path() -> pathlib.Path:
-    """Path of ``controller.yaml``: the installed share/sc_controller/config, else the source tree's."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        path = pathlib.Path(get_package_share_directory("sc_controller")) / "config" / "controller.yaml"
-        if path.is_file():
-            return path
-    except (ImportError, LookupError, ValueError):
-        pass
-    return pathlib.Path(__file__).resolve().parents[1] / "config" / "controller.yaml"
+    """Path of sc_controller's ``controller.yaml`` (installed, else the source tree's)."""
+    return package_config_path("sc_controller", "controller.yaml", pathlib.Path(__file__).resolve().parents[1])
 
 
 def load_config(node_key: str, path: str | pathlib.Path | None = None) -> dict:

@@ -60,17 +60,22 @@ class PlantParams:
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(PlantParams))
 
 
-def default_config_path() -> pathlib.Path:
-    """Path of ``plant.yaml``: the installed share/sc_plant/config, else the source tree's."""
+def package_config_path(package: str, filename: str, source_package_dir: pathlib.Path) -> pathlib.Path:
+    """``config/<filename>`` of ``package``: installed (share/<package>/config), else in the source tree."""
     try:
         from ament_index_python.packages import get_package_share_directory
 
-        path = pathlib.Path(get_package_share_directory("sc_plant")) / "config" / "plant.yaml"
+        path = pathlib.Path(get_package_share_directory(package)) / "config" / filename
         if path.is_file():
             return path
     except (ImportError, LookupError, ValueError):
         pass
-    return pathlib.Path(__file__).resolve().parents[2] / "config" / "plant.yaml"
+    return source_package_dir / "config" / filename
+
+
+def default_config_path() -> pathlib.Path:
+    """Path of sc_plant's ``plant.yaml``."""
+    return package_config_path("sc_plant", "plant.yaml", pathlib.Path(__file__).resolve().parents[2])
 
 
 def load_cases(path: str | pathlib.Path | None = None) -> dict[str, dict[str, float]]:
