@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 RUN := source ./env.sh &&
 
-.PHONY: setup demo test test-unit test-system lint bench clean
+.PHONY: setup demo test test-realtime test-unit test-system lint bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -11,7 +11,10 @@ demo: setup
 	@$(RUN) python launch_scripts/run_paper_cases.py --out runs/paper
 
 test: setup lint
-	@$(RUN) python -m pytest -q ros2_ws/src tests
+	@$(RUN) python -m pytest -q -m "not realtime_timing" ros2_ws/src tests
+
+test-realtime: setup
+	@$(RUN) python -m pytest -q -m realtime_timing tests
 
 test-unit: setup
 	@$(RUN) python -m pytest -q ros2_ws/src

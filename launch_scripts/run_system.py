@@ -185,16 +185,20 @@ def run(args: argparse.Namespace) -> RunResult:
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
     procs = start_nodes(params, out / "logs")
+    lost: set[str] = set()  # nodes that died during the run (--keep-going carries on without them)
     try:
         while not interrupted:
             executor.spin_once(timeout_sec=0.05)
             if "plant_node" in result.reports or procs["plant"].poll() is not None:
                 break  # the plant has finished (or died)
-            dead = [s for s in ("foc", "controller", "recorder") if s in procs and procs[s].poll() is not None]
+            dead = [s for s in ("foc", "controller", "recorder")
+                    if s in procs and s not in lost and procs[s].poll() is not None]
             if dead:
                 result.failures += [f"{NODE_NAMES[s]} exited with code {procs[s].returncode} during the run"
                                     for s in dead]
-                break
+                lost.update(dead)
+                if not args.keep_going:
+                    break
             if args.timeout and time.monotonic() - start > args.timeout:
                 result.failures.append(f"the run did not end within {args.timeout:g} s")
                 break
@@ -221,8 +225,11 @@ def run(args: argparse.Namespace) -> RunResult:
         report = result.reports.get(NODE_NAMES[short])
         if report is None:
             log_lines = (out / "logs" / f"{short}.log").read_text(errors="replace").strip().splitlines()
-            last = f": {log_lines[-1].strip()}" if log_lines else ""
-            result.failures.append(f"{NODE_NAMES[short]} sent no report (exit code {proc.returncode}){last}")
+            last = log_lines[-1].strip() if log_lines else "(no output)"
+            if short in lost:  # its death is a failure already: add what it said last
+                result.failures.append(f"{NODE_NAMES[short]}: {last}")
+            else:
+                result.failures.append(f"{NODE_NAMES[short]} sent no report (exit code {proc.returncode}): {last}")
         elif report["status"] != "ok":
             result.failures.append(report["status"])
         elif proc.returncode not in (0, None):
@@ -278,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="MCAP chunk compression of the recording")
     parser.add_argument("--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                         help="node parameter (NODE: plant, foc or controller); repeatable")
+    parser.add_argument("--keep-going", action="store_true",
+                        help="carry on when a node other than the plant dies (it may be restarted by hand)")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
     return parser
 

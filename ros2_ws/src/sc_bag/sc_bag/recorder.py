@@ -17,7 +17,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sc_plant.lockstep import LOCKSTEP_QOS, REPORT_QOS, TOPIC_RUN_REPORT
+from sc_plant.lockstep import LOCKSTEP_QOS, REPORT_QOS, TOPIC_RUN_REPORT, HotCallbackGroup, HotLoop
 from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
 
 from sc_bag.bag_writer import BagWriter, qos_dict
@@ -56,12 +56,13 @@ class Recorder(Node):
         self.sim_time = 0
         loop_qos = LOCKSTEP_QOS if lockstep else _EVENTS_QOS
         qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), TOPIC_RUN_REPORT: REPORT_QOS,
-               "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS}
-        for topic, type_name in RUN_TOPICS.items():
-            stamped = topic in SIM_STAMPED
+               "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS}
+        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
+        self.subscriptions_ = [
             self.create_subscription(message_class(type_name), topic,
-                                     lambda data, t=topic, s=stamped: self._on_message(t, s, data),
-                                     qos[topic], raw=True)
+                                     lambda data, t=topic, s=topic in SIM_STAMPED: self._on_message(t, s, data),
+                                     qos[topic], raw=True, callback_group=self.hot_group)
+            for topic, type_name in RUN_TOPICS.items()]
         self.get_logger().info(f"recording {len(RUN_TOPICS)} topics to {output} ({compression})")
 
     def _offered_qos(self, topic: str) -> list[dict]:
@@ -90,13 +91,14 @@ class Recorder(Node):
         """Record until stopped, then take what is still queued and close the bag."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
+        hot = HotLoop(self, executor, self.subscriptions_)
         while not stop():
-            executor.spin_once(timeout_sec=0.05)
-        for _ in range(100000):  # drain: whatever arrived before the stop is written too
-            before = sum(self.counts.received.values())
-            executor.spin_once(timeout_sec=0.02)
-            if sum(self.counts.received.values()) == before:
+            hot.take_all()
+            hot.wait(0.05)
+        for _ in range(5):  # drain what arrived before the stop (bounded: the run may still be going)
+            if not hot.take_all():
                 break
+            hot.wait(0.02)
         self.writer.close()
         self.get_logger().info(f"closed the bag: {dict(self.counts.received)}")
         return "ok"

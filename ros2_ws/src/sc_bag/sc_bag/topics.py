@@ -28,6 +28,7 @@ OTHER = {
     TOPIC_RUN_REPORT: "sc_interfaces/msg/RunReport",
     "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
     "/rosout": "rcl_interfaces/msg/Log",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
 RUN_TOPICS = {**SIM_STAMPED, **OTHER}
 

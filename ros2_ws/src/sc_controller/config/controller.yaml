@@ -20,4 +20,6 @@ foc_node:
     voltage_limit: 179.0        # |v_dq| limit [V] (the inverter's Vdc/sqrt(3) = 179.6 V also applies)
     lockstep: true              # wait for the current command at position ticks (false: real time)
     command_timeout: 10.0       # lock-step: wall-clock seconds to wait for a current command [s]
+    command_watchdog: 0.05      # real time: no new current command for this long [s] -> iq* ramps to 0 (latched)
+    ramp_rate: 2000.0           # [A/s] of that ramp to zero (5 A in 2.5 ms)
     expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])

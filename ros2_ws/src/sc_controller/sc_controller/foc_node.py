@@ -1,9 +1,13 @@
 """foc_node: the field-oriented current loop of the drive.
 
     parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V] (run time);
-                lockstep, command_timeout (read-only)
+                lockstep, command_timeout, command_watchdog [s], ramp_rate [A/s] (read-only)
+    services    ~/reset_fault (std_srvs/Trigger): clear a latched command-timeout fault
     subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand)
-    publishes   /drive/pwm_command (sc_interfaces/PwmCommand) answering every DriveState
+    publishes   /drive/pwm_command (sc_interfaces/PwmCommand) answering every DriveState,
+                /diagnostics (diagnostic_msgs/DiagnosticArray) when its fault state changes
+In real time, when current commands stop for longer than command_watchdog, iq* ramps to zero
+at ramp_rate and stays there (a latched fault) until ~/reset_fault succeeds with commands back.
 In lock-step, a DriveState with position_tick waits for the current command of the same stamp.
 """
 
@@ -15,24 +19,29 @@ import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_plant.cdr import CdrError, decode_current_command, decode_drive_state, encode_pwm
 from sc_plant.lockstep import (
+    DIAGNOSTICS_QOS,
     TOPIC_CURRENT_COMMAND,
     TOPIC_DRIVE_STATE,
     TOPIC_PWM,
+    HotCallbackGroup,
     HotLoop,
     LockstepTimeoutError,
     all_finite,
     loop_qos,
+    to_stamp,
     wait_for_subscribers,
 )
 from sc_plant.model.params import load_plant_params
 from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
 from sc_plant.timing import seconds
+from std_srvs.srv import Trigger
 
 from sc_controller.config import FOC_KEY, foc_gains, load_config
 from sc_controller.laws.foc import FocMemory, foc_step
@@ -62,15 +71,25 @@ class FocNode(Node):
         self.expected_pwm_subscribers = declare(self, "expected_pwm_subscribers",
                                                 int(defaults["expected_pwm_subscribers"]),
                                                 "subscribers of /drive/pwm_command to wait for", read_only=True)
+        self.command_watchdog = declare(self, "command_watchdog", float(defaults["command_watchdog"]),
+                                        "real time: current-command timeout [s]", read_only=True, low=1e-6)
+        self.ramp_rate = declare(self, "ramp_rate", float(defaults["ramp_rate"]),
+                                 "ramp of iq* to zero after a command timeout [A/s]", read_only=True, low=1e-3)
         self.motor = load_plant_params().nominal()
         self.gains = foc_gains(self.values, self.motor)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = loop_qos(self.lockstep)
+        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
         self.pwm_pub = self.create_publisher(PwmCommand, TOPIC_PWM, qos)
-        self.state_sub = self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos, raw=True)
+        self.state_sub = self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos, raw=True,
+                                                 callback_group=self.hot_group)
         self.command_sub = self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
-                                                    raw=True)
+                                                    raw=True, callback_group=self.hot_group)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
+        self.fault: str | None = None  # latched command-timeout fault
+        self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.counts = Counts()
         self.reporter = RunReporter(self)
         self.memory = FocMemory()
@@ -78,6 +97,7 @@ class FocNode(Node):
         self.command_stamp: int | None = None
         self.waiting: tuple[int, tuple, float] | None = None  # (stamp, sample, wall time it started waiting)
         self.last_stamp: int | None = None
+        self.last_stamp_applied: int | None = None
         self._ready = False
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
@@ -140,12 +160,52 @@ class FocNode(Node):
         """PWM duties for the sample (i_a, i_b, i_c, theta_e, omega_r, Vdc, ...) taken at ``stamp`` [ns]."""
         if not self._ready:
             self._ready = wait_for_subscribers(self.pwm_pub, self.expected_pwm_subscribers, self.command_timeout)
+        iq_ref, id_ref = self.command
+        if not self.lockstep:
+            iq_ref = self._watchdog(stamp)
+            id_ref = 0.0 if self.fault else id_ref
         out, self.memory = foc_step(
-            values[0:3], values[3], values[4], values[5], self.command[0], self.command[1], seconds(stamp),
-            self.gains, self.memory,
+            values[0:3], values[3], values[4], values[5], iq_ref, id_ref, seconds(stamp), self.gains, self.memory,
         )
         self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
         self.counts.published[TOPIC_PWM] += 1
+
+    def _watchdog(self, stamp: int) -> float:
+        """Real time: the iq* to apply at ``stamp`` [ns]; latches a fault when commands have stopped."""
+        if self.fault is None and self.command_stamp is not None and \
+                seconds(stamp - self.command_stamp) > self.command_watchdog:
+            self.fault = (f"no current command for more than {self.command_watchdog * 1e3:g} ms "
+                          f"(last at {seconds(self.command_stamp):.4f} s): iq* ramps to zero")
+            self.get_logger().error(self.fault)
+            self._publish_diagnostics(DiagnosticStatus.ERROR, self.fault, stamp)
+        if self.fault is None:
+            self.applied_iq = self.command[0]
+        else:
+            dt = seconds(stamp - self.last_stamp_applied) if self.last_stamp_applied is not None else 0.0
+            step = self.ramp_rate * max(dt, 0.0)
+            self.applied_iq = math.copysign(max(abs(self.applied_iq) - step, 0.0), self.applied_iq)
+        self.last_stamp_applied = stamp
+        return self.applied_iq
+
+    def _on_reset_fault(self, request, response):
+        """~/reset_fault: clear the latched fault once fresh commands arrive again."""
+        if self.fault is None:
+            response.success, response.message = True, "no fault"
+        elif self.command_stamp is None or self.last_stamp is None or \
+                seconds(self.last_stamp - self.command_stamp) > self.command_watchdog:
+            response.success, response.message = False, "current commands have not returned"
+        else:
+            self.fault = None
+            response.success, response.message = True, "fault cleared"
+            self._publish_diagnostics(DiagnosticStatus.OK, "fault cleared", self.last_stamp)
+        return response
+
+    def _publish_diagnostics(self, level: bytes, message: str, stamp: int) -> None:
+        status = DiagnosticStatus(level=level, name="foc_node: current command watchdog", message=message,
+                                  hardware_id="slider_crank_drive")
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = to_stamp(stamp)
+        self.diagnostics_pub.publish(array)
 
     def run(self, stop) -> str:
         """Spin until stopped; in lock-step fail when a current command is overdue."""

@@ -23,6 +23,7 @@ from sc_plant.lockstep import (
     TOPIC_CONTROLLER_STATE,
     TOPIC_CURRENT_COMMAND,
     TOPIC_JOINTS,
+    HotCallbackGroup,
     HotLoop,
     all_finite,
     loop_qos,
@@ -74,9 +75,11 @@ class PositionControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = loop_qos(self.lockstep)
+        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
         self.command_pub = self.create_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
         self.state_pub = self.create_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
-        self.joint_sub = self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos, raw=True)
+        self.joint_sub = self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos, raw=True,
+                                                 callback_group=self.hot_group)
         self.counts = Counts()
         self.reporter = RunReporter(self)
         self.memory = None

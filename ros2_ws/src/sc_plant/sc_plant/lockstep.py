@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable
 
 from builtin_interfaces.msg import Time
+from rclpy.callback_groups import CallbackGroup
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from sc_plant.timing import NS_PER_S
@@ -37,7 +38,7 @@ LOCKSTEP_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
+    depth=5000,  # 1 s of /drive/state: how far the recorder may lag before a sample is overwritten
 )
 # Real-time mode: only the newest sample matters; a reader that falls behind skips stale ones.
 REALTIME_QOS = QoSProfile(
@@ -60,6 +61,10 @@ REPORT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
 )
+
+# Fault reports: kept for late joiners (the recorder, a monitor started later).
+DIAGNOSTICS_QOS = REPORT_QOS
+TOPIC_DIAGNOSTICS = "/diagnostics"
 
 TOPIC_DRIVE_STATE = "/drive/state"
 TOPIC_PWM = "/drive/pwm_command"
@@ -121,6 +126,19 @@ def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[
     return True
 
 
+class HotCallbackGroup(CallbackGroup):
+    """The group of a node's hot subscriptions: only :class:`HotLoop` takes them, the executor never does."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
 class HotLoop:
     """Wait for and take messages of a node's hot subscriptions without the executor.
 
@@ -128,8 +146,9 @@ class HotLoop:
     spin_once (about 100 us here); the lock-step loop waits on one or two subscriptions
     thousands of times a second. This waits on just those and hands each message to the
     subscription's own callback, so the executor path and this path process a message the
-    same way. Everything else (parameter services, /clock) is served by ``service()``, which
-    spins the executor once without blocking every ``service_every`` waits.
+    same way. The hot subscriptions belong to a :class:`HotCallbackGroup`, so the executor
+    leaves them alone; everything else (parameter services, /clock) is served by ``service()``,
+    which spins the executor without blocking every ``service_every`` waits.
     """
 
     def __init__(self, node, executor, subscriptions, service_every: int = 50) -> None:
@@ -167,8 +186,9 @@ class HotLoop:
         ws.wait(int(timeout * 1e9))
 
     def service(self) -> None:
-        """Serve parameter services, /clock and the rest once, without blocking."""
-        self._executor.spin_once(timeout_sec=0.0)
+        """Serve parameter services, /clock and the rest (never the hot subscriptions), without blocking."""
+        for _ in range(3):
+            self._executor.spin_once(timeout_sec=0.0)
 
     def run_until(self, done: Callable[[], bool], timeout: float, what: str,
                   stop: Callable[[], bool] = lambda: False) -> bool:

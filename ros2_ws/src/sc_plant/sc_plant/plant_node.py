@@ -31,6 +31,7 @@ from sc_plant.lockstep import (
     TOPIC_DRIVE_STATE,
     TOPIC_JOINTS,
     TOPIC_PWM,
+    HotCallbackGroup,
     HotLoop,
     LockstepTimeoutError,
     all_finite,
@@ -81,10 +82,12 @@ class PlantNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = loop_qos(self.lockstep)
+        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
         self.state_pub = self.create_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
         self.joint_pub = self.create_publisher(JointState, TOPIC_JOINTS, qos)
         self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, qos)
-        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, raw=True)
+        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, raw=True,
+                                                 callback_group=self.hot_group)
         self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
         self.counts = Counts()
         self.reporter = RunReporter(self)
