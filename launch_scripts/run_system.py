@@ -34,6 +34,9 @@ NODE_NAMES = {"plant": "plant_node", "foc": "foc_node", "controller": "position_
               "recorder": "recorder"}
 
 
+RECORDER_NICENESS = 10  # real-time mode: the recorder yields the CPU to the control loop
+
+
 def executable_path(package: str, executable: str) -> pathlib.Path:
     """``lib/<package>/<executable>`` under the package's ament prefix (what ``ros2 run`` executes)."""
     from ament_index_python.packages import PackageNotFoundError, get_package_prefix
@@ -134,6 +137,9 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path) -> 
         procs[short] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                         start_new_session=True)
         log.close()
+        if short == "recorder" and not params[short].get("lockstep", True):
+            # Real time: the control loop comes first; the recorder takes what CPU is left.
+            os.setpriority(os.PRIO_PROCESS, procs[short].pid, RECORDER_NICENESS)
     return procs
 
 

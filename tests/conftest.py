@@ -87,6 +87,48 @@ def start_run_system(out: pathlib.Path, *args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def pid_of(executable: str, timeout: float = 30.0) -> int:
+    """PID of the process of this test domain running ``executable`` (waits for it to start)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for pid in _processes_in_domain(DOMAIN_ID):
+            try:
+                cmdline = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if f"/{executable}".encode() in cmdline.split(b"\0")[0] + b"\0" + cmdline:
+                return pid
+        time.sleep(0.05)
+    raise AssertionError(f"{executable} did not start")
+
+
+def wait_for_steps(out: pathlib.Path, timeout: float = 60.0) -> None:
+    """Wait until the plant of the run in ``out`` logged that it is stepping."""
+    deadline = time.monotonic() + timeout
+    log = out / "logs" / "plant.log"
+    while not (log.exists() and "stepping" in log.read_text()):
+        assert time.monotonic() < deadline, "the plant did not start stepping"
+        time.sleep(0.05)
+    time.sleep(0.5)
+
+
+def stop(*procs: subprocess.Popen | None, timeout: float = 20.0) -> None:
+    """SIGINT every process still running, then SIGKILL what has not ended within ``timeout`` s."""
+    for proc in procs:
+        if proc is not None and proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs:
+        if proc is None:
+            continue
+        try:
+            proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+        except ValueError:  # its pipes were already read to the end
+            proc.wait()
+
+
 class Probe:
     """An rclpy node in the test process, in its own context, recording topics in a thread."""
 

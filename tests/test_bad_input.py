@@ -91,3 +91,42 @@ def test_a_refused_start_up_value_fails_the_run_with_the_reason(tmp_path):
     result, _ = run_system(tmp_path, "--duration", "0.2", "--param", "controller.target_position=0.9")
     assert result.returncode == 1
     assert "position_controller_node" in result.stdout and "outside the stroke" in result.stdout
+
+
+def test_right_stamped_commands_from_an_unexpected_node_are_dropped(tmp_path):
+    """An impostor answers every /drive/state and /joint_states sample with valid, right-stamped commands."""
+    from rclpy.serialization import deserialize_message
+    from sc_plant.cdr import decode_drive_state, decode_joint_state, encode_current_command, encode_pwm
+
+    last_answered = 1_000_000_000  # answer samples up to 1 s: all arrive while the run goes on [ns]
+    sent = {"/drive/pwm_command": 0, "/drive/current_command": 0}
+    with Probe("impostor") as probe:
+        pwm_pub = probe.node.create_publisher(PwmCommand, "/drive/pwm_command", LOCKSTEP_QOS)
+        command_pub = probe.node.create_publisher(CurrentCommand, "/drive/current_command", LOCKSTEP_QOS)
+
+        def answer_state(data: bytes) -> None:
+            stamp = decode_drive_state(data)[0]
+            if stamp <= last_answered:
+                pwm_pub.publish(deserialize_message(encode_pwm(stamp, 1.0, 0.0, 0.0), PwmCommand))
+                sent["/drive/pwm_command"] += 1
+
+        def answer_joints(data: bytes) -> None:
+            stamp = decode_joint_state(data)[0]
+            if stamp <= last_answered:
+                command_pub.publish(deserialize_message(encode_current_command(stamp, 8.0, 0.0), CurrentCommand))
+                sent["/drive/current_command"] += 1
+
+        probe.node.create_subscription(DriveState, "/drive/state", answer_state, LOCKSTEP_QOS, raw=True)
+        probe.node.create_subscription(JointState, "/joint_states", answer_joints, LOCKSTEP_QOS, raw=True)
+        result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "3.0")
+    assert result.returncode == 0, result.stdout
+    assert sent == {"/drive/pwm_command": 5001, "/drive/current_command": 1001}
+    reports = run["reports"]
+    assert reports["plant_node"]["dropped"]["/drive/pwm_command"] == sent["/drive/pwm_command"]
+    assert reports["foc_node"]["dropped"]["/drive/current_command"] == sent["/drive/current_command"]
+    assert "from a writer that is not foc_node's" in (tmp_path / "logs" / "plant.log").read_text()
+    assert "not position_controller_node's" in (tmp_path / "logs" / "foc.log").read_text()
+    # Nothing of the impostor's was applied: the run equals the clean reference loop to the last bit.
+    ref = run_reference(make_setup("adaptive", "load"), 3.0)
+    final = reports["position_controller_node"]["metrics"]["final_slider_position"]
+    assert final == pytest.approx(ref["slider_position"][-1], abs=1e-12)

@@ -3,43 +3,17 @@
 from __future__ import annotations
 
 import os
-import pathlib
 import signal
-import time
 
 import pytest
-from conftest import DOMAIN_ID, _processes_in_domain, start_run_system
-
-
-def _pid_of(executable: str, timeout: float = 30.0) -> int:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        for pid in _processes_in_domain(DOMAIN_ID):
-            try:
-                cmdline = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
-            except OSError:
-                continue
-            if f"/{executable}".encode() in cmdline.split(b"\0")[0] + b"\0" + cmdline:
-                return pid
-        time.sleep(0.05)
-    raise AssertionError(f"{executable} did not start")
-
-
-def _wait_for_steps(out: pathlib.Path, timeout: float = 60.0) -> None:
-    """Wait until the plant logged that it is stepping."""
-    deadline = time.monotonic() + timeout
-    log = out / "logs" / "plant.log"
-    while not (log.exists() and "stepping" in log.read_text()):
-        assert time.monotonic() < deadline, "the plant did not start stepping"
-        time.sleep(0.05)
-    time.sleep(0.5)
+from conftest import DOMAIN_ID, _processes_in_domain, pid_of, start_run_system, wait_for_steps
 
 
 def test_a_frozen_foc_times_out_naming_the_node_and_the_stamp(tmp_path):
     run = start_run_system(tmp_path, "--duration", "3.0", "--param", "plant.step_timeout=1.0")
     try:
-        foc = _pid_of("foc_node")
-        _wait_for_steps(tmp_path)
+        foc = pid_of("foc_node")
+        wait_for_steps(tmp_path)
         os.kill(foc, signal.SIGSTOP)  # alive, but it answers nothing any more
         stdout, _ = run.communicate(timeout=60)
     finally:
@@ -55,8 +29,8 @@ def test_a_frozen_foc_times_out_naming_the_node_and_the_stamp(tmp_path):
 def test_a_killed_controller_ends_the_run_and_everything_stops(tmp_path):
     run = start_run_system(tmp_path, "--duration", "3.0")
     try:
-        controller = _pid_of("position_controller_node")
-        _wait_for_steps(tmp_path)
+        controller = pid_of("position_controller_node")
+        wait_for_steps(tmp_path)
         os.kill(controller, signal.SIGKILL)
         stdout, _ = run.communicate(timeout=60)
     finally:
@@ -71,7 +45,7 @@ def test_a_killed_controller_ends_the_run_and_everything_stops(tmp_path):
 def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     run = start_run_system(tmp_path, "--duration", "3.0")
     try:
-        _wait_for_steps(tmp_path)
+        wait_for_steps(tmp_path)
         run.send_signal(signal.SIGINT)
         stdout, _ = run.communicate(timeout=60)
     finally:

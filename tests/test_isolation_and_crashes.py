@@ -11,12 +11,11 @@ import sys
 import time
 
 import numpy as np
-from conftest import DOMAIN_ID, RUN_SYSTEM, _processes_in_domain, reap_domain, start_run_system
+from conftest import DOMAIN_ID, RUN_SYSTEM, _processes_in_domain, pid_of, reap_domain, start_run_system, wait_for_steps
 from mcap.stream_reader import StreamReader
 from sc_bag.analyze import load_run
 from sc_bag.bag_reader import Bag
 from sc_controller.reference_loop import make_setup, run_reference
-from test_failures import _pid_of, _wait_for_steps
 
 CHUNK = 1 << 18  # the recorder's default chunk size [bytes]
 
@@ -74,8 +73,8 @@ def test_sigkill_of_the_recorder_at_random_moments_loses_at_most_the_last_chunk(
         out = tmp_path / f"kill_{attempt}"
         run = start_run_system(out, "--duration", "3.0", "--compression", rng.choice(["zstd", "lz4", "none"]))
         try:
-            recorder = _pid_of("recorder")
-            _wait_for_steps(out)
+            recorder = pid_of("recorder")
+            wait_for_steps(out)
             time.sleep(rng.uniform(0.2, 2.5))
             os.kill(recorder, signal.SIGKILL)
             run.communicate(timeout=90)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix
-from conftest import DOMAIN_ID, Probe, _processes_in_domain, run_system, start_run_system
+from conftest import DOMAIN_ID, Probe, _processes_in_domain, pid_of, run_system, start_run_system, wait_for_steps
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.highlevel import AnyReader
@@ -21,7 +21,6 @@ from sc_bag.bag_reader import Bag, BagError
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_plant.lockstep import from_stamp
 from sensor_msgs.msg import JointState
-from test_failures import _pid_of, _wait_for_steps
 
 DURATION = 3.0
 STEPS = 15000  # 3 s at 5 kHz: samples t_0 ... t_15000
@@ -163,8 +162,8 @@ def test_open_loop_replay_reproduces_the_recorded_current_commands(recorded):
 def _kill_recorder_mid_run(out: pathlib.Path, sig: int, compression: str) -> str:
     run = start_run_system(out, "--duration", str(DURATION), "--compression", compression)
     try:
-        recorder = _pid_of("recorder")
-        _wait_for_steps(out)
+        recorder = pid_of("recorder")
+        wait_for_steps(out)
         time.sleep(3.0)  # several chunks into the run
         os.kill(recorder, sig)
         stdout, _ = run.communicate(timeout=90)

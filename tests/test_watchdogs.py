@@ -1,4 +1,5 @@
-"""Real time: when the controller is killed, the FOC's watchdog takes the torque to zero; a reset resumes."""
+"""Real time: the drive's watchdogs. A killed controller: the FOC ramps iq* to zero. A killed FOC: the
+power stage trips to zero voltage. Both latch, are in the bag, and a reset after a restart resumes the run."""
 
 from __future__ import annotations
 
@@ -10,68 +11,125 @@ import time
 
 import pytest
 from ament_index_python.packages import get_package_prefix
-from conftest import Probe, start_run_system
+from conftest import Probe, pid_of, start_run_system, stop, wait_for_steps
 from sc_bag.bag_reader import Bag
-from sc_plant.cdr import decode_current_command, decode_drive_state
+from sc_plant.cdr import decode_current_command, decode_drive_fault, decode_drive_state, decode_pwm
+from sc_plant.protection import FAULT_COMMAND_TIMEOUT, FAULT_NONE
 from std_srvs.srv import Trigger
-from test_failures import _pid_of, _wait_for_steps
 
-WATCHDOG = 0.05  # foc_node command_watchdog default [s]
+FOC_WATCHDOG = 0.05  # foc_node command_watchdog default [s]
+PWM_WATCHDOG = 0.25  # plant_node pwm_watchdog in these runs [s] (the default 2 periods does not hold here)
+PERIOD_NS = 200_000
+# Real time on this 2-core machine: a current loop that tolerates the 1-3 samples of command delay
+# real time has here, a plant watchdog above the command ages seen in normal running (up to 0.13 s),
+# and an over-current trip above the overshoots late commands cause here (seen: 12.5 A).
+REALTIME_ARGS = ("--mode", "realtime", "--keep-going", "--param", "foc.current_bandwidth=150.0",
+                 "--param", f"plant.pwm_watchdog={PWM_WATCHDOG}", "--param", "plant.drive_current_limit=25.0")
 
 
-@pytest.mark.realtime_timing  # passes 2 runs in 3 here: a scheduling hiccup of the FOC leaves stale duties applied
+def _executable(package: str, name: str) -> str:
+    return str(pathlib.Path(get_package_prefix(package)) / "lib" / package / name)
+
+
+def _reset_when_possible(service: str, timeout: float = 20.0) -> list[str]:
+    """Call ``service`` (std_srvs/Trigger) until it clears the fault; return the refusals seen before."""
+    refusals = []
+    with Probe("reset_client") as probe:
+        client = probe.node.create_client(Trigger, service)
+        assert client.wait_for_service(timeout_sec=20)
+        deadline = time.monotonic() + timeout
+        while True:
+            answer = probe.call(client.call_async(Trigger.Request()))
+            if answer.success and answer.message == "fault cleared":
+                return refusals
+            if not answer.success:
+                refusals.append(answer.message)
+            assert time.monotonic() < deadline, answer.message
+            time.sleep(0.1)
+
+
+def _longest_gap(stamps: list[int]) -> tuple[int, int]:
+    """(last stamp before, first stamp after) the longest gap between consecutive stamps [ns]."""
+    return max(zip(stamps, stamps[1:], strict=False), key=lambda gap: gap[1] - gap[0])
+
+
+def _diagnostic_levels(bag: Bag, node: str) -> list[int]:
+    return [s.level[0] if isinstance(s.level, bytes) else s.level
+            for _, _, d in bag.decoded(["/diagnostics"]) for s in d.status if s.name.startswith(node)]
+
+
+# The FOC process of a real-time run here stalls for 15-40 ms now and then (the PWM stream of the bag
+# shows it, also in normal running); a stall right after the controller dies keeps stale duties in
+# force past the 10 ms this asserts. So this runs in `make test-realtime`, not in `make test`.
+@pytest.mark.realtime_timing
 def test_killed_controller_torque_goes_to_zero_and_a_reset_resumes(tmp_path):
-    controller_exe = pathlib.Path(get_package_prefix("sc_controller")) / "lib" / "sc_controller" / \
-        "position_controller_node"
-    # 150 Hz: a current loop that tolerates the 1-3 samples of command delay real time has here.
-    run = start_run_system(tmp_path, "--mode", "realtime", "--duration", "6.0", "--keep-going",
-                           "--param", "foc.current_bandwidth=150.0")
+    run = start_run_system(tmp_path, "--duration", "6.0", *REALTIME_ARGS)
     restarted = None
     try:
-        controller = _pid_of("position_controller_node")
-        _wait_for_steps(tmp_path)
+        controller = pid_of("position_controller_node")
+        wait_for_steps(tmp_path)
         time.sleep(1.0)
         os.kill(controller, signal.SIGKILL)
         time.sleep(1.0)
-        restarted = subprocess.Popen([str(controller_exe), "--ros-args", "-p", "mode:=adaptive",
-                                      "-p", "lockstep:=false", "-p", "use_sim_time:=true",
+        restarted = subprocess.Popen([_executable("sc_controller", "position_controller_node"), "--ros-args",
+                                      "-p", "mode:=adaptive", "-p", "lockstep:=false", "-p", "use_sim_time:=true",
                                       "-p", "expected_command_subscribers:=2", "-p", "expected_state_subscribers:=1"],
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        with Probe("reset_client") as probe:
-            client = probe.node.create_client(Trigger, "/foc_node/reset_fault")
-            assert client.wait_for_service(timeout_sec=20)
-            deadline = time.monotonic() + 20
-            while True:  # refused until the new controller's commands arrive
-                answer = probe.call(client.call_async(Trigger.Request()))
-                if answer.success and answer.message == "fault cleared":
-                    break
-                assert time.monotonic() < deadline, answer.message
-                time.sleep(0.1)
+        refusals = _reset_when_possible("/foc_node/reset_fault")  # refused until the new controller's commands
         stdout, _ = run.communicate(timeout=120)
     finally:
-        for proc in (run, restarted):
-            if proc is not None and proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.communicate(timeout=20)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.communicate()
+        stop(run, restarted)
     assert "position_controller_node exited with code -9 during the run" in stdout
+    assert set(refusals) <= {"current commands have not returned"}
     bag = Bag(tmp_path)
     commands = [decode_current_command(m.data)[0] for m in bag.raw(["/drive/current_command"])]
-    gaps = [(a, b) for a, b in zip(commands, commands[1:], strict=False) if b - a > 100_000_000]
-    # The controller's absence is the longest gap (real time has shorter hiccups too).
-    last_command, first_new_command = max(gaps, key=lambda gap: gap[1] - gap[0])
+    last_command, first_new_command = _longest_gap(commands)  # the controller's absence
     assert first_new_command - last_command > 500_000_000
     drive = [decode_drive_state(m.data) for m in bag.raw(["/drive/state"])]
-    timeout_at = last_command + round(WATCHDOG * 1e9)
+    timeout_at = last_command + round(FOC_WATCHDOG * 1e9)
     zero_from = timeout_at + 10_000_000  # within 10 ms of simulated time after the timeout
     silent = [abs(v[9]) for stamp, v, _ in drive if zero_from <= stamp < first_new_command]
     assert len(silent) > 100
     assert max(silent) < 1e-3  # electromagnetic torque [N m]: zero
-    diagnostics = [m for _, _, m in bag.decoded(["/diagnostics"])]
-    levels = [s.level for d in diagnostics for s in d.status if s.name.startswith("foc_node")]
-    assert levels[:1] == [2] and 0 in levels  # ERROR when it latched, OK after the reset
+    assert _diagnostic_levels(bag, "foc_node")[-2:] == [2, 0]  # ERROR when it latched, OK after the reset
     resumed = [abs(v[9]) for stamp, v, _ in drive if stamp > first_new_command + 200_000_000]
     assert resumed and max(resumed) > 10 * max(silent) + 1e-4  # the run continues under control
+
+
+def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path):
+    run = start_run_system(tmp_path, "--duration", "6.0", *REALTIME_ARGS)
+    restarted = None
+    try:
+        foc = pid_of("foc_node")
+        wait_for_steps(tmp_path)
+        time.sleep(1.0)
+        os.kill(foc, signal.SIGKILL)
+        time.sleep(1.0)
+        restarted = subprocess.Popen([_executable("sc_controller", "foc_node"), "--ros-args",
+                                      "-p", "lockstep:=false", "-p", "use_sim_time:=true",
+                                      "-p", "current_bandwidth:=150.0", "-p", "expected_pwm_subscribers:=2"],
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        refusals = _reset_when_possible("/plant_node/reset_fault")
+        stdout, _ = run.communicate(timeout=120)
+    finally:
+        stop(run, restarted)
+    assert "foc_node exited with code -9 during the run" in stdout
+    assert refusals and set(refusals) <= {"PWM commands have not returned"}
+    bag = Bag(tmp_path)
+    pwm = [decode_pwm(m.data)[0] for m in bag.raw(["/drive/pwm_command"])]
+    last_pwm, first_new_pwm = _longest_gap(pwm)  # the FOC's absence
+    assert first_new_pwm - last_pwm > 500_000_000
+    drive = [(decode_drive_state(m.data), decode_drive_fault(m.data)) for m in bag.raw(["/drive/state"])]
+    faulted = [(stamp, reason) for (stamp, _, _), (code, reason) in drive if code == FAULT_COMMAND_TIMEOUT]
+    trip, reason = faulted[0]
+    assert "no PWM command for more than 250 ms" in reason
+    # Tripped one watchdog period after the last command (the plant may have missed the FOC's very last ones).
+    assert abs(trip - (last_pwm + round(PWM_WATCHDOG * 1e9))) <= 5_000_000
+    cleared = next(stamp for (stamp, _, _), (code, _) in drive if stamp > trip and code == FAULT_NONE)
+    assert cleared > first_new_pwm  # the reset succeeded only once the new FOC's commands arrived
+    # Zero voltage from the period after the trip until the reset, PWM commands of the new FOC included.
+    volts = [max(abs(v) for v in values[6:9]) for (stamp, values, _), _ in drive if trip < stamp <= cleared]
+    assert len(volts) > 1000 and max(volts) == 0.0
+    assert _diagnostic_levels(bag, "plant_node") == [0, 2, 0]  # OK at start, ERROR at the trip, OK at the reset
+    resumed = [max(abs(v) for v in values[6:9]) for (stamp, values, _), _ in drive if stamp > cleared + PERIOD_NS]
+    assert resumed and max(resumed) > 1.0  # voltage applied again [V]: the run continues under control

@@ -17,7 +17,14 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sc_plant.lockstep import LOCKSTEP_QOS, REPORT_QOS, TOPIC_RUN_REPORT, HotCallbackGroup, HotLoop
+from sc_plant.lockstep import (
+    LOCKSTEP_QOS,
+    REALTIME_RECORDER_QOS,
+    REPORT_QOS,
+    TOPIC_RUN_REPORT,
+    HotCallbackGroup,
+    HotLoop,
+)
 from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
 
 from sc_bag.bag_writer import BagWriter, qos_dict
@@ -54,7 +61,7 @@ class Recorder(Node):
         self.counts = Counts()
         self.reporter = RunReporter(self)
         self.sim_time = 0
-        loop_qos = LOCKSTEP_QOS if lockstep else _EVENTS_QOS
+        loop_qos = LOCKSTEP_QOS if lockstep else REALTIME_RECORDER_QOS
         qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), TOPIC_RUN_REPORT: REPORT_QOS,
                "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS}
         self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor

@@ -23,3 +23,4 @@ foc_node:
     command_watchdog: 0.05      # real time: no new current command for this long [s] -> iq* ramps to 0 (latched)
     ramp_rate: 2000.0           # [A/s] of that ramp to zero (5 A in 2.5 ms)
     expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])
+    command_publisher_node: position_controller_node  # /drive/current_command is accepted from this node only

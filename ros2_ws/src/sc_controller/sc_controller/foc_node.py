@@ -3,7 +3,8 @@
     parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V] (run time);
                 lockstep, command_timeout, command_watchdog [s], ramp_rate [A/s] (read-only)
     services    ~/reset_fault (std_srvs/Trigger): clear a latched command-timeout fault
-    subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand)
+    subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand) from
+                command_publisher_node's writer only
     publishes   /drive/pwm_command (sc_interfaces/PwmCommand) answering every DriveState,
                 /diagnostics (diagnostic_msgs/DiagnosticArray) when its fault state changes
 In real time, when current commands stop for longer than command_watchdog, iq* ramps to zero
@@ -19,14 +20,12 @@ import sys
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_plant.cdr import CdrError, decode_current_command, decode_drive_state, encode_pwm
 from sc_plant.lockstep import (
-    DIAGNOSTICS_QOS,
     TOPIC_CURRENT_COMMAND,
     TOPIC_DRIVE_STATE,
     TOPIC_PWM,
@@ -35,13 +34,13 @@ from sc_plant.lockstep import (
     LockstepTimeoutError,
     all_finite,
     loop_qos,
-    to_stamp,
     wait_for_subscribers,
 )
 from sc_plant.model.params import load_plant_params
-from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
+from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process
+from sc_plant.protection import FAULT_COMMAND_TIMEOUT, command_overdue, ramp_to_zero
 from sc_plant.timing import seconds
-from std_srvs.srv import Trigger
+from sc_plant.writer_filter import WriterFilter
 
 from sc_controller.config import FOC_KEY, foc_gains, load_config
 from sc_controller.laws.foc import FocMemory, foc_step
@@ -75,6 +74,9 @@ class FocNode(Node):
                                         "real time: current-command timeout [s]", read_only=True, low=1e-6)
         self.ramp_rate = declare(self, "ramp_rate", float(defaults["ramp_rate"]),
                                  "ramp of iq* to zero after a command timeout [A/s]", read_only=True, low=1e-3)
+        self.command_publisher_node = declare(self, "command_publisher_node",
+                                              str(defaults["command_publisher_node"]),
+                                              "the node whose current commands are accepted", read_only=True)
         self.motor = load_plant_params().nominal()
         self.gains = foc_gains(self.values, self.motor)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -86,9 +88,10 @@ class FocNode(Node):
                                                  callback_group=self.hot_group)
         self.command_sub = self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
                                                     raw=True, callback_group=self.hot_group)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
-        self.fault: str | None = None  # latched command-timeout fault
+        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node,
+                                            attribution_timeout=0.5 if self.lockstep else 0.0)
+        self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
+                                  lambda: self.last_stamp or 0)
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.counts = Counts()
         self.reporter = RunReporter(self)
@@ -163,7 +166,7 @@ class FocNode(Node):
         iq_ref, id_ref = self.command
         if not self.lockstep:
             iq_ref = self._watchdog(stamp)
-            id_ref = 0.0 if self.fault else id_ref
+            id_ref = 0.0 if self.fault.latch.active else id_ref
         out, self.memory = foc_step(
             values[0:3], values[3], values[4], values[5], iq_ref, id_ref, seconds(stamp), self.gains, self.memory,
         )
@@ -172,46 +175,34 @@ class FocNode(Node):
 
     def _watchdog(self, stamp: int) -> float:
         """Real time: the iq* to apply at ``stamp`` [ns]; latches a fault when commands have stopped."""
-        if self.fault is None and self.command_stamp is not None and \
-                seconds(stamp - self.command_stamp) > self.command_watchdog:
-            self.fault = (f"no current command for more than {self.command_watchdog * 1e3:g} ms "
-                          f"(last at {seconds(self.command_stamp):.4f} s): iq* ramps to zero")
-            self.get_logger().error(self.fault)
-            self._publish_diagnostics(DiagnosticStatus.ERROR, self.fault, stamp)
-        if self.fault is None:
+        if command_overdue(stamp, self.command_stamp, round(self.command_watchdog * 1e9)):
+            self.fault.trip(FAULT_COMMAND_TIMEOUT,
+                            f"no current command for more than {self.command_watchdog * 1e3:g} ms "
+                            f"(last at {seconds(self.command_stamp):.4f} s): iq* ramps to zero", stamp)
+        if not self.fault.latch.active:
             self.applied_iq = self.command[0]
         else:
             dt = seconds(stamp - self.last_stamp_applied) if self.last_stamp_applied is not None else 0.0
-            step = self.ramp_rate * max(dt, 0.0)
-            self.applied_iq = math.copysign(max(abs(self.applied_iq) - step, 0.0), self.applied_iq)
+            self.applied_iq = ramp_to_zero(self.applied_iq, self.ramp_rate, dt)
         self.last_stamp_applied = stamp
         return self.applied_iq
 
-    def _on_reset_fault(self, request, response):
-        """~/reset_fault: clear the latched fault once fresh commands arrive again."""
-        if self.fault is None:
-            response.success, response.message = True, "no fault"
-        elif self.command_stamp is None or self.last_stamp is None or \
-                seconds(self.last_stamp - self.command_stamp) > self.command_watchdog:
-            response.success, response.message = False, "current commands have not returned"
-        else:
-            self.fault = None
-            response.success, response.message = True, "fault cleared"
-            self._publish_diagnostics(DiagnosticStatus.OK, "fault cleared", self.last_stamp)
-        return response
+    def _fault_cause_remaining(self) -> str | None:
+        """Why a reset must wait (current commands not back), or None (see FaultChannel)."""
+        if self.command_stamp is None or self.last_stamp is None or \
+                command_overdue(self.last_stamp, self.command_stamp, round(self.command_watchdog * 1e9)):
+            return "current commands have not returned"
+        return None
 
-    def _publish_diagnostics(self, level: bytes, message: str, stamp: int) -> None:
-        status = DiagnosticStatus(level=level, name="foc_node: current command watchdog", message=message,
-                                  hardware_id="slider_crank_drive")
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = to_stamp(stamp)
-        self.diagnostics_pub.publish(array)
+    def _reject_writer(self) -> None:
+        self.counts.drop(TOPIC_CURRENT_COMMAND, f"from a writer that is not {self.command_publisher_node}'s")
 
     def run(self, stop) -> str:
         """Spin until stopped; in lock-step fail when a current command is overdue."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
-        hot = HotLoop(self, executor, [self.state_sub, self.command_sub])
+        hot = HotLoop(self, executor, [self.state_sub, self.command_sub],
+                      writer_filters={self.command_sub: (self.command_writers, self._reject_writer)})
         try:
             while not stop():
                 hot.take_all()

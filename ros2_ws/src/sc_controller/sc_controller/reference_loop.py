@@ -1,8 +1,9 @@
 """Single-process reference loop: the same pure blocks as the distributed system, chained without ROS.
 
 Step k at t_k = k Tc, as in the lock-step protocol (ARCHITECTURE.md):
-measure the drive; at a position tick measure the joints and compute iq*; the FOC computes
-the duty cycles from the latest iq*; the plant integrates over [t_k, t_k+1) with them held.
+measure the drive (the power stage trips on an over-current, as plant_node's does); at a position
+tick measure the joints and compute iq*; the FOC computes the duty cycles from the latest iq*;
+the plant integrates over [t_k, t_k+1) with them held (zero voltage once tripped).
 The distributed run must reproduce this loop to round-off.
 """
 
@@ -16,6 +17,7 @@ import numpy as np
 from sc_plant.model.mechanism import crank_angle_for_slider
 from sc_plant.model.params import PlantParams, load_cases, load_node_config, params_from_mapping
 from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
+from sc_plant.protection import FAULT_OVERCURRENT, FaultLatch, applied_duties, overcurrent
 from sc_plant.timing import StepSchedule, seconds
 
 from sc_controller.config import FOC_KEY, computed_torque_gains, foc_gains, load_config
@@ -24,7 +26,7 @@ from sc_controller.laws.foc import FocGains, FocMemory, foc_step
 
 TRACE_FIELDS = (
     "time", "crank_angle", "crank_speed", "slider_position", "error", "sliding_surface",
-    "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q",
+    "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q", "fault",
 )
 
 
@@ -39,6 +41,7 @@ class Setup(NamedTuple):
     gains: ComputedTorqueGains
     target_position: float
     foc: FocGains
+    drive_current_limit: float
 
 
 def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: dict | None = None,
@@ -61,6 +64,7 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
         gains=computed_torque_gains(ctrl_cfg),
         target_position=float(ctrl_cfg["target_position"]),
         foc=foc_gains(foc_cfg, nominal),
+        drive_current_limit=float(plant_cfg["drive_current_limit"]),
     )
 
 
@@ -73,10 +77,13 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
     ct_memory = None
     foc_memory = FocMemory()
     iq_ref, id_ref = 0.0, 0.0
+    latch = FaultLatch()
     rows = []
     for k in range(sched.steps_for(duration) + 1):
         t = seconds(sched.stamp_ns(k))
         drive = measure_drive(state, p)
+        if overcurrent((drive.i_a, drive.i_b, drive.i_c), setup.drive_current_limit):
+            latch.trip(FAULT_OVERCURRENT, "over-current", sched.stamp_ns(k))
         if sched.is_position_tick(k):
             joints = measure_joints(state, p)
             out, ct_memory = computed_torque_step(
@@ -85,12 +92,12 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
             iq_ref = out.iq_ref
             rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, out.error,
                          out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref,
-                         state.i_q))
+                         state.i_q, latch.code))
         foc_out, foc_memory = foc_step(
             (drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed, p.dc_bus_voltage,
             iq_ref, id_ref, t, setup.foc, foc_memory,
         )
-        state, _ = advance(state, foc_out.duties, sched.period, setup.substeps, p)
+        state, _ = advance(state, applied_duties(foc_out.duties, latch), sched.period, setup.substeps, p)
     data = np.array(rows)
     return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
 

@@ -42,4 +42,8 @@ plant_node:
     expected_joint_subscribers: 1   # subscribers of /joint_states to wait for (controller [+ recorder])
     expected_clock_subscribers: 0   # subscribers of /clock to wait for ([recorder])
     expected_report_subscribers: 0  # subscribers of /run_report to wait for ([run_system])
+    # Protection of the power stage (read-only; sc_plant/protection.py).
+    drive_current_limit: 12.0   # over-current trip: peak phase current [A] (controller's iq* limit: 8 A)
+    pwm_watchdog: 0.0004        # real time: trip when PWM commands stop for longer than this [s] (2 periods)
+    pwm_publisher_node: foc_node  # /drive/pwm_command is accepted from this node's writer only
     duration: 0.0               # stop after this much simulated time, 0 = run until shut down [s]

@@ -27,6 +27,7 @@ def _pad(n: int, align: int) -> int:
 
 _HEADER = "<4siII1s"  # encapsulation, sec, nanosec, frame_id length (1), NUL  -> body offset 13
 _DRIVE_STATE = struct.Struct(_HEADER + "3x10d?B2xI1s3x")
+_DRIVE_STATE_HEAD = struct.Struct(_HEADER + "3x10d?B2xI")  # ... up to the fault_reason length
 _PWM = struct.Struct(_HEADER + "3x3d")
 _CURRENT = struct.Struct(_HEADER + "3x2d")
 _CLOCK = struct.Struct("<4siI")
@@ -37,10 +38,15 @@ def _stamp(stamp_ns: int) -> tuple[int, int]:
     return stamp_ns // NS, stamp_ns % NS
 
 
-def encode_drive_state(stamp_ns: int, values: tuple[float, ...], position_tick: bool, fault: int) -> bytes:
+def encode_drive_state(stamp_ns: int, values: tuple[float, ...], position_tick: bool, fault: int,
+                       fault_reason: str = "") -> bytes:
     """sc_interfaces/DriveState: values = (i_a, i_b, i_c, electrical_angle, rotor_speed, dc_bus_voltage,
-    v_a, v_b, v_c, torque); empty frame_id and fault_reason."""
-    return _DRIVE_STATE.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", *values, position_tick, fault, 1, b"\0")
+    v_a, v_b, v_c, torque); empty frame_id."""
+    if not fault_reason:
+        return _DRIVE_STATE.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", *values, position_tick, fault, 1, b"\0")
+    raw = fault_reason.encode() + b"\0"
+    head = _DRIVE_STATE_HEAD.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", *values, position_tick, fault, len(raw))
+    return head + raw + b"\0" * _pad(len(head) + len(raw), 4)
 
 
 def encode_pwm(stamp_ns: int, duty_a: float, duty_b: float, duty_c: float) -> bytes:
@@ -126,6 +132,21 @@ def decode_drive_state(data: bytes) -> tuple[int, tuple[float, ...], bool]:
     if 4 + off + 2 > len(data):
         raise CdrError("message too short")
     return stamp, values, data[4 + off] != 0
+
+
+def decode_drive_fault(data: bytes) -> tuple[int, str]:
+    """(fault, fault_reason) of sc_interfaces/DriveState bytes."""
+    _, off = _header(data)
+    off += _pad(off, 8) + 80 + 2  # ten float64, position_tick, fault
+    if 4 + off + 4 > len(data):
+        raise CdrError("message too short")
+    fault = data[4 + off - 1]
+    off += _pad(off, 4)
+    (length,) = struct.unpack_from("<I", data, 4 + off)
+    start = 4 + off + 4
+    if length < 1 or start + length > len(data):
+        raise CdrError("bad fault_reason")
+    return fault, data[start:start + length - 1].decode(errors="replace")
 
 
 def decode_pwm(data: bytes) -> tuple[int, tuple[float, float, float]]:

@@ -29,6 +29,7 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from sc_plant.timing import NS_PER_S
+from sc_plant.writer_filter import GidTaker
 
 # Hot topics in lock-step: reliable, deep enough that a slow reader (the recorder) never loses a
 # sample, and transient-local: a publisher sees a subscription as matched before that subscription
@@ -41,11 +42,23 @@ LOCKSTEP_QOS = QoSProfile(
     depth=5000,  # 1 s of /drive/state: how far the recorder may lag before a sample is overwritten
 )
 # Real-time mode: only the newest sample matters; a reader that falls behind skips stale ones.
+# Best effort, as sensor data: a reliable reader delivers in order, so one lost sample would hold
+# every newer one back until the writer's next heartbeat repairs it (stalls of 50-100 ms seen here).
 REALTIME_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
+)
+
+
+# The recorder in real-time mode: best effort too (it matches both kinds of writer), deep enough
+# to take bursts.
+REALTIME_RECORDER_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
 )
 
 
@@ -149,12 +162,19 @@ class HotLoop:
     same way. The hot subscriptions belong to a :class:`HotCallbackGroup`, so the executor
     leaves them alone; everything else (parameter services, /clock) is served by ``service()``,
     which spins the executor without blocking every ``service_every`` waits.
+
+    ``writer_filters`` maps a subscription to (WriterFilter, on_reject): its messages are taken
+    with the sending writer's GID, and one from a writer the filter does not accept is not
+    given to the callback; ``on_reject()`` is called instead (to count it).
     """
 
-    def __init__(self, node, executor, subscriptions, service_every: int = 50) -> None:
+    def __init__(self, node, executor, subscriptions, service_every: int = 50,
+                 writer_filters: dict | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         self._subscriptions = list(subscriptions)
+        self._filtered = {sub: (GidTaker(sub), writers, on_reject)
+                          for sub, (writers, on_reject) in (writer_filters or {}).items()}
         self._executor = executor
         self._context_handle = node.context.handle
         self._wait_set = _rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0, self._context_handle)
@@ -165,7 +185,17 @@ class HotLoop:
         """Run the callback of every message already received; return how many."""
         n = 0
         for sub in self._subscriptions:
-            while True:
+            filtered = self._filtered.get(sub)
+            while filtered is not None:
+                taken = filtered[0].take()
+                if taken is None:
+                    break
+                if filtered[1].accepts(taken[1]):
+                    sub.callback(taken[0])
+                else:
+                    filtered[2]()
+                n += 1
+            while filtered is None:
                 with sub.handle:
                     info = sub.handle.take_message(sub.msg_type, sub.raw)
                 if info is None:

@@ -6,13 +6,17 @@ import math
 import signal
 import time
 from collections import Counter
+from collections.abc import Callable
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from sc_interfaces.msg import RunReport
+from std_srvs.srv import Trigger
 
-from sc_plant.lockstep import REPORT_QOS, TOPIC_RUN_REPORT
+from sc_plant.lockstep import DIAGNOSTICS_QOS, REPORT_QOS, TOPIC_DIAGNOSTICS, TOPIC_RUN_REPORT, to_stamp
+from sc_plant.protection import FaultLatch
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
@@ -101,3 +105,53 @@ class RunReporter:
         self.publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=wait))
         for reason, n in counts.drop_reasons.items():
             self.node.get_logger().warning(f"dropped {n} message(s) on {reason}")
+
+
+class FaultChannel:
+    """A node's latched fault: trips are logged and published on /diagnostics, ``~/reset_fault`` clears.
+
+    ``cause_remaining()`` returns why a reset must still be refused (commands not back, current
+    too high), or None; ``now_ns()`` is the node's current stamp [ns] for the reports.
+    """
+
+    def __init__(self, node: Node, component: str, cause_remaining: Callable[[], str | None],
+                 now_ns: Callable[[], int]) -> None:
+        self.node = node
+        self.name = f"{node.get_name()}: {component}"
+        self.latch = FaultLatch()
+        self.cause_remaining = cause_remaining
+        self.now_ns = now_ns
+        self.publisher = node.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.service = node.create_service(Trigger, "~/reset_fault", self._on_reset)
+        # An OK status at start: monitors see the component, and the first publication's one-off costs
+        # (type support, serialisation set-up; ~30 ms seen) are not paid in the step that trips.
+        self._publish(DiagnosticStatus.OK, "no fault", 0)
+
+    def trip(self, code: int, reason: str, stamp_ns: int) -> bool:
+        """Latch a fault (a latched one is kept); True when it is new."""
+        if not self.latch.trip(code, reason, stamp_ns):
+            return False
+        self.node.get_logger().error(f"fault at {stamp_ns / 1e9:.4f} s: {reason}")
+        self._publish(DiagnosticStatus.ERROR, reason, stamp_ns)
+        return True
+
+    def _on_reset(self, request, response):  # noqa: ARG002
+        if not self.latch.active:
+            response.success, response.message = True, "no fault"
+            return response
+        why_not = self.cause_remaining()
+        if why_not:
+            response.success, response.message = False, why_not
+            return response
+        self.latch.clear()
+        stamp = self.now_ns()
+        self.node.get_logger().info(f"fault cleared at {stamp / 1e9:.4f} s")
+        self._publish(DiagnosticStatus.OK, "fault cleared", stamp)
+        response.success, response.message = True, "fault cleared"
+        return response
+
+    def _publish(self, level: bytes, message: str, stamp_ns: int) -> None:
+        status = DiagnosticStatus(level=level, name=self.name, message=message, hardware_id="slider_crank_drive")
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = to_stamp(stamp_ns)
+        self.publisher.publish(array)

@@ -3,10 +3,13 @@
 The time master of the lock-step protocol (see ``sc_plant.lockstep``).
     parameters  the physical values of config/plant.yaml (read-only), and at run time
                 load_mass [kg], external_force [N], friction_coefficient [-]
-    subscribes  /drive/pwm_command (sc_interfaces/PwmCommand)
+    subscribes  /drive/pwm_command (sc_interfaces/PwmCommand), from pwm_publisher_node's writer only
     publishes   /drive/state (sc_interfaces/DriveState) every step, /joint_states
                 (sensor_msgs/JointState) at position ticks, /clock at clock ticks,
-                /run_report at the end
+                /diagnostics when the power stage trips or is reset, /run_report at the end
+    services    ~/reset_fault (std_srvs/Trigger): clear a trip once its cause is gone
+The power stage trips (a latched fault, zero voltage: sc_plant.protection) when a phase current
+exceeds drive_current_limit, and in real time when PWM commands stop for longer than pwm_watchdog.
 """
 
 from __future__ import annotations
@@ -42,9 +45,19 @@ from sc_plant.lockstep import (
 )
 from sc_plant.model.params import check_params, load_node_config, params_from_mapping
 from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
-from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
+from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process
+from sc_plant.protection import (
+    FAULT_COMMAND_TIMEOUT,
+    FAULT_OVERCURRENT,
+    applied_duties,
+    command_overdue,
+    overcurrent,
+    peak_phase_current,
+)
 from sc_plant.timing import StepSchedule, seconds
+from sc_plant.writer_filter import WriterFilter
 
+SERVICE_EVERY_STEPS = 50  # real time: serve parameters and ~/reset_fault at least this often [steps]
 RUNTIME_PARAMETERS = ("load_mass", "external_force", "friction_coefficient")
 DESCRIPTIONS = {
     "load_mass": ("mass added to the slider [kg]", 0.0, 100.0),
@@ -77,6 +90,9 @@ class PlantNode(Node):
         self.expected_clock_subscribers = int(values["expected_clock_subscribers"])
         self.expected_report_subscribers = int(values["expected_report_subscribers"])
         self.duration = float(values["duration"])
+        self.pwm_watchdog_ns = round(float(values["pwm_watchdog"]) * 1e9)
+        self.drive_current_limit = float(values["drive_current_limit"])
+        self.pwm_publisher_node = str(values["pwm_publisher_node"])
         self.state = initial_state(values["initial_crank_angle"])
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -89,8 +105,12 @@ class PlantNode(Node):
         self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, raw=True,
                                                  callback_group=self.hot_group)
         self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
+        self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node,
+                                        attribution_timeout=0.5 if self.lockstep else 0.0)
         self.counts = Counts()
         self.reporter = RunReporter(self)
+        self.fault = FaultChannel(self, "power stage", self._fault_cause_remaining,
+                                  lambda: self.schedule.stamp_ns(self.k))
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
 
@@ -98,6 +118,8 @@ class PlantNode(Node):
         self.duties = (0.5, 0.5, 0.5)  # zero voltage until the first command
         self._pwm_for_k: tuple[float, float, float] | None = None
         self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
+        self._peak_current = 0.0  # max |i_abc| of the last sample [A]
+        self.command_age_max = 0  # real time: largest age of the PWM command in force at a deadline [ns]
         self.wall_start = self.wall_end = None
         # Real-time statistics.
         self._publish_wall: dict[int, float] = {}
@@ -177,9 +199,16 @@ class PlantNode(Node):
                 (j.crank_torque, j.slider_force)))
             self.counts.published[TOPIC_JOINTS] += 1
         m = measure_drive(self.state, self.params)
+        i_abc = (m.i_a, m.i_b, m.i_c)
+        self._peak_current = peak_phase_current(i_abc)
+        if overcurrent(i_abc, self.drive_current_limit):
+            self.fault.trip(FAULT_OVERCURRENT,
+                            f"phase current {self._peak_current:.3f} A beyond the drive's limit "
+                            f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
+        latch = self.fault.latch
         self.state_pub.publish(encode_drive_state(
             stamp_ns, (m.i_a, m.i_b, m.i_c, m.electrical_angle, m.rotor_speed, self.params.dc_bus_voltage, *v_abc,
-                       m.torque), position_tick, DriveState.FAULT_NONE))
+                       m.torque), position_tick, latch.code, latch.reason))
         self._published_at = time.perf_counter()
         self.counts.published[TOPIC_DRIVE_STATE] += 1
 
@@ -191,9 +220,21 @@ class PlantNode(Node):
         ok = ok and wait_for_subscribers(self.clock_pub, self.expected_clock_subscribers, self.start_timeout, stop)
         ok = ok and wait_for_subscribers(self.reporter.publisher, self.expected_report_subscribers,
                                          self.start_timeout, stop)
-        ok = ok and spin_until(self.executor_, lambda: self.pwm_sub.get_publisher_count() > 0, self.start_timeout,
-                               f"a publisher of {TOPIC_PWM} (foc_node)", stop)
+        ok = ok and spin_until(self.executor_, self.pwm_writers.known_writer, self.start_timeout,
+                               f"a publisher of {TOPIC_PWM} ({self.pwm_publisher_node})", stop)
         return ok
+
+    def _fault_cause_remaining(self) -> str | None:
+        """Why a reset of the power stage must wait, or None (see FaultChannel)."""
+        if self._peak_current > self.drive_current_limit:
+            return f"phase current {self._peak_current:.3f} A still beyond {self.drive_current_limit:g} A"
+        if not self.lockstep and (self._latest_pwm is None or command_overdue(
+                self.schedule.stamp_ns(self.k), self._latest_pwm[0], self.pwm_watchdog_ns)):
+            return "PWM commands have not returned"
+        return None
+
+    def _reject_writer(self) -> None:
+        self.counts.drop(TOPIC_PWM, f"from a writer that is not {self.pwm_publisher_node}'s")
 
     def run(self, stop) -> str:
         """Step until ``duration`` (or a stop signal); return "ok" or the error that ended the run."""
@@ -205,7 +246,8 @@ class PlantNode(Node):
                 f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
                 + (f" for {self.duration:g} s" if last_step else ""))
             v_abc = (0.0, 0.0, 0.0)
-            hot = self._hot = HotLoop(self, self.executor_, [self.pwm_sub])
+            hot = self._hot = HotLoop(self, self.executor_, [self.pwm_sub],
+                                      writer_filters={self.pwm_sub: (self.pwm_writers, self._reject_writer)})
             self.wall_start = time.perf_counter()
             while not stop():
                 self._apply_pending()
@@ -224,7 +266,8 @@ class PlantNode(Node):
                     self._wait_real_time(stamp_ns)
                 if self.k == last_step:
                     break
-                self.state, v_abc = advance(self.state, self.duties, self.schedule.period, self.substeps, self.params)
+                duties = applied_duties(self.duties, self.fault.latch)
+                self.state, v_abc = advance(self.state, duties, self.schedule.period, self.substeps, self.params)
                 self.k += 1
             self.wall_end = time.perf_counter()
             return "ok"
@@ -236,6 +279,8 @@ class PlantNode(Node):
     def _wait_real_time(self, stamp_ns: int) -> None:
         """Real-time mode: spin until this period's wall-clock deadline; take the latest command."""
         deadline = self.wall_start + seconds(stamp_ns) + self.schedule.period
+        if self.k % SERVICE_EVERY_STEPS == 0:
+            self._hot.service()  # services and parameters, also when running behind (then it never waits)
         while True:
             self._hot.take_all()
             remaining = deadline - time.perf_counter()
@@ -246,6 +291,11 @@ class PlantNode(Node):
             self.missed_deadlines += 1
         if self._latest_pwm is not None:
             self.duties = self._latest_pwm[1]
+            self.command_age_max = max(self.command_age_max, stamp_ns - self._latest_pwm[0])
+            if command_overdue(stamp_ns, self._latest_pwm[0], self.pwm_watchdog_ns):
+                self.fault.trip(FAULT_COMMAND_TIMEOUT,
+                                f"no PWM command for more than {self.pwm_watchdog_ns / 1e6:g} ms (last at "
+                                f"{seconds(self._latest_pwm[0]):.4f} s): zero voltage", stamp_ns)
         stale = [s for s in self._publish_wall if s < stamp_ns - 100 * self.schedule.period_ns]
         for s in stale:
             del self._publish_wall[s]
@@ -255,7 +305,8 @@ class PlantNode(Node):
         sim = seconds(self.schedule.stamp_ns(self.k))
         wall_time = (self.wall_end - self.wall_start) if self.wall_start and self.wall_end else 0.0
         out = {"simulated_time": sim, "wall_time": wall_time, "steps": float(self.k),
-               "real_time_factor": sim / wall_time if wall_time > 0 else 0.0}
+               "real_time_factor": sim / wall_time if wall_time > 0 else 0.0,
+               "fault": float(self.fault.latch.code)}
         for tick, name in ((False, "exchange"), (True, "exchange_position_tick")):
             lat = sorted(self.exchange_latencies[tick])
             if lat:
@@ -264,6 +315,7 @@ class PlantNode(Node):
         if not self.lockstep:
             lat = sorted(self.latencies)
             out["missed_deadlines"] = float(self.missed_deadlines)
+            out["command_age_max"] = seconds(self.command_age_max)
             out["achieved_rate"] = self.k / wall_time if wall_time > 0 else 0.0
             if lat:
                 out["latency_p50"] = lat[len(lat) // 2]

@@ -79,3 +79,16 @@ def test_malformed_bytes_are_refused():
     for bad in (good[:20], b"\x00\x00" + good[2:], good[:4] + b"\xff" * 12):
         with pytest.raises((cdr.CdrError, Exception)):
             cdr.decode_drive_state(bad)
+
+
+@pytest.mark.parametrize("reason", ["", "x", "ab", "abc", "abcd", "pwm commands stopped for 0.4 ms: zero voltage"])
+def test_drive_state_fault_reason(reason):
+    values = tuple(_r() for _ in range(10))
+    data = cdr.encode_drive_state(1_000_200_000, values, False, 1, reason)
+    msg = deserialize_message(data, DriveState)
+    assert msg.fault == 1 and msg.fault_reason == reason and msg.position_tick is False
+    assert msg.torque == values[9]
+    assert _aligned_and_zero_padded(data)
+    assert cdr.decode_drive_state(data) == (1_000_200_000, values, False)
+    assert cdr.decode_drive_fault(data) == (1, reason)
+    assert cdr.decode_drive_fault(serialize_message(msg)) == (1, reason)

@@ -1,0 +1,149 @@
+"""Accept a hot topic's messages only from the writer of the node that should send them.
+
+In lock-step a command is recognised by its stamp, and any publisher on the topic can copy a
+stamp. The middleware knows which writer sent each sample (its GID, in rmw_message_info_t), but
+rclpy's take does not return it, so :class:`GidTaker` calls rcl's ``rcl_take_serialized_message``
+through ctypes on the rclpy subscription's own handle and returns the bytes with the writer's
+GID. :class:`WriterFilter` matches that GID against the writers the ROS graph lists for the
+expected node name (ROS node names are not authenticated: this stops a wrong or broken
+publisher, not an attacker who names its node like the real one; that needs SROS2).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time
+
+RCL_RET_OK = 0
+RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
+GID_SIZE = 16  # RMW_GID_STORAGE_SIZE of rmw (Jazzy)
+
+
+class _Allocator(ctypes.Structure):
+    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p), ("reallocate", ctypes.c_void_p),
+                ("zero_allocate", ctypes.c_void_p), ("state", ctypes.c_void_p)]
+
+
+class _Uint8Array(ctypes.Structure):  # rcutils_uint8_array_t = rcl_serialized_message_t
+    _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
+                ("buffer_capacity", ctypes.c_size_t), ("allocator", _Allocator)]
+
+
+class _Gid(ctypes.Structure):  # rmw_gid_t
+    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_SIZE)]
+
+
+class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
+    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
+                ("publication_sequence_number", ctypes.c_uint64), ("reception_sequence_number", ctypes.c_uint64),
+                ("publisher_gid", _Gid), ("from_intra_process", ctypes.c_bool)]
+
+
+def _load(name: str) -> ctypes.CDLL:
+    """The shared library rclpy has already loaded (found in this process's memory map), else by name."""
+    try:
+        with open("/proc/self/maps") as maps:
+            for line in maps:
+                path = line.split()[-1]
+                if path.endswith("/" + name):
+                    return ctypes.CDLL(path)
+    except OSError:
+        pass
+    return ctypes.CDLL(name)
+
+
+_rcl = _load("librcl.so")
+_rcutils = _load("librcutils.so")
+_rcutils.rcutils_get_default_allocator.restype = _Allocator
+_rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Uint8Array), ctypes.c_size_t,
+                                              ctypes.POINTER(_Allocator)]
+_rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_Uint8Array)]
+_take = _rcl.rcl_take_serialized_message
+_take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Uint8Array), ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+_take.restype = ctypes.c_int32
+
+
+class GidTaker:
+    """Takes serialised messages of an rclpy subscription together with the sending writer's GID."""
+
+    def __init__(self, subscription, capacity: int = 512) -> None:
+        self._subscription = subscription
+        self._allocator = _rcutils.rcutils_get_default_allocator()
+        self._buffer = _Uint8Array()
+        if _rcutils.rcutils_uint8_array_init(ctypes.byref(self._buffer), capacity, ctypes.byref(self._allocator)):
+            raise MemoryError("rcutils_uint8_array_init failed")
+        self._info = _MessageInfo()
+        self._buffer_ref = ctypes.byref(self._buffer)
+        self._info_ref = ctypes.byref(self._info)
+
+    def take(self) -> tuple[bytes, bytes] | None:
+        """(CDR bytes, writer GID) of the next message, or None when there is none."""
+        handle = self._subscription.handle
+        with handle:
+            ret = _take(handle.pointer, self._buffer_ref, self._info_ref, None)
+        if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+            return None
+        if ret != RCL_RET_OK:
+            raise RuntimeError(f"rcl_take_serialized_message on {self._subscription.topic_name} returned {ret}")
+        data = ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length)
+        return data, bytes(self._info.publisher_gid.data)
+
+    def close(self) -> None:
+        """Free the take buffer."""
+        if self._buffer_ref is not None:
+            _rcutils.rcutils_uint8_array_fini(self._buffer_ref)
+            self._buffer_ref = None
+
+    def __del__(self) -> None:
+        self.close()
+
+
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # what the graph lists before a participant's node names arrive
+
+
+class WriterFilter:
+    """Accepts the writers on ``topic`` that belong to node ``node_name``, by their GID in the ROS graph.
+
+    A writer's node name reaches the graph by discovery, which may lag the writer's first sample:
+    an unknown GID is looked up again for up to ``attribution_timeout`` seconds (the graph is
+    updated by the middleware's own thread, so this needs no spinning). A writer the graph
+    attributes to another node is remembered as foreign and rejected without a look-up.
+    """
+
+    def __init__(self, node, topic: str, node_name: str, attribution_timeout: float = 0.5) -> None:
+        self._node = node
+        self.topic = topic
+        self.node_name = node_name.lstrip("/")
+        self.attribution_timeout = attribution_timeout
+        self._trusted: set[bytes] = set()
+        self._foreign: set[bytes] = set()
+
+    def _writers(self) -> dict[bytes, str]:
+        return {bytes(info.endpoint_gid[:GID_SIZE]): info.node_name
+                for info in self._node.get_publishers_info_by_topic(self.topic)}
+
+    def accepts(self, gid: bytes) -> bool:
+        """True if ``gid`` is a writer of the expected node."""
+        if gid in self._trusted:
+            return True
+        if gid in self._foreign:
+            return False
+        deadline = time.monotonic() + self.attribution_timeout
+        while True:
+            name = self._writers().get(gid)
+            if name == self.node_name:
+                self._trusted.add(gid)
+                return True
+            if name is not None and not name.startswith(UNKNOWN_NODE_NAME):
+                self._foreign.add(gid)
+                return False
+            if time.monotonic() >= deadline:
+                return False  # not attributed yet: rejected now, looked up again at its next sample
+            time.sleep(0.001)
+
+    def known_writer(self) -> bool:
+        """True when the graph lists a writer of the expected node on the topic (then remembered)."""
+        for gid, name in self._writers().items():
+            if name == self.node_name:
+                self._trusted.add(gid)
+        return bool(self._trusted)
