@@ -75,6 +75,16 @@ def parse_param(text: str, defaults: dict[str, dict]) -> tuple[str, str, object]
     return node, name, value
 
 
+def parse_netns(text: str) -> tuple[str, str]:
+    """``NODE=NAMESPACE`` of --netns -> (node, namespace), or SystemExit with one line."""
+    node, sep, name = text.partition("=")
+    if not sep or not name:
+        raise SystemExit(f"run_system: --netns {text!r} is not NODE=NAMESPACE")
+    if node not in NODES:
+        raise SystemExit(f"run_system: --netns NODE must be one of {', '.join(NODES)}, got {node!r}")
+    return node, name
+
+
 def ros_value(value: object) -> str:
     """A value as it is written after ``-p name:=``."""
     if isinstance(value, bool):
@@ -122,8 +132,12 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
     return params
 
 
-def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path) -> dict[str, subprocess.Popen]:
-    """Start the node processes: recorder, controller and FOC first, plant (the time master) last."""
+def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
+                netns: dict[str, str] | None = None) -> dict[str, subprocess.Popen]:
+    """Start the node processes: recorder, controller and FOC first, plant (the time master) last.
+
+    ``netns`` maps a node (plant, foc, controller, recorder) to the network namespace it runs in.
+    """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
     for short in ("recorder", "controller", "foc", "plant"):
@@ -131,6 +145,8 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path) -> 
             continue
         package, executable = NODES[short]
         argv = [str(executable_path(package, executable)), "--ros-args"]
+        if netns and short in netns:
+            argv = ["ip", "netns", "exec", netns[short], *argv]  # exec's the node: the PID stays its own
         for name, value in params[short].items():
             argv += ["-p", f"{name}:={ros_value(value)}"]
         log = open(log_dir / f"{short}.log", "w")  # noqa: SIM115 - closed with the process
@@ -190,7 +206,7 @@ def run(args: argparse.Namespace) -> RunResult:
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
-    procs = start_nodes(params, out / "logs")
+    procs = start_nodes(params, out / "logs", dict(parse_netns(text) for text in args.netns))
     lost: set[str] = set()  # nodes that died during the run (--keep-going carries on without them)
     try:
         while not interrupted:
@@ -293,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="node parameter (NODE: plant, foc or controller); repeatable")
     parser.add_argument("--keep-going", action="store_true",
                         help="carry on when a node other than the plant dies (it may be restarted by hand)")
+    parser.add_argument("--netns", action="append", default=[], metavar="NODE=NAMESPACE",
+                        help="run NODE (plant, foc, controller, recorder) in a network namespace "
+                             "(see run_multihost.sh); repeatable")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
     return parser
 
