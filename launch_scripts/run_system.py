@@ -119,13 +119,16 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
                   "expected_state_subscribers": 1 + rec, "expected_joint_subscribers": 1 + rec,
                   "expected_clock_subscribers": 2 + rec,  # foc and controller use sim time
                   "expected_report_subscribers": 1 + rec},
-        "foc": {"lockstep": lockstep, "use_sim_time": True, "expected_pwm_subscribers": 1 + rec},
+        "foc": {"lockstep": lockstep, "use_sim_time": True, "expected_pwm_subscribers": 1 + rec,
+                "expected_report_subscribers": 1 + rec},
         "controller": {"mode": args.controller, "lockstep": lockstep, "use_sim_time": True,
-                       "expected_command_subscribers": 1 + rec, "expected_state_subscribers": rec},
+                       "expected_command_subscribers": 1 + rec, "expected_state_subscribers": rec,
+                       "expected_report_subscribers": 1 + rec},
     }
     if not args.no_record:
         params["recorder"] = {"output": str(pathlib.Path(args.out).resolve()), "compression": args.compression,
-                              "lockstep": lockstep}
+                              "lockstep": lockstep,
+                              "expected_report_subscribers": 2}  # run_system and its own subscription
     for text in args.param:
         node, name, value = parse_param(text, defaults)
         params[node][name] = value

@@ -59,6 +59,7 @@ class FocNode(Node):
 
     def __init__(self) -> None:
         super().__init__("foc_node")
+        self.reporter = RunReporter(self)  # declares its parameter before the set-parameters callback
         defaults = load_config(FOC_KEY)
         self.values = {}
         for name, (text, low, high) in RUNTIME.items():
@@ -94,7 +95,6 @@ class FocNode(Node):
                                   lambda: self.last_stamp or 0)
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.counts = Counts()
-        self.reporter = RunReporter(self)
         self.memory = FocMemory()
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None

@@ -54,6 +54,7 @@ class PositionControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("position_controller_node")
+        self.reporter = RunReporter(self)  # declares its parameter before the set-parameters callback
         defaults = load_config(CONTROLLER_KEY)
         self.values = {"mode": declare(self, "mode", str(defaults["mode"]), "robust (eqn 38) or adaptive (eqn 42)")}
         for name, (text, low, high) in RUNTIME.items():
@@ -81,7 +82,6 @@ class PositionControllerNode(Node):
         self.joint_sub = self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos, raw=True,
                                                  callback_group=self.hot_group)
         self.counts = Counts()
-        self.reporter = RunReporter(self)
         self.memory = None
         self.last_stamp: int | None = None
         self._ready = False

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import resource
 import signal
 import time
 from collections import Counter
@@ -76,15 +77,26 @@ class Counts:
 
 
 class RunReporter:
-    """The node's end-of-run report on /run_report (created with the node, so it is matched early)."""
+    """The node's end-of-run report on /run_report (created with the node, so it is matched early).
 
-    def __init__(self, node: Node) -> None:
+    ``expected`` subscribers (run_system, the recorder; a node's own subscription counts too) are
+    waited for before the report goes out: a participant that started late may not have been
+    discovered yet at the end of a short run. None declares the ``expected_report_subscribers``
+    parameter (default 0) on the node.
+    """
+
+    def __init__(self, node: Node, expected: int | None = None) -> None:
         self.node = node
+        if expected is None:
+            expected = declare(node, "expected_report_subscribers", 0,
+                               "subscribers of /run_report to wait for before reporting", read_only=True, low=0)
+        self.expected = int(expected)
         self.publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS)
 
     def publish(self, counts: Counts, status: str, metrics: dict[str, float] | None = None, stamp=None,
-                wait: float = 1.0) -> None:
-        """Publish the report and wait (at most ``wait`` s) for a listener to acknowledge it."""
+                wait: float = 1.0, match_timeout: float = 5.0) -> None:
+        """Publish the report once ``expected`` subscribers are matched (at most ``match_timeout`` s) and
+        wait (at most ``wait`` s) for them to acknowledge it."""
         msg = RunReport()
         if stamp is not None:
             msg.header.stamp = stamp
@@ -96,11 +108,12 @@ class RunReporter:
         msg.dropped = [counts.dropped[t] for t in msg.input_topics]
         msg.status = status
         metrics = dict(metrics or {})
+        metrics["max_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # peak memory [MiB]
         msg.metric_names = list(metrics)
         msg.metric_values = [float(v) for v in metrics.values()]
-        deadline = time.monotonic() + wait
-        while self.publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
-            time.sleep(0.01)  # nobody listening yet (a listener may still be discovering us)
+        deadline = time.monotonic() + match_timeout
+        while self.publisher.get_subscription_count() < max(self.expected, 1) and time.monotonic() < deadline:
+            time.sleep(0.01)  # a listener may still be discovering us
         self.publisher.publish(msg)
         self.publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=wait))
         for reason, n in counts.drop_reasons.items():
@@ -123,9 +136,11 @@ class FaultChannel:
         self.now_ns = now_ns
         self.publisher = node.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
         self.service = node.create_service(Trigger, "~/reset_fault", self._on_reset)
-        # An OK status at start: monitors see the component, and the first publication's one-off costs
-        # (type support, serialisation set-up; ~30 ms seen) are not paid in the step that trips.
+        # An OK status and a log line at start: monitors see the component, and the one-off costs of the
+        # first publication and of the process's first log line (~20 ms seen) are not paid in the step
+        # that trips.
         self._publish(DiagnosticStatus.OK, "no fault", 0)
+        node.get_logger().info(f"{component}: armed (reset with ~/reset_fault)")
 
     def trip(self, code: int, reason: str, stamp_ns: int) -> bool:
         """Latch a fault (a latched one is kept); True when it is new."""

@@ -108,7 +108,7 @@ class PlantNode(Node):
         self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node,
                                         attribution_timeout=0.5 if self.lockstep else 0.0)
         self.counts = Counts()
-        self.reporter = RunReporter(self)
+        self.reporter = RunReporter(self, self.expected_report_subscribers)
         self.fault = FaultChannel(self, "power stage", self._fault_cause_remaining,
                                   lambda: self.schedule.stamp_ns(self.k))
         self.executor_ = SingleThreadedExecutor()

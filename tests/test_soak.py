@@ -1,0 +1,54 @@
+"""Soak: 20 lock-step runs back to back. Every run passes and equals the first bit for bit, no process is
+left behind, no shared-memory segment piles up, and neither a node that stays up through all of them
+(a monitor taking every /drive/state and /joint_states sample) nor any node's peak memory grows."""
+
+from __future__ import annotations
+
+import pathlib
+
+from conftest import DOMAIN_ID, Probe, _processes_in_domain, run_system
+from sc_interfaces.msg import DriveState
+from sc_plant.lockstep import LOCKSTEP_QOS
+from sensor_msgs.msg import JointState
+
+RUNS = 20
+DURATION = "0.5"
+
+
+def _rss_mib() -> float:
+    for line in pathlib.Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    raise AssertionError("no VmRSS")
+
+
+def _shm_entries() -> set[str]:
+    return {p.name for p in pathlib.Path("/dev/shm").iterdir()}
+
+
+def test_twenty_runs_back_to_back(tmp_path):
+    shm_before = _shm_entries()
+    taken = {"/drive/state": 0, "/joint_states": 0}
+    finals, peaks, monitor_rss = [], {}, []
+    with Probe("soak_monitor") as monitor:  # a node that stays up through every run
+        for topic, msg_type in (("/drive/state", DriveState), ("/joint_states", JointState)):
+            def count(_data, topic=topic):
+                taken[topic] += 1
+
+            monitor.node.create_subscription(msg_type, topic, count, LOCKSTEP_QOS, raw=True)
+        for i in range(RUNS):
+            out = tmp_path / f"run{i:02d}"
+            result, run = run_system(out, "--duration", DURATION, "--case", "load")
+            assert result.returncode == 0, f"run {i}:\n{result.stdout}"
+            assert _processes_in_domain(DOMAIN_ID) == [], f"run {i} left processes behind"
+            finals.append(run["reports"]["position_controller_node"]["metrics"]["final_slider_position"])
+            for node, report in run["reports"].items():
+                peaks.setdefault(node, []).append(report["metrics"]["max_rss_mb"])
+            monitor_rss.append(_rss_mib())
+    assert finals == [finals[0]] * RUNS  # deterministic, run after run
+    assert taken["/drive/state"] >= RUNS * 2000 and taken["/joint_states"] >= RUNS * 400  # the monitor took them
+    # The monitor's memory after the warm-up runs stays flat (a leak of 1 kB per sample would add ~50 MB).
+    assert max(monitor_rss[4:]) - monitor_rss[4] < 8.0, monitor_rss
+    for node, values in peaks.items():  # each node's peak memory: the same in run 20 as in run 2
+        assert max(values[1:]) - min(values[1:]) < 8.0, (node, values)
+    assert _shm_entries() - shm_before == set()  # every run cleaned up its shared memory
