@@ -21,6 +21,12 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "bench"
+# Real time at 5 kHz / 1 kHz on this 2-core machine: a current loop that tolerates the 1-10 samples of
+# command delay seen here (500 Hz goes unstable under them), and watchdog / over-current limits above
+# what normal running shows here (command ages up to ~0.13 s, current overshoots to ~12 A); the
+# lock-step run it is compared with uses the same FOC bandwidth.
+REALTIME = ("--param", "foc.current_bandwidth=150.0", "--param", "plant.pwm_watchdog=0.25",
+            "--param", "plant.drive_current_limit=25.0")
 
 
 def floor(n: int) -> dict[str, float]:
@@ -99,15 +105,18 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     OUT.mkdir(parents=True, exist_ok=True)
-    rows: dict[str, list] = {k: [] for k in ("floor", "reference", "lockstep", "lockstep_rec", "realtime_rec")}
+    rows: dict[str, list] = {k: [] for k in ("floor", "reference", "lockstep", "lockstep_rec", "lockstep_150",
+                                             "realtime_rec")}
     for trial in range(args.trials):
         print(f"trial {trial + 1}/{args.trials} ...", flush=True)
         rows["floor"].append(floor(3000))
         rows["reference"].append(reference(1.0))
         rows["lockstep"].append(distributed(f"lockstep_{trial}", args.duration, "--no-record"))
         rows["lockstep_rec"].append(distributed(f"lockstep_rec_{trial}", args.duration))
-        rows["realtime_rec"].append(distributed(f"realtime_rec_{trial}", args.duration, "--mode", "realtime"))
-    rt_iae = [iae(r["out"]) - iae(lk["out"]) for r, lk in zip(rows["realtime_rec"], rows["lockstep_rec"], strict=True)]
+        rows["lockstep_150"].append(distributed(f"lockstep_150_{trial}", args.duration, REALTIME[0], REALTIME[1]))
+        rows["realtime_rec"].append(distributed(f"realtime_rec_{trial}", args.duration, "--mode", "realtime",
+                                                *REALTIME))
+    rt_iae = [iae(r["out"]) - iae(lk["out"]) for r, lk in zip(rows["realtime_rec"], rows["lockstep_150"], strict=True)]
     speed = analysis_speed(rows["lockstep_rec"][0]["out"])
     table = {
         "floor round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor"]]),
@@ -134,8 +143,10 @@ def main(argv: list[str] | None = None) -> int:
     table["real time: command latency p99 [us]"] = stats([x.get("latency_p99", float("nan")) * 1e6 for x in r])
     table["real time: command latency max [us]"] = stats([x.get("latency_max", float("nan")) * 1e6 for x in r])
     table["real time: missed deadlines [% of steps]"] = stats([100 * x["missed_deadlines"] / x["steps"] for x in r])
+    table["real time: largest command age at a deadline [ms]"] = stats([x["command_age_max"] * 1e3 for x in r])
+    table["real time: drive tripped (0 = never)"] = stats([x["fault"] for x in r])
     table["real time - lock-step: final error [mm]"] = stats(
-        [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["lockstep_rec"],
+        [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["lockstep_150"],
                                                                                  strict=True)])
     table["real time - lock-step: IAE [rad s]"] = stats(rt_iae)
     table[f"analysis: sc_bag read+decode {speed['messages']} msgs [s]"] = stats([speed["sc_bag_s"]])
