@@ -16,7 +16,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import serialize_message
 from sc_interfaces.msg import DriveState, PwmCommand
-from sc_plant.lockstep import LOCKSTEP_QOS, HotLoop, to_stamp, wait_for_subscribers
+from sc_plant.lockstep import LOCKSTEP_QOS, WAIT_SLICE, HotCallbackGroup, HotLoop, to_stamp, wait_for_subscribers
 
 
 def main(argv: list[str]) -> int:
@@ -33,16 +33,18 @@ def main(argv: list[str]) -> int:
         def on_state(data: bytes) -> None:
             pub.publish(answer)
 
-        sub = node.create_subscription(DriveState, "/bench/state", on_state, LOCKSTEP_QOS, raw=True)
+        sub = node.create_subscription(DriveState, "/bench/state", on_state, LOCKSTEP_QOS, raw=True,
+                                       callback_group=HotCallbackGroup())  # as the nodes: only the HotLoop takes it
         hot = HotLoop(node, executor, [sub])
         deadline = time.monotonic() + float(argv[1]) if len(argv) > 1 else None
         while deadline is None or time.monotonic() < deadline:
             hot.take_all()
-            hot.wait(0.05)
+            hot.wait(WAIT_SLICE)
         return 0
     n = int(argv[1])
     pub = node.create_publisher(DriveState, "/bench/state", LOCKSTEP_QOS)
-    sub = node.create_subscription(PwmCommand, "/bench/pwm", got.append, LOCKSTEP_QOS, raw=True)
+    sub = node.create_subscription(PwmCommand, "/bench/pwm", got.append, LOCKSTEP_QOS, raw=True,
+                                   callback_group=HotCallbackGroup())
     hot = HotLoop(node, executor, [sub])
     wait_for_subscribers(pub, 1, 30.0)
     hot.run_until(lambda: sub.get_publisher_count() > 0, 30.0, "the echo")

@@ -22,6 +22,7 @@ from sc_plant.lockstep import (
     REALTIME_RECORDER_QOS,
     REPORT_QOS,
     TOPIC_RUN_REPORT,
+    WAIT_SLICE,
     HotCallbackGroup,
     HotLoop,
 )
@@ -101,7 +102,7 @@ class Recorder(Node):
         hot = HotLoop(self, executor, self.subscriptions_)
         while not stop():
             hot.take_all()
-            hot.wait(0.05)
+            hot.wait(WAIT_SLICE)
         for _ in range(5):  # drain what arrived before the stop (bounded: the run may still be going)
             if not hot.take_all():
                 break

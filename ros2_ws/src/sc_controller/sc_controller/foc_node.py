@@ -29,6 +29,7 @@ from sc_plant.lockstep import (
     TOPIC_CURRENT_COMMAND,
     TOPIC_DRIVE_STATE,
     TOPIC_PWM,
+    WAIT_SLICE,
     HotCallbackGroup,
     HotLoop,
     LockstepTimeoutError,
@@ -206,7 +207,7 @@ class FocNode(Node):
         try:
             while not stop():
                 hot.take_all()
-                hot.wait(0.05)
+                hot.wait(WAIT_SLICE)
                 if self.waiting is not None and time.monotonic() - self.waiting[2] > self.command_timeout:
                     stamp = seconds(self.waiting[0])
                     raise LockstepTimeoutError(

@@ -23,6 +23,7 @@ from sc_plant.lockstep import (
     TOPIC_CONTROLLER_STATE,
     TOPIC_CURRENT_COMMAND,
     TOPIC_JOINTS,
+    WAIT_SLICE,
     HotCallbackGroup,
     HotLoop,
     all_finite,
@@ -166,7 +167,7 @@ class PositionControllerNode(Node):
         hot = HotLoop(self, executor, [self.joint_sub])
         while not stop():
             hot.take_all()
-            hot.wait(0.05)
+            hot.wait(WAIT_SLICE)
         return "ok"
 
 

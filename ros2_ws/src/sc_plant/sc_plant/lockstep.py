@@ -139,6 +139,12 @@ def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[
     return True
 
 
+# The longest single wait of a HotLoop [s]. The middleware's wait set now and then misses the wake-up of
+# a sample that arrived just before the wait began (~1 in 1500 round trips here, each then costing the
+# whole wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
+WAIT_SLICE = 0.005
+
+
 class HotCallbackGroup(CallbackGroup):
     """The group of a node's hot subscriptions: only :class:`HotLoop` takes them, the executor never does."""
 
@@ -233,4 +239,4 @@ class HotLoop:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 raise LockstepTimeoutError(f"timed out after {timeout:g} s waiting for {what}")
-            self.wait(min(remaining, 0.05))
+            self.wait(min(remaining, WAIT_SLICE))
