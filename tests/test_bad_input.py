@@ -118,7 +118,10 @@ def test_right_stamped_commands_from_an_unexpected_node_are_dropped(tmp_path):
 
         probe.node.create_subscription(DriveState, "/drive/state", answer_state, LOCKSTEP_QOS, raw=True)
         probe.node.create_subscription(JointState, "/joint_states", answer_joints, LOCKSTEP_QOS, raw=True)
-        result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "3.0")
+        # The plant waits for the impostor's subscriptions too, so that it answers from the first sample.
+        result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "3.0",
+                                 "--param", "plant.expected_state_subscribers=3",
+                                 "--param", "plant.expected_joint_subscribers=3")
     assert result.returncode == 0, result.stdout
     assert sent == {"/drive/pwm_command": 5001, "/drive/current_command": 1001}
     reports = run["reports"]

@@ -22,12 +22,12 @@ def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     codes = [code for _, (code, _) in samples]
     first = codes.index(FAULT_OVERCURRENT)
     assert set(codes[:first]) == {FAULT_NONE} and set(codes[first:]) == {FAULT_OVERCURRENT}  # latched
-    (trip_stamp, values, _), (_, reason) = samples[first]
+    (trip_stamp, values, _, _), (_, reason) = samples[first]
     peak = peak_phase_current(values[:3])
-    assert peak > DRIVE_LIMIT and all(peak_phase_current(v[:3]) <= DRIVE_LIMIT for (_, v, _), _ in samples[:first])
+    assert peak > DRIVE_LIMIT and all(peak_phase_current(v[:3]) <= DRIVE_LIMIT for (_, v, _, _), _ in samples[:first])
     assert f"beyond the drive's limit {DRIVE_LIMIT:g} A" in reason
     # Zero voltage from the period after the trip to the end of the run.
-    assert all(v[6:9] == (0.0, 0.0, 0.0) for (_, v, _), _ in samples[first + 1:])
+    assert all(v[6:9] == (0.0, 0.0, 0.0) for (_, v, _, _), _ in samples[first + 1:])
     assert len(samples) - first > 1000
     levels = [s.level for _, _, d in bag.decoded(["/diagnostics"]) for s in d.status if s.name.startswith("plant")]
     assert levels == [0, 2]  # OK at start, then one ERROR: the trip

@@ -112,16 +112,16 @@ def test_killed_controller_torque_goes_to_zero_and_a_reset_resumes(tmp_path):
     drive = [decode_drive_state(m.data) for m in bag.raw(["/drive/state"])]
     timeout_at = last_command + round(FOC_WATCHDOG * 1e9)
     zero_from = timeout_at + 10_000_000  # within 10 ms of simulated time after the timeout
-    silent = [abs(v[9]) for stamp, v, _ in drive if zero_from <= stamp < first_new_command]
+    silent = [abs(v[9]) for stamp, v, _, _ in drive if zero_from <= stamp < first_new_command]
     assert len(silent) > 100
     assert max(silent) < ZERO_TORQUE
     assert _diagnostic_levels(bag, "foc_node")[-2:] == [2, 0]  # ERROR when it latched, OK after the reset
-    resumed = [abs(v[9]) for stamp, v, _ in drive if stamp > first_new_command + 200_000_000]
+    resumed = [abs(v[9]) for stamp, v, _, _ in drive if stamp > first_new_command + 200_000_000]
     assert resumed and max(resumed) > 10 * max(silent) + 1e-4  # the run continues under control
 
 
 def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path):
-    run = start_run_system(tmp_path, "--duration", "6.0", *REALTIME_ARGS)
+    run = start_run_system(tmp_path, "--duration", "10.0", *REALTIME_ARGS)  # time for a restart here
     restarted = None
     try:
         foc = pid_of("foc_node")
@@ -147,16 +147,18 @@ def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path
     last_pwm, first_new_pwm = _longest_gap(pwm)  # the FOC's absence
     assert first_new_pwm - last_pwm > 500_000_000
     drive = [(decode_drive_state(m.data), decode_drive_fault(m.data)) for m in bag.raw(["/drive/state"])]
-    faulted = [(stamp, reason) for (stamp, _, _), (code, reason) in drive if code == FAULT_COMMAND_TIMEOUT]
+    faulted = [(stamp, reason) for (stamp, _, _, _), (code, reason) in drive if code == FAULT_COMMAND_TIMEOUT]
     trip, reason = faulted[0]
     assert "no PWM command for more than 250 ms" in reason
     # Tripped one watchdog period after the last command (the plant may have missed the FOC's very last ones).
     assert abs(trip - (last_pwm + round(PWM_WATCHDOG * 1e9))) <= 5_000_000
-    cleared = next(stamp for (stamp, _, _), (code, _) in drive if stamp > trip and code == FAULT_NONE)
+    cleared = next(stamp for (stamp, _, _, _), (code, _) in drive if stamp > trip and code == FAULT_NONE)
     assert cleared > first_new_pwm  # the reset succeeded only once the new FOC's commands arrived
-    # Zero voltage from the period after the trip until the reset, PWM commands of the new FOC included.
-    volts = [max(abs(v) for v in values[6:9]) for (stamp, values, _), _ in drive if trip < stamp <= cleared]
+    # Zero voltage from the trip until the reset, PWM commands of the new FOC included (a sample reports the
+    # voltage of the period before it: the first faulted one that of the period the trip zeroed, the first
+    # cleared one that of the period the reset let through).
+    volts = [max(abs(v) for v in values[6:9]) for (stamp, values, _, _), _ in drive if trip <= stamp < cleared]
     assert len(volts) > 1000 and max(volts) == 0.0
     assert _diagnostic_levels(bag, "plant_node") == [0, 2, 0]  # OK at start, ERROR at the trip, OK at the reset
-    resumed = [max(abs(v) for v in values[6:9]) for (stamp, values, _), _ in drive if stamp > cleared + PERIOD_NS]
+    resumed = [max(abs(v) for v in values[6:9]) for (stamp, values, _, _), _ in drive if stamp > cleared + PERIOD_NS]
     assert resumed and max(resumed) > 1.0  # voltage applied again [V]: the run continues under control

@@ -143,7 +143,7 @@ class FocNode(Node):
 
     def _on_state(self, data: bytes) -> None:
         try:
-            stamp, values, position_tick = decode_drive_state(data)
+            stamp, values, position_tick, power_stage_fault = decode_drive_state(data)
         except (CdrError, struct.error):
             self.counts.drop(TOPIC_DRIVE_STATE, "malformed message")
             return
@@ -155,6 +155,8 @@ class FocNode(Node):
             return
         self.counts.received[TOPIC_DRIVE_STATE] += 1
         self.last_stamp = stamp
+        if power_stage_fault:
+            self.memory = FocMemory()  # the power stage is off: hold the PI at zero (no wind-up for the restart)
         if self.lockstep and position_tick and self.command_stamp != stamp:
             self.waiting = (stamp, values, time.monotonic())
             return

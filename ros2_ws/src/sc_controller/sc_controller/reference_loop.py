@@ -84,6 +84,8 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
         drive = measure_drive(state, p)
         if overcurrent((drive.i_a, drive.i_b, drive.i_c), setup.drive_current_limit):
             latch.trip(FAULT_OVERCURRENT, "over-current", sched.stamp_ns(k))
+        if latch.active:
+            foc_memory = FocMemory()  # as foc_node: the PI is held at zero while the power stage is off
         if sched.is_position_tick(k):
             joints = measure_joints(state, p)
             out, ct_memory = computed_torque_step(

@@ -125,13 +125,13 @@ def _doubles(data: bytes, body_offset: int, count: int) -> tuple[tuple[float, ..
     return struct.unpack_from(f"<{count}d", data, 4 + body_offset), body_offset + 8 * count
 
 
-def decode_drive_state(data: bytes) -> tuple[int, tuple[float, ...], bool]:
-    """(stamp [ns], (i_a ... torque), position_tick) of sc_interfaces/DriveState bytes."""
+def decode_drive_state(data: bytes) -> tuple[int, tuple[float, ...], bool, int]:
+    """(stamp [ns], (i_a ... torque), position_tick, fault) of sc_interfaces/DriveState bytes."""
     stamp, off = _header(data)
     values, off = _doubles(data, off, 10)
     if 4 + off + 2 > len(data):
         raise CdrError("message too short")
-    return stamp, values, data[4 + off] != 0
+    return stamp, values, data[4 + off] != 0, data[4 + off + 1]
 
 
 def decode_drive_fault(data: bytes) -> tuple[int, str]:

@@ -32,9 +32,9 @@ def test_drive_state(stamp):
             msg.v_b, msg.v_c, msg.torque) == values
     assert msg.position_tick is True and msg.fault == 2 and msg.fault_reason == ""
     assert _aligned_and_zero_padded(data) and len(data) == 112
-    assert cdr.decode_drive_state(data) == (stamp, values, True)
+    assert cdr.decode_drive_state(data) == (stamp, values, True, 2)
     # What rclpy serialises decodes the same (its padding bytes are not zeroed, its length not padded).
-    assert cdr.decode_drive_state(serialize_message(msg)) == (stamp, values, True)
+    assert cdr.decode_drive_state(serialize_message(msg)) == (stamp, values, True, 2)
 
 
 @pytest.mark.parametrize("stamp", STAMPS)
@@ -89,6 +89,6 @@ def test_drive_state_fault_reason(reason):
     assert msg.fault == 1 and msg.fault_reason == reason and msg.position_tick is False
     assert msg.torque == values[9]
     assert _aligned_and_zero_padded(data)
-    assert cdr.decode_drive_state(data) == (1_000_200_000, values, False)
+    assert cdr.decode_drive_state(data) == (1_000_200_000, values, False, 1)
     assert cdr.decode_drive_fault(data) == (1, reason)
     assert cdr.decode_drive_fault(serialize_message(msg)) == (1, reason)
