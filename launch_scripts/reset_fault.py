@@ -27,9 +27,12 @@ def main(argv: list[str]) -> int:
         if not client.wait_for_service(timeout_sec=10.0):
             print(f"reset_fault: no service {client.srv_name}", file=sys.stderr)
             return 2
-        future = client.call_async(Trigger.Request())
-        rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
-        if not future.done():
+        for _ in range(3):  # a server may answer before it has matched our response reader: ask again
+            future = client.call_async(Trigger.Request())
+            rclpy.spin_until_future_complete(node, future, timeout_sec=3.0)
+            if future.done():
+                break
+        else:
             print(f"reset_fault: {client.srv_name} did not answer", file=sys.stderr)
             return 2
         answer = future.result()

@@ -121,6 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     table = {
         "floor round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor"]]),
         "floor round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor"]]),
+        # A plain step needs one plant -> FOC -> plant round trip, a position tick (1 in 5) one more through the
+        # controller: with no computation at all, lock-step could not beat Tc / (1.2 x the floor).
+        "floor bound on the lock-step real-time factor": stats([200e-6 / (1.2 * r["p50"]) for r in rows["floor"]]),
         "reference loop real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
     }
     for key, label in (("lockstep", "lock-step"), ("lockstep_rec", "lock-step + recorder")):

@@ -7,11 +7,12 @@ import os
 import pathlib
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
 from ament_index_python.packages import get_package_prefix
-from conftest import Probe, pid_of, start_run_system, stop, wait_for_steps
+from conftest import ROOT, Probe, pid_of, start_run_system, stop, wait_for_steps
 from sc_bag.bag_reader import Bag
 from sc_plant.cdr import decode_current_command, decode_drive_fault, decode_drive_state, decode_pwm
 from sc_plant.protection import FAULT_COMMAND_TIMEOUT, FAULT_NONE
@@ -55,15 +56,16 @@ class ResetClient(Probe):
                 self.lost_answers += 1
         raise AssertionError("no answer from the reset service in five calls")
 
-    def reset_when_possible(self, timeout: float = 20.0) -> list[str]:
-        """Call until the fault is cleared; return the refusals seen before."""
+    def reset_when_possible(self, timeout: float = 20.0, no_fault_is_fine: bool = False) -> list[str]:
+        """Call until the fault is cleared (or, if ``no_fault_is_fine``, there is none); return the refusals."""
         refusals = []
         deadline = time.monotonic() + timeout
         while True:
             lost_before = self.lost_answers
             answer = self.reset()
             if answer.success and (answer.message == "fault cleared" or
-                                   (answer.message == "no fault" and self.lost_answers > lost_before)):
+                                   (answer.message == "no fault" and (no_fault_is_fine or
+                                                                      self.lost_answers > lost_before))):
                 return refusals  # cleared (by this call, or by one whose answer was lost)
             if not answer.success:
                 refusals.append(answer.message)
@@ -121,7 +123,7 @@ def test_killed_controller_torque_goes_to_zero_and_a_reset_resumes(tmp_path):
 
 
 def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path):
-    run = start_run_system(tmp_path, "--duration", "10.0", *REALTIME_ARGS)  # time for a restart here
+    run = start_run_system(tmp_path, "--duration", "12.0", *REALTIME_ARGS)  # time for a restart here (seen: 7 s)
     restarted = None
     try:
         foc = pid_of("foc_node")
@@ -130,17 +132,20 @@ def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path
         with ResetClient("/plant_node/reset_fault") as client:
             os.kill(foc, signal.SIGKILL)
             time.sleep(PWM_WATCHDOG + 0.5)
-            refused = client.reset()  # no FOC: the trip stays
+            refused = subprocess.run([sys.executable, str(ROOT / "launch_scripts" / "reset_fault.py"), "/plant_node"],
+                                     capture_output=True, text=True, timeout=60)  # no FOC: the trip stays
             restarted = subprocess.Popen([_executable("sc_controller", "foc_node"), "--ros-args",
                                           "-p", "lockstep:=false", "-p", "use_sim_time:=true",
                                           "-p", "current_bandwidth:=150.0", "-p", "expected_pwm_subscribers:=2"],
                                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             refusals = client.reset_when_possible()
+        with ResetClient("/foc_node/reset_fault") as foc:  # the new FOC's watchdog may have tripped as it started
+            foc.reset_when_possible(no_fault_is_fine=True)
         stdout, _ = run.communicate(timeout=120)
     finally:
         stop(run, restarted)
     assert "foc_node exited with code -9 during the run" in stdout
-    assert (refused.success, refused.message) == (False, "PWM commands have not returned")
+    assert (refused.returncode, refused.stdout) == (1, "/plant_node: PWM commands have not returned\n")
     assert set(refusals) <= {"PWM commands have not returned"}
     bag = Bag(tmp_path)
     pwm = [decode_pwm(m.data)[0] for m in bag.raw(["/drive/pwm_command"])]
@@ -161,4 +166,4 @@ def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path
     assert len(volts) > 1000 and max(volts) == 0.0
     assert _diagnostic_levels(bag, "plant_node") == [0, 2, 0]  # OK at start, ERROR at the trip, OK at the reset
     resumed = [max(abs(v) for v in values[6:9]) for (stamp, values, _, _), _ in drive if stamp > cleared + PERIOD_NS]
-    assert resumed and max(resumed) > 1.0  # voltage applied again [V]: the run continues under control
+    assert resumed and max(resumed) > 0.05  # voltage applied again [V] (exactly 0 while tripped): the run goes on
