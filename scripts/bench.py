@@ -105,14 +105,16 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     OUT.mkdir(parents=True, exist_ok=True)
-    rows: dict[str, list] = {k: [] for k in ("floor", "reference", "lockstep", "lockstep_rec", "lockstep_150",
-                                             "realtime_rec")}
+    rows: dict[str, list] = {k: [] for k in ("floor", "reference", "lockstep", "lockstep_rec", "lockstep_delay_rec",
+                                             "lockstep_150", "realtime_rec")}
     for trial in range(args.trials):
         print(f"trial {trial + 1}/{args.trials} ...", flush=True)
         rows["floor"].append(floor(3000))
         rows["reference"].append(reference(1.0))
         rows["lockstep"].append(distributed(f"lockstep_{trial}", args.duration, "--no-record"))
         rows["lockstep_rec"].append(distributed(f"lockstep_rec_{trial}", args.duration))
+        rows["lockstep_delay_rec"].append(distributed(f"lockstep_delay_rec_{trial}", args.duration,
+                                                      "--param", "plant.actuation_delay=true"))
         rows["lockstep_150"].append(distributed(f"lockstep_150_{trial}", args.duration, REALTIME[0], REALTIME[1]))
         rows["realtime_rec"].append(distributed(f"realtime_rec_{trial}", args.duration, "--mode", "realtime",
                                                 *REALTIME))
@@ -126,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
         "floor bound on the lock-step real-time factor": stats([200e-6 / (1.2 * r["p50"]) for r in rows["floor"]]),
         "reference loop real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
     }
-    for key, label in (("lockstep", "lock-step"), ("lockstep_rec", "lock-step + recorder")):
+    for key, label in (("lockstep", "lock-step"), ("lockstep_rec", "lock-step + recorder"),
+                       ("lockstep_delay_rec", "option one-sample delay + recorder")):
         r = rows[key]
         table[f"{label}: real-time factor"] = stats([x["real_time_factor"] for x in r])
         table[f"{label}: step (plant->FOC->plant) p50 [us]"] = stats([x["exchange_p50"] * 1e6 for x in r])

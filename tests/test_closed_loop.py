@@ -73,3 +73,21 @@ def test_two_lockstep_runs_are_identical(paper_runs, tmp_path):
     second = _joints(_recorded_run(tmp_path, "adaptive", "load_disturbance")[0])
     assert first.shape == second.shape == (3001, 7)
     assert np.array_equal(first, second)  # bit for bit: stamps, positions, velocities, efforts
+
+
+def test_the_optional_actuation_delay_matches_its_reference_loop(tmp_path):
+    """plant.actuation_delay: the duties answering t_k are applied over [t_k+1, t_k+2), in both loops alike."""
+    from sc_bag.bag_reader import Bag
+    from sc_plant.cdr import decode_joint_state
+
+    result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "1.0",
+                             "--param", "plant.actuation_delay=true")
+    assert result.returncode == 0, result.stdout
+    joints = np.array([(seconds(stamp), *positions) for stamp, _, positions, _ in
+                       (decode_joint_state(m.data) for m in Bag(tmp_path).raw(["/joint_states"]))])
+    delayed = run_reference(make_setup("adaptive", "load", plant_overrides={"actuation_delay": True}), 1.0)
+    undelayed = run_reference(make_setup("adaptive", "load"), 1.0)
+    np.testing.assert_array_equal(joints[:, 0], delayed["time"])
+    assert np.max(np.abs(joints[:, 1] - delayed["crank_angle"])) <= 1e-9
+    assert np.max(np.abs(joints[:, 2] - delayed["slider_position"])) <= 1e-9
+    assert np.max(np.abs(delayed["crank_angle"] - undelayed["crank_angle"])) > 1e-7  # it is another loop

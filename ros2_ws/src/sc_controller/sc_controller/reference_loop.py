@@ -3,7 +3,8 @@
 Step k at t_k = k Tc, as in the lock-step protocol (ARCHITECTURE.md):
 measure the drive (the power stage trips on an over-current, as plant_node's does); at a position
 tick measure the joints and compute iq*; the FOC computes the duty cycles from the latest iq*;
-the plant integrates over [t_k, t_k+1) with them held (zero voltage once tripped).
+the plant integrates over [t_k, t_k+1) with them held (zero voltage once tripped), or, with the
+optional one-sample actuation delay, with the duties that answered t_k-1.
 The distributed run must reproduce this loop to round-off.
 """
 
@@ -17,7 +18,7 @@ import numpy as np
 from sc_plant.model.mechanism import crank_angle_for_slider
 from sc_plant.model.params import PlantParams, load_cases, load_node_config, params_from_mapping
 from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
-from sc_plant.protection import FAULT_OVERCURRENT, FaultLatch, applied_duties, overcurrent
+from sc_plant.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
 from sc_plant.timing import StepSchedule, seconds
 
 from sc_controller.config import FOC_KEY, computed_torque_gains, foc_gains, load_config
@@ -42,6 +43,7 @@ class Setup(NamedTuple):
     target_position: float
     foc: FocGains
     drive_current_limit: float
+    actuation_delay: bool
 
 
 def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: dict | None = None,
@@ -65,6 +67,7 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
         target_position=float(ctrl_cfg["target_position"]),
         foc=foc_gains(foc_cfg, nominal),
         drive_current_limit=float(plant_cfg["drive_current_limit"]),
+        actuation_delay=bool(plant_cfg["actuation_delay"]),
     )
 
 
@@ -78,6 +81,7 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
     foc_memory = FocMemory()
     iq_ref, id_ref = 0.0, 0.0
     latch = FaultLatch()
+    previous_duties = SAFE_DUTIES  # with the actuation delay: the answer to the previous sample (none before t_0)
     rows = []
     for k in range(sched.steps_for(duration) + 1):
         t = seconds(sched.stamp_ns(k))
@@ -99,7 +103,11 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
             (drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed, p.dc_bus_voltage,
             iq_ref, id_ref, t, setup.foc, foc_memory,
         )
-        state, _ = advance(state, applied_duties(foc_out.duties, latch), sched.period, setup.substeps, p)
+        if setup.actuation_delay:
+            commanded, previous_duties = previous_duties, foc_out.duties  # apply the previous answer, keep this one
+        else:
+            commanded = foc_out.duties
+        state, _ = advance(state, applied_duties(commanded, latch), sched.period, setup.substeps, p)
     data = np.array(rows)
     return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
 

@@ -36,6 +36,8 @@ plant_node:
     clock_rate: 1000.0          # /clock publication rate [Hz]
     rk4_substeps: 2             # RK4 sub-steps per current-loop period
     lockstep: true              # true: wait for every command (deterministic); false: real time
+    actuation_delay: false      # lock-step: true applies the duties answering sample k over [t_k+1, t_k+2), as a
+                                # digital drive's one-sample delay (the plant integrates while the FOC computes)
     step_timeout: 10.0          # lock-step: wall-clock seconds to wait for a command before failing [s]
     start_timeout: 30.0         # seconds to wait for every peer to be matched before the first step [s]
     expected_state_subscribers: 1   # subscribers of /drive/state to wait for before step 0 (FOC [+ recorder])

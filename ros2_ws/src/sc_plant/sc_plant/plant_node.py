@@ -83,6 +83,7 @@ class PlantNode(Node):
         self.schedule = StepSchedule(values["current_loop_rate"], values["position_loop_rate"], values["clock_rate"])
         self.substeps = int(values["rk4_substeps"])
         self.lockstep = bool(values["lockstep"])
+        self.actuation_delay = bool(values["actuation_delay"]) and self.lockstep  # real time is delayed anyway
         self.step_timeout = float(values["step_timeout"])
         self.start_timeout = float(values["start_timeout"])
         self.expected_state_subscribers = int(values["expected_state_subscribers"])
@@ -256,6 +257,9 @@ class PlantNode(Node):
                 if not self.lockstep:
                     self._publish_wall[stamp_ns] = time.perf_counter()
                 self._publish_sample(stamp_ns, v_abc)
+                if self.actuation_delay and self.k != last_step:  # [t_k, t_k+1) with the answer to t_k-1
+                    delayed = advance(self.state, applied_duties(self.duties, self.fault.latch), self.schedule.period,
+                                      self.substeps, self.params)
                 if self.lockstep:
                     if not hot.run_until(lambda: self._pwm_for_k is not None, self.step_timeout,
                                          f"{TOPIC_PWM} from foc_node with stamp {seconds(stamp_ns):.6f} s "
@@ -266,8 +270,11 @@ class PlantNode(Node):
                     self._wait_real_time(stamp_ns)
                 if self.k == last_step:
                     break
-                duties = applied_duties(self.duties, self.fault.latch)
-                self.state, v_abc = advance(self.state, duties, self.schedule.period, self.substeps, self.params)
+                if self.actuation_delay:
+                    self.state, v_abc = delayed
+                else:
+                    duties = applied_duties(self.duties, self.fault.latch)
+                    self.state, v_abc = advance(self.state, duties, self.schedule.period, self.substeps, self.params)
                 self.k += 1
             self.wall_end = time.perf_counter()
             return "ok"
