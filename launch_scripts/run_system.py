@@ -13,6 +13,7 @@ non-zero if any node failed. ROS_DOMAIN_ID and discovery settings come from the 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import pathlib
@@ -162,8 +163,12 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
     return procs
 
 
-def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 10.0, wait: bool = True) -> None:
-    """SIGINT every process still running, then (``wait``) SIGKILL what has not exited after ``timeout``."""
+def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 20.0, wait: bool = True) -> None:
+    """SIGINT every process still running, then (``wait``) SIGKILL what has not exited after ``timeout``.
+
+    A node may take up to ~6 s to report (RunReporter: 5 s to match its listeners, 1 s for their
+    acknowledgement), then shuts rclpy down; 20 s leaves room for a loaded machine.
+    """
     for proc in procs.values():
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
@@ -174,6 +179,9 @@ def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 10.0, wa
         try:
             proc.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(proc.pid, signal.SIGUSR1)  # the nodes dump every thread's stack to their log on SIGUSR1
+            time.sleep(0.5)
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import resource
 import signal
@@ -58,6 +59,7 @@ class StopFlag:
 def init_process(args=None) -> StopFlag:
     """rclpy.init without rclpy's signal handlers (ours let the node report before shutting down)."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # SIGUSR1: every thread's stack to the log
     return StopFlag()
 
 
