@@ -79,6 +79,7 @@ class FocNode(Node):
         self.command_publisher_node = declare(self, "command_publisher_node",
                                               str(defaults["command_publisher_node"]),
                                               "the node whose current commands are accepted", read_only=True)
+        self.command_watchdog_ns = round(self.command_watchdog * 1e9)
         self.motor = load_plant_params().nominal()
         self.gains = foc_gains(self.values, self.motor)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -90,12 +91,13 @@ class FocNode(Node):
                                                  callback_group=self.hot_group)
         self.command_sub = self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
                                                     raw=True, callback_group=self.hot_group)
-        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node,
-                                            attribution_timeout=0.5 if self.lockstep else 0.0)
+
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.counts = Counts()
+        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node, self.counts,
+                                            attribution_timeout=0.5 if self.lockstep else 0.0)
         self.memory = FocMemory()
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
@@ -178,7 +180,7 @@ class FocNode(Node):
 
     def _watchdog(self, stamp: int) -> float:
         """Real time: the iq* to apply at ``stamp`` [ns]; latches a fault when commands have stopped."""
-        if command_overdue(stamp, self.command_stamp, round(self.command_watchdog * 1e9)):
+        if command_overdue(stamp, self.command_stamp, self.command_watchdog_ns):
             self.fault.trip(FAULT_COMMAND_TIMEOUT,
                             f"no current command for more than {self.command_watchdog * 1e3:g} ms "
                             f"(last at {seconds(self.command_stamp):.4f} s): iq* ramps to zero", stamp)
@@ -193,19 +195,16 @@ class FocNode(Node):
     def _fault_cause_remaining(self) -> str | None:
         """Why a reset must wait (current commands not back), or None (see FaultChannel)."""
         if self.command_stamp is None or self.last_stamp is None or \
-                command_overdue(self.last_stamp, self.command_stamp, round(self.command_watchdog * 1e9)):
+                command_overdue(self.last_stamp, self.command_stamp, self.command_watchdog_ns):
             return "current commands have not returned"
         return None
-
-    def _reject_writer(self) -> None:
-        self.counts.drop(TOPIC_CURRENT_COMMAND, f"from a writer that is not {self.command_publisher_node}'s")
 
     def run(self, stop) -> str:
         """Spin until stopped; in lock-step fail when a current command is overdue."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
         hot = HotLoop(self, executor, [self.state_sub, self.command_sub],
-                      writer_filters={self.command_sub: (self.command_writers, self._reject_writer)})
+                      writer_filters={self.command_sub: self.command_writers})
         try:
             while not stop():
                 hot.take_all()

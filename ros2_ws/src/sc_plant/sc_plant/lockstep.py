@@ -169,9 +169,9 @@ class HotLoop:
     leaves them alone; everything else (parameter services, /clock) is served by ``service()``,
     which spins the executor without blocking every ``service_every`` waits.
 
-    ``writer_filters`` maps a subscription to (WriterFilter, on_reject): its messages are taken
-    with the sending writer's GID, and one from a writer the filter does not accept is not
-    given to the callback; ``on_reject()`` is called instead (to count it).
+    ``writer_filters`` maps a subscription to a WriterFilter: its messages are taken with the
+    sending writer's GID, and one from a writer the filter does not accept is not given to the
+    callback but counted as dropped by the filter.
     """
 
     def __init__(self, node, executor, subscriptions, service_every: int = 50,
@@ -179,8 +179,7 @@ class HotLoop:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         self._subscriptions = list(subscriptions)
-        self._filtered = {sub: (GidTaker(sub), writers, on_reject)
-                          for sub, (writers, on_reject) in (writer_filters or {}).items()}
+        self._filtered = {sub: (GidTaker(sub), writers) for sub, writers in (writer_filters or {}).items()}
         self._executor = executor
         self._context_handle = node.context.handle
         self._wait_set = _rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0, self._context_handle)
@@ -199,7 +198,7 @@ class HotLoop:
                 if filtered[1].accepts(taken[1]):
                     sub.callback(taken[0])
                 else:
-                    filtered[2]()
+                    filtered[1].reject()
                 n += 1
             while filtered is None:
                 with sub.handle:

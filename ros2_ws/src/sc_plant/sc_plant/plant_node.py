@@ -106,9 +106,9 @@ class PlantNode(Node):
         self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, raw=True,
                                                  callback_group=self.hot_group)
         self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
-        self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node,
-                                        attribution_timeout=0.5 if self.lockstep else 0.0)
         self.counts = Counts()
+        self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node, self.counts,
+                                        attribution_timeout=0.5 if self.lockstep else 0.0)
         self.reporter = RunReporter(self, self.expected_report_subscribers)
         self.fault = FaultChannel(self, "power stage", self._fault_cause_remaining,
                                   lambda: self.schedule.stamp_ns(self.k))
@@ -119,7 +119,7 @@ class PlantNode(Node):
         self.duties = (0.5, 0.5, 0.5)  # zero voltage until the first command
         self._pwm_for_k: tuple[float, float, float] | None = None
         self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
-        self._peak_current = 0.0  # max |i_abc| of the last sample [A]
+        self._currents = (0.0, 0.0, 0.0)  # (i_a, i_b, i_c) of the last sample [A]
         self.command_age_max = 0  # real time: largest age of the PWM command in force at a deadline [ns]
         self.wall_start = self.wall_end = None
         # Real-time statistics.
@@ -200,11 +200,10 @@ class PlantNode(Node):
                 (j.crank_torque, j.slider_force)))
             self.counts.published[TOPIC_JOINTS] += 1
         m = measure_drive(self.state, self.params)
-        i_abc = (m.i_a, m.i_b, m.i_c)
-        self._peak_current = peak_phase_current(i_abc)
-        if overcurrent(i_abc, self.drive_current_limit):
+        self._currents = (m.i_a, m.i_b, m.i_c)
+        if overcurrent(self._currents, self.drive_current_limit):
             self.fault.trip(FAULT_OVERCURRENT,
-                            f"phase current {self._peak_current:.3f} A beyond the drive's limit "
+                            f"phase current {peak_phase_current(self._currents):.3f} A beyond the drive's limit "
                             f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
         latch = self.fault.latch
         self.state_pub.publish(encode_drive_state(
@@ -227,15 +226,13 @@ class PlantNode(Node):
 
     def _fault_cause_remaining(self) -> str | None:
         """Why a reset of the power stage must wait, or None (see FaultChannel)."""
-        if self._peak_current > self.drive_current_limit:
-            return f"phase current {self._peak_current:.3f} A still beyond {self.drive_current_limit:g} A"
+        if overcurrent(self._currents, self.drive_current_limit):
+            peak = peak_phase_current(self._currents)
+            return f"phase current {peak:.3f} A still beyond {self.drive_current_limit:g} A"
         if not self.lockstep and (self._latest_pwm is None or command_overdue(
                 self.schedule.stamp_ns(self.k), self._latest_pwm[0], self.pwm_watchdog_ns)):
             return "PWM commands have not returned"
         return None
-
-    def _reject_writer(self) -> None:
-        self.counts.drop(TOPIC_PWM, f"from a writer that is not {self.pwm_publisher_node}'s")
 
     def run(self, stop) -> str:
         """Step until ``duration`` (or a stop signal); return "ok" or the error that ended the run."""
@@ -248,7 +245,7 @@ class PlantNode(Node):
                 + (f" for {self.duration:g} s" if last_step else ""))
             v_abc = (0.0, 0.0, 0.0)
             hot = self._hot = HotLoop(self, self.executor_, [self.pwm_sub],
-                                      writer_filters={self.pwm_sub: (self.pwm_writers, self._reject_writer)})
+                                      writer_filters={self.pwm_sub: self.pwm_writers})
             self.wall_start = time.perf_counter()
             while not stop():
                 self._apply_pending()

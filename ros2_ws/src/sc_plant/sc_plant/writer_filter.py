@@ -110,10 +110,12 @@ class WriterFilter:
     attributes to another node is remembered as foreign and rejected without a look-up.
     """
 
-    def __init__(self, node, topic: str, node_name: str, attribution_timeout: float = 0.5) -> None:
+    def __init__(self, node, topic: str, node_name: str, counts, attribution_timeout: float = 0.5) -> None:
         self._node = node
         self.topic = topic
         self.node_name = node_name.lstrip("/")
+        self._counts = counts  # node_runtime.Counts: where a rejected message is counted
+        self._reason = f"from a writer that is not {self.node_name}'s"
         self.attribution_timeout = attribution_timeout
         self._trusted: set[bytes] = set()
         self._foreign: set[bytes] = set()
@@ -140,6 +142,10 @@ class WriterFilter:
             if time.monotonic() >= deadline:
                 return False  # not attributed yet: rejected now, looked up again at its next sample
             time.sleep(0.001)
+
+    def reject(self) -> None:
+        """Count a message of a writer that was not accepted as dropped."""
+        self._counts.drop(self.topic, self._reason)
 
     def known_writer(self) -> bool:
         """True when the graph lists a writer of the expected node on the topic (then remembered)."""
