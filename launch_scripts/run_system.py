@@ -86,6 +86,34 @@ def parse_netns(text: str) -> tuple[str, str]:
     return node, name
 
 
+def parse_cpus(text: str) -> tuple[str, set[int]]:
+    """``NODE=CPU[,CPU...]`` of --cpus -> (node, CPU set), or SystemExit with one line."""
+    node, sep, cpus = text.partition("=")
+    if node not in NODES or not sep:
+        raise SystemExit(f"run_system: --cpus {text!r} is not NODE=CPU[,CPU...] with NODE one of {', '.join(NODES)}")
+    try:
+        chosen = {int(c) for c in cpus.split(",")}
+    except ValueError:
+        raise SystemExit(f"run_system: --cpus {text!r}: CPUs are integers, as in plant=0 or recorder=1,2") from None
+    available = os.sched_getaffinity(0)
+    if not chosen <= available:
+        raise SystemExit(f"run_system: --cpus {text!r}: CPU(s) {sorted(chosen - available)} not available "
+                         f"(this process may use {sorted(available)})")
+    return node, chosen
+
+
+def pinned_cpus(available: set[int]) -> dict[str, set[int]]:
+    """--pin: the control chain (plant, FOC, controller) on one CPU, the recorder on the others.
+
+    In lock-step the three nodes never compute at the same time (each waits for the other's
+    answer), so one CPU costs them nothing and saves the cross-CPU wake-up of every message;
+    the recorder, which works while they do, gets the rest of the machine.
+    """
+    chain = min(available)
+    rest = available - {chain} or {chain}
+    return {"plant": {chain}, "foc": {chain}, "controller": {chain}, "recorder": rest}
+
+
 def ros_value(value: object) -> str:
     """A value as it is written after ``-p name:=``."""
     if isinstance(value, bool):
@@ -137,10 +165,12 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
 
 
 def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
-                netns: dict[str, str] | None = None) -> dict[str, subprocess.Popen]:
+                netns: dict[str, str] | None = None,
+                cpus: dict[str, set[int]] | None = None) -> dict[str, subprocess.Popen]:
     """Start the node processes: recorder, controller and FOC first, plant (the time master) last.
 
-    ``netns`` maps a node (plant, foc, controller, recorder) to the network namespace it runs in.
+    ``netns`` maps a node (plant, foc, controller, recorder) to the network namespace it runs in,
+    ``cpus`` to the CPUs it may run on (set before the node starts any thread, so all inherit it).
     """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
@@ -157,6 +187,8 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
         procs[short] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                         start_new_session=True)
         log.close()
+        if cpus and short in cpus:
+            os.sched_setaffinity(procs[short].pid, cpus[short])  # exec has happened: one thread so far
         if short == "recorder" and not params[short].get("lockstep", True):
             # Real time: the control loop comes first; the recorder takes what CPU is left.
             os.setpriority(os.PRIO_PROCESS, procs[short].pid, RECORDER_NICENESS)
@@ -195,6 +227,9 @@ def run(args: argparse.Namespace) -> RunResult:
 
     defaults = parameter_defaults()
     params = node_parameters(args, defaults)
+    netns = dict(parse_netns(text) for text in args.netns)
+    cpus = pinned_cpus(os.sched_getaffinity(0)) if args.pin else {}
+    cpus.update(parse_cpus(text) for text in args.cpus)
     out = pathlib.Path(args.out)
     result = RunResult()
     interrupted = []
@@ -217,7 +252,7 @@ def run(args: argparse.Namespace) -> RunResult:
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
-    procs = start_nodes(params, out / "logs", dict(parse_netns(text) for text in args.netns))
+    procs = start_nodes(params, out / "logs", netns, cpus)
     lost: set[str] = set()  # nodes that died during the run (--keep-going carries on without them)
     try:
         while not interrupted:
@@ -323,6 +358,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--netns", action="append", default=[], metavar="NODE=NAMESPACE",
                         help="run NODE (plant, foc, controller, recorder) in a network namespace "
                              "(see run_multihost.sh); repeatable")
+    parser.add_argument("--cpus", action="append", default=[], metavar="NODE=CPU[,CPU...]",
+                        help="run NODE (plant, foc, controller, recorder) on these CPUs only; repeatable")
+    parser.add_argument("--pin", action="store_true",
+                        help="plant, FOC and controller on one CPU, the recorder on the others (--cpus overrides)")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
     return parser
 

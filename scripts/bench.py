@@ -2,8 +2,10 @@
 """make bench: the lock-step loop's speed against its floor, measured side by side in one run.
 
 Per trial (trials interleaved, so machine noise hits every row alike): the rclpy round-trip
-floor between two processes; the single-process reference loop; the distributed lock-step
-run at 5 kHz / 1 kHz without and with the recorder; the real-time mode with the recorder.
+floor between two processes (free and on one CPU); the single-process reference loop; the
+distributed lock-step run at 5 kHz / 1 kHz without and with the recorder, free and with
+run_system --pin, with each process's CPU time per step (where the time goes); the real-time
+mode with the recorder.
 Then the analysis speed: the project's bag reader against rosbags' AnyReader on one bag.
 Reports medians and [min, max] over the trials, writes runs/bench/bench.json.
 """
@@ -29,16 +31,26 @@ REALTIME = ("--param", "foc.current_bandwidth=150.0", "--param", "plant.pwm_watc
             "--param", "plant.drive_current_limit=25.0")
 
 
-def floor(n: int) -> dict[str, float]:
-    """Round trip DriveState -> PwmCommand between two processes [s]."""
-    echo = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "pingpong.py"), "echo", "120"])
+def floor(n: int, pinned: bool = False) -> dict[str, float]:
+    """Round trip DriveState -> PwmCommand between two processes [s]; ``pinned``: both on one CPU."""
+    cpu = {min(os.sched_getaffinity(0))}
+
+    def start(*args: str, **kwargs) -> subprocess.Popen:
+        proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "pingpong.py"), *args], **kwargs)
+        if pinned:
+            os.sched_setaffinity(proc.pid, cpu)  # before its middleware starts a thread
+        return proc
+
+    echo = start("echo", "120")
     try:
-        ping = subprocess.run([sys.executable, str(ROOT / "scripts" / "pingpong.py"), "ping", str(n)],
-                              capture_output=True, text=True, timeout=120, check=True)
+        ping = start("ping", str(n), stdout=subprocess.PIPE, text=True)
+        out, _ = ping.communicate(timeout=120)
+        if ping.returncode != 0:
+            raise RuntimeError(f"pingpong ping exited with {ping.returncode}")
     finally:
         echo.kill()
         echo.wait()
-    samples = sorted(json.loads(ping.stdout))
+    samples = sorted(json.loads(out))
     return {"p50": samples[len(samples) // 2], "p99": samples[int(0.99 * len(samples))]}
 
 
@@ -59,6 +71,8 @@ def distributed(name: str, duration: float, *extra: str) -> dict:
     if result.returncode != 0:
         raise RuntimeError(f"{name}: {result.stdout}")
     plant = run["reports"]["plant_node"]["metrics"]
+    cpu = {node: report["metrics"]["cpu_time"] / plant["steps"] for node, report in run["reports"].items()
+           if "cpu_time" in report["metrics"]}
     ctrl = run["reports"]["position_controller_node"]["metrics"]
     lost = {}
     if "recorder" in run["reports"]:
@@ -67,7 +81,8 @@ def distributed(name: str, duration: float, *extra: str) -> dict:
             for topic, n in run["reports"][node]["published"].items():
                 if recorded.get(topic, 0) != n:
                     lost[topic] = n - recorded.get(topic, 0)
-    return {**plant, "final_slider_error": ctrl["final_slider_error"], "lost": lost, "out": str(out)}
+    return {**plant, "final_slider_error": ctrl["final_slider_error"], "lost": lost, "out": str(out),
+            "cpu_per_step": cpu}
 
 
 def iae(bag: str) -> float:
@@ -105,14 +120,18 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     OUT.mkdir(parents=True, exist_ok=True)
-    rows: dict[str, list] = {k: [] for k in ("floor", "reference", "lockstep", "lockstep_rec", "lockstep_delay_rec",
+    rows: dict[str, list] = {k: [] for k in ("floor", "floor_pinned", "reference", "lockstep", "lockstep_rec",
+                                             "lockstep_pin", "lockstep_pin_rec", "lockstep_delay_rec",
                                              "lockstep_150", "realtime_rec")}
     for trial in range(args.trials):
         print(f"trial {trial + 1}/{args.trials} ...", flush=True)
         rows["floor"].append(floor(3000))
+        rows["floor_pinned"].append(floor(3000, pinned=True))
         rows["reference"].append(reference(1.0))
         rows["lockstep"].append(distributed(f"lockstep_{trial}", args.duration, "--no-record"))
         rows["lockstep_rec"].append(distributed(f"lockstep_rec_{trial}", args.duration))
+        rows["lockstep_pin"].append(distributed(f"lockstep_pin_{trial}", args.duration, "--pin", "--no-record"))
+        rows["lockstep_pin_rec"].append(distributed(f"lockstep_pin_rec_{trial}", args.duration, "--pin"))
         rows["lockstep_delay_rec"].append(distributed(f"lockstep_delay_rec_{trial}", args.duration,
                                                       "--param", "plant.actuation_delay=true"))
         rows["lockstep_150"].append(distributed(f"lockstep_150_{trial}", args.duration, REALTIME[0], REALTIME[1]))
@@ -126,9 +145,13 @@ def main(argv: list[str] | None = None) -> int:
         # A plain step needs one plant -> FOC -> plant round trip, a position tick (1 in 5) one more through the
         # controller: with no computation at all, lock-step could not beat Tc / (1.2 x the floor).
         "floor bound on the lock-step real-time factor": stats([200e-6 / (1.2 * r["p50"]) for r in rows["floor"]]),
+        "floor, both on one CPU: round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor_pinned"]]),
+        "floor, both on one CPU: round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor_pinned"]]),
+        "floor bound, one CPU": stats([200e-6 / (1.2 * r["p50"]) for r in rows["floor_pinned"]]),
         "reference loop real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
     }
     for key, label in (("lockstep", "lock-step"), ("lockstep_rec", "lock-step + recorder"),
+                       ("lockstep_pin", "lock-step --pin"), ("lockstep_pin_rec", "lock-step --pin + recorder"),
                        ("lockstep_delay_rec", "option one-sample delay + recorder")):
         r = rows[key]
         table[f"{label}: real-time factor"] = stats([x["real_time_factor"] for x in r])
@@ -139,10 +162,25 @@ def main(argv: list[str] | None = None) -> int:
         table[f"{label}: position tick p99 [us]"] = stats([x["exchange_position_tick_p99"] * 1e6 for x in r])
         table[f"{label}: step p50 / floor p50"] = stats(
             [x["exchange_p50"] / f["p50"] for x, f in zip(r, rows["floor"], strict=True)])
+    # Where the time goes: CPU time of each process (all its threads) per 200 us step.
+    for key, label in (("lockstep_rec", "lock-step + recorder"), ("lockstep_pin", "lock-step --pin"),
+                       ("lockstep_pin_rec", "lock-step --pin + recorder")):
+        for node in ("plant_node", "foc_node", "position_controller_node", "recorder"):
+            values = [x["cpu_per_step"][node] * 1e6 for x in rows[key] if node in x["cpu_per_step"]]
+            if values:
+                table[f"{label}: CPU per step, {node} [us]"] = stats(values)
+        chain = [sum(x["cpu_per_step"].get(n, 0.0) for n in ("plant_node", "foc_node", "position_controller_node"))
+                 * 1e6 for x in rows[key]]
+        table[f"{label}: CPU per step, the three nodes [us]"] = stats(chain)
+    table["--pin speed-up with the recorder (RTF pinned / not)"] = stats(
+        [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["lockstep_pin_rec"], rows["lockstep_rec"],
+                                                                      strict=True)])
     table["recorder overhead (RTF without / with)"] = stats(
         [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["lockstep"], rows["lockstep_rec"],
                                                                       strict=True)])
     table["messages lost with the recorder"] = stats([float(sum(x["lost"].values())) for x in rows["lockstep_rec"]])
+    table["messages lost with the recorder, --pin"] = stats(
+        [float(sum(x["lost"].values())) for x in rows["lockstep_pin_rec"]])
     r = rows["realtime_rec"]
     table["real time: achieved loop rate [Hz]"] = stats([x["achieved_rate"] for x in r])
     table["real time: command latency p50 [us]"] = stats([x.get("latency_p50", float("nan")) * 1e6 for x in r])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from conftest import Probe, run_system
@@ -15,21 +17,21 @@ CASES = ("nominal", "load", "load_disturbance")
 DURATION = 3.0
 
 
-def _recorded_run(out, controller, case):
+def _recorded_run(out, controller, case, *extra):
     """A 3 s lock-step run with a probe recording /joint_states (matched before the first step)."""
     with Probe() as probe:
         probe.record(JointState, "/joint_states")
         probe.record(ControllerState, "/controller/state")
         result, run = run_system(out, "--controller", controller, "--case", case, "--duration", str(DURATION),
                                  "--param", "plant.expected_joint_subscribers=3",
-                                 "--param", "controller.expected_state_subscribers=2")
+                                 "--param", "controller.expected_state_subscribers=2", *extra)
     assert result.returncode == 0, result.stdout
-    return probe.messages, run, result.stdout
+    return probe.messages, run, result.stdout, out
 
 
 @pytest.fixture(scope="module")
 def paper_runs(tmp_path_factory):
-    """The six paper cases as distributed runs: (controller, case) -> (messages, run.json, stdout)."""
+    """The six paper cases as distributed runs: (controller, case) -> (messages, run.json, stdout, run dir)."""
     return {(c, k): _recorded_run(tmp_path_factory.mktemp(f"{c}_{k}"), c, k)
             for k in CASES for c in ("robust", "adaptive")}
 
@@ -43,7 +45,7 @@ def _joints(messages):
 def test_paper_claims_on_the_distributed_system(paper_runs, case):
     errors = {}
     for controller in ("robust", "adaptive"):
-        messages, run, stdout = paper_runs[(controller, case)]
+        messages, run, stdout, _ = paper_runs[(controller, case)]
         metrics = run["reports"]["position_controller_node"]["metrics"]
         errors[controller] = metrics["final_slider_error"]
         joints = _joints(messages)
@@ -68,11 +70,40 @@ def test_distributed_run_matches_the_reference_loop(paper_runs, controller, case
     assert np.max(np.abs(joints[:, 2] - ref["slider_position"])) <= 1e-9
 
 
-def test_two_lockstep_runs_are_identical(paper_runs, tmp_path):
-    first = _joints(paper_runs[("adaptive", "load_disturbance")][0])
-    second = _joints(_recorded_run(tmp_path, "adaptive", "load_disturbance")[0])
+HOT_TOPICS = ("/drive/state", "/drive/pwm_command", "/joint_states", "/drive/current_command", "/controller/state",
+              "/clock")
+
+
+def _bag_data(out) -> dict[str, list[bytes]]:
+    from sc_bag.bag_reader import Bag
+
+    data: dict[str, list[bytes]] = {topic: [] for topic in HOT_TOPICS}
+    for message in Bag(out).raw(HOT_TOPICS):
+        data[message.topic].append(bytes(message.data))
+    return data
+
+
+def test_two_lockstep_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_path_factory):
+    """A second run, with run_system --pin (chain on one CPU, recorder on the others): the same bits."""
+    first_messages, _, _, first_out = paper_runs[("adaptive", "load_disturbance")]
+    second_messages, second_run, _, second_out = _recorded_run(
+        tmp_path_factory.mktemp("pinned"), "adaptive", "load_disturbance", "--pin")
+    first, second = _joints(first_messages), _joints(second_messages)
     assert first.shape == second.shape == (3001, 7)
     assert np.array_equal(first, second)  # bit for bit: stamps, positions, velocities, efforts
+    first_bag, second_bag = _bag_data(first_out), _bag_data(second_out)
+    assert {t: len(m) for t, m in first_bag.items()} == {
+        "/drive/state": 15001, "/drive/pwm_command": 15001, "/joint_states": 3001, "/drive/current_command": 3001,
+        "/controller/state": 3001, "/clock": 3001}
+    assert first_bag == second_bag  # the recorded message data, byte for byte
+    # Every node ran where --pin put it: the chain on the lowest CPU, the recorder on the rest.
+    allowed = sorted(os.sched_getaffinity(0))
+    chain = 1 << allowed[0]
+    rest = sum(1 << c for c in allowed[1:]) or chain
+    masks = {node: report["metrics"]["cpu_affinity_mask"] for node, report in second_run["reports"].items()}
+    assert masks == {"plant_node": chain, "foc_node": chain, "position_controller_node": chain, "recorder": rest}
+    for report in second_run["reports"].values():
+        assert report["metrics"]["cpu_time"] > 0.0  # CPU seconds since the first message, every node
 
 
 def test_the_optional_actuation_delay_matches_its_reference_loop(tmp_path):

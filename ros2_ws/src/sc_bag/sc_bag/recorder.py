@@ -52,6 +52,7 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
+        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
         output = declare(self, "output", "runs/bag", "bag directory to write", read_only=True)
         compression = declare(self, "compression", "zstd", "MCAP chunk compression: none, lz4 or zstd",
                               read_only=True)
@@ -99,7 +100,7 @@ class Recorder(Node):
         """Record until stopped, then take what is still queued and close the bag."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
-        hot = HotLoop(self, executor, self.subscriptions_)
+        hot = self.hot = HotLoop(self, executor, self.subscriptions_)
         while not stop():
             hot.take_all()
             hot.wait(WAIT_SLICE)
@@ -117,7 +118,8 @@ def main(args=None) -> int:
     stop = init_process(args)
     node = Recorder()
     status = node.run(stop)
-    node.reporter.publish(node.counts, status, {"messages": float(sum(node.counts.received.values()))})
+    node.reporter.publish(node.counts, status, {"messages": float(sum(node.counts.received.values()))},
+                          hot=node.hot)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

@@ -38,7 +38,7 @@ from sc_plant.lockstep import (
     wait_for_subscribers,
 )
 from sc_plant.model.params import load_plant_params
-from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process
+from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process, run_node
 from sc_plant.protection import FAULT_COMMAND_TIMEOUT, command_overdue, ramp_to_zero
 from sc_plant.timing import seconds
 from sc_plant.writer_filter import WriterFilter
@@ -60,6 +60,7 @@ class FocNode(Node):
 
     def __init__(self) -> None:
         super().__init__("foc_node")
+        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
         self.reporter = RunReporter(self)  # declares its parameter before the set-parameters callback
         defaults = load_config(FOC_KEY)
         self.values = {}
@@ -203,7 +204,7 @@ class FocNode(Node):
         """Spin until stopped; in lock-step fail when a current command is overdue."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
-        hot = HotLoop(self, executor, [self.state_sub, self.command_sub],
+        hot = self.hot = HotLoop(self, executor, [self.state_sub, self.command_sub],
                       writer_filters={self.command_sub: self.command_writers})
         try:
             while not stop():
@@ -224,8 +225,8 @@ def main(args=None) -> int:
     """Entry point of ``ros2 run sc_controller foc_node``."""
     stop = init_process(args)
     node = FocNode()
-    status = node.run(stop)
-    node.reporter.publish(node.counts, status)
+    status = run_node(node, stop)
+    node.reporter.publish(node.counts, status, hot=node.hot)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

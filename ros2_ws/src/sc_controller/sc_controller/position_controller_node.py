@@ -32,7 +32,7 @@ from sc_plant.lockstep import (
 )
 from sc_plant.model.mechanism import crank_angle_for_slider
 from sc_plant.model.params import load_node_config, params_from_mapping
-from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
+from sc_plant.node_runtime import Counts, RunReporter, declare, init_process, run_node
 from sc_plant.timing import seconds
 from sensor_msgs.msg import JointState
 
@@ -55,6 +55,7 @@ class PositionControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("position_controller_node")
+        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
         self.reporter = RunReporter(self)  # declares its parameter before the set-parameters callback
         defaults = load_config(CONTROLLER_KEY)
         self.values = {"mode": declare(self, "mode", str(defaults["mode"]), "robust (eqn 38) or adaptive (eqn 42)")}
@@ -164,7 +165,7 @@ class PositionControllerNode(Node):
         """Spin until stopped."""
         executor = SingleThreadedExecutor()
         executor.add_node(self)
-        hot = HotLoop(self, executor, [self.joint_sub])
+        hot = self.hot = HotLoop(self, executor, [self.joint_sub])
         while not stop():
             hot.take_all()
             hot.wait(WAIT_SLICE)
@@ -175,8 +176,8 @@ def main(args=None) -> int:
     """Entry point of ``ros2 run sc_controller position_controller_node``."""
     stop = init_process(args)
     node = PositionControllerNode()
-    status = node.run(stop)
-    node.reporter.publish(node.counts, status, node.final)
+    status = run_node(node, stop)
+    node.reporter.publish(node.counts, status, node.final, hot=node.hot)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

@@ -143,6 +143,8 @@ def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[
 # a sample that arrived just before the wait began (~1 in 1500 round trips here, each then costing the
 # whole wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
 WAIT_SLICE = 0.005
+# How often a HotLoop serves the node's other entities (parameters, services, /clock) [s of wall time].
+SERVICE_INTERVAL = 0.02
 
 
 class HotCallbackGroup(CallbackGroup):
@@ -167,15 +169,15 @@ class HotLoop:
     subscription's own callback, so the executor path and this path process a message the
     same way. The hot subscriptions belong to a :class:`HotCallbackGroup`, so the executor
     leaves them alone; everything else (parameter services, /clock) is served by ``service()``,
-    which spins the executor without blocking every ``service_every`` waits.
+    which spins the executor without blocking, at most every ``SERVICE_INTERVAL`` of wall time
+    (each spin rebuilds the executor's wait set: ~0.2 ms here).
 
     ``writer_filters`` maps a subscription to a WriterFilter: its messages are taken with the
     sending writer's GID, and one from a writer the filter does not accept is not given to the
     callback but counted as dropped by the filter.
     """
 
-    def __init__(self, node, executor, subscriptions, service_every: int = 50,
-                 writer_filters: dict | None = None) -> None:
+    def __init__(self, node, executor, subscriptions, writer_filters: dict | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         self._subscriptions = list(subscriptions)
@@ -183,8 +185,8 @@ class HotLoop:
         self._executor = executor
         self._context_handle = node.context.handle
         self._wait_set = _rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0, self._context_handle)
-        self._service_every = service_every
-        self._waits = 0
+        self._next_service = time.monotonic() + SERVICE_INTERVAL
+        self._first_message_cpu: float | None = None
 
     def take_all(self) -> int:
         """Run the callback of every message already received; return how many."""
@@ -207,12 +209,19 @@ class HotLoop:
                     break
                 sub.callback(info[0])
                 n += 1
+        if n and self._first_message_cpu is None:
+            self._first_message_cpu = time.process_time()
         return n
+
+    def cpu_time(self) -> float:
+        """CPU time [s] of this whole process (every thread: DDS's too) since the first message taken."""
+        return 0.0 if self._first_message_cpu is None else time.process_time() - self._first_message_cpu
 
     def wait(self, timeout: float) -> None:
         """Block until one of the subscriptions has data or ``timeout`` [s] passes."""
-        self._waits += 1
-        if self._waits % self._service_every == 0:
+        now = time.monotonic()
+        if now >= self._next_service:
+            self._next_service = now + SERVICE_INTERVAL
             self.service()
         ws = self._wait_set
         ws.clear_entities()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import faulthandler
 import math
+import os
 import resource
 import signal
 import time
@@ -63,6 +64,24 @@ def init_process(args=None) -> StopFlag:
     return StopFlag()
 
 
+PROFILE_DIR_ENV = "SC_PROFILE_DIR"
+
+
+def run_node(node, stop: StopFlag) -> str:
+    """``node.run(stop)``; under cProfile when $SC_PROFILE_DIR is set (stats to <dir>/<node name>.prof)."""
+    directory = os.environ.get(PROFILE_DIR_ENV)
+    if not directory:
+        return node.run(stop)
+    import cProfile
+
+    profiler = cProfile.Profile()
+    try:
+        return profiler.runcall(node.run, stop)
+    finally:
+        os.makedirs(directory, exist_ok=True)
+        profiler.dump_stats(os.path.join(directory, f"{node.get_name()}.prof"))
+
+
 class Counts:
     """Messages published, accepted and dropped per topic, reported at the end of a run."""
 
@@ -96,9 +115,10 @@ class RunReporter:
         self.publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS)
 
     def publish(self, counts: Counts, status: str, metrics: dict[str, float] | None = None, stamp=None,
-                wait: float = 1.0, match_timeout: float = 5.0) -> None:
+                wait: float = 1.0, match_timeout: float = 5.0, hot=None) -> None:
         """Publish the report once ``expected`` subscribers are matched (at most ``match_timeout`` s) and
-        wait (at most ``wait`` s) for them to acknowledge it."""
+        wait (at most ``wait`` s) for them to acknowledge it. ``hot``: the node's HotLoop, whose
+        ``cpu_time`` (process CPU seconds since the run's first message) goes into the metrics."""
         msg = RunReport()
         if stamp is not None:
             msg.header.stamp = stamp
@@ -111,6 +131,9 @@ class RunReporter:
         msg.status = status
         metrics = dict(metrics or {})
         metrics["max_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # peak memory [MiB]
+        if hot is not None:
+            metrics["cpu_time"] = hot.cpu_time()
+        metrics["cpu_affinity_mask"] = float(sum(1 << cpu for cpu in os.sched_getaffinity(0)))
         msg.metric_names = list(metrics)
         msg.metric_values = [float(v) for v in metrics.values()]
         deadline = time.monotonic() + match_timeout

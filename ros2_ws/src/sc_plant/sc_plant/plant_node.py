@@ -45,7 +45,7 @@ from sc_plant.lockstep import (
 )
 from sc_plant.model.params import check_params, load_node_config, params_from_mapping
 from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
-from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process
+from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process, run_node
 from sc_plant.protection import (
     FAULT_COMMAND_TIMEOUT,
     FAULT_OVERCURRENT,
@@ -71,6 +71,7 @@ class PlantNode(Node):
 
     def __init__(self) -> None:
         super().__init__("plant_node")
+        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
         defaults = load_node_config()
         values = {}
         for name, default in defaults.items():
@@ -244,7 +245,7 @@ class PlantNode(Node):
                 f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
                 + (f" for {self.duration:g} s" if last_step else ""))
             v_abc = (0.0, 0.0, 0.0)
-            hot = self._hot = HotLoop(self, self.executor_, [self.pwm_sub],
+            hot = self.hot = HotLoop(self, self.executor_, [self.pwm_sub],
                                       writer_filters={self.pwm_sub: self.pwm_writers})
             self.wall_start = time.perf_counter()
             while not stop():
@@ -284,13 +285,13 @@ class PlantNode(Node):
         """Real-time mode: spin until this period's wall-clock deadline; take the latest command."""
         deadline = self.wall_start + seconds(stamp_ns) + self.schedule.period
         if self.k % SERVICE_EVERY_STEPS == 0:
-            self._hot.service()  # services and parameters, also when running behind (then it never waits)
+            self.hot.service()  # services and parameters, also when running behind (then it never waits)
         while True:
-            self._hot.take_all()
+            self.hot.take_all()
             remaining = deadline - time.perf_counter()
             if remaining <= 0.0:
                 break
-            self._hot.wait(remaining)
+            self.hot.wait(remaining)
         if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
             self.missed_deadlines += 1
         if self._latest_pwm is not None:
@@ -332,8 +333,8 @@ def main(args=None) -> int:
     """Entry point of ``ros2 run sc_plant plant_node``."""
     stop = init_process(args)
     node = PlantNode()
-    status = node.run(stop)
-    node.reporter.publish(node.counts, status, node.metrics(), to_stamp(node.schedule.stamp_ns(node.k)))
+    status = run_node(node, stop)
+    node.reporter.publish(node.counts, status, node.metrics(), to_stamp(node.schedule.stamp_ns(node.k)), hot=node.hot)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1

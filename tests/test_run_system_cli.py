@@ -1,0 +1,46 @@
+"""run_system.py's CPU placement options: what --pin chooses, and one clear line for a bad --cpus."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+
+import pytest
+from conftest import RUN_SYSTEM
+
+
+def _run_system_module():
+    """launch_scripts/run_system.py as a module (it is a script, not a package)."""
+    if "run_system" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("run_system", RUN_SYSTEM)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["run_system"] = module  # its dataclasses look their module up
+        spec.loader.exec_module(module)
+    return sys.modules["run_system"]
+
+
+@pytest.mark.parametrize(("available", "chain", "recorder"), [
+    ({0, 1}, {0}, {1}),
+    ({2, 3, 5}, {2}, {3, 5}),
+    ({4}, {4}, {4}),  # one CPU: everything shares it
+])
+def test_pin_puts_the_chain_on_one_cpu_and_the_recorder_on_the_others(available, chain, recorder):
+    cpus = _run_system_module().pinned_cpus(available)
+    assert cpus == {"plant": chain, "foc": chain, "controller": chain, "recorder": recorder}
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    ("plant=99", "CPU(s) [99] not available"),
+    ("plant=x", "CPUs are integers"),
+    ("pump=0", "is not NODE=CPU[,CPU...] with NODE one of"),
+    ("plant", "is not NODE=CPU[,CPU...]"),
+])
+def test_a_bad_cpus_option_gives_one_line_and_starts_nothing(tmp_path, value, message):
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--cpus", value, "--out", str(out)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"run_system: --cpus {value!r}") and message in lines[0]
+    assert not out.exists()  # nothing was started or written
