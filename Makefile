@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 RUN := source ./env.sh &&
 
-.PHONY: setup demo test test-realtime test-unit test-system lint bench clean
+.PHONY: setup demo test test-realtime test-unit test-system lint bench profile clean
 
 setup:
 	@bash scripts/setup.sh
@@ -24,6 +24,9 @@ test-system: setup
 
 bench: setup
 	@$(RUN) python scripts/bench.py
+
+profile: setup
+	@$(RUN) python scripts/profile_run.py -- --pin --no-record
 
 lint: setup
 	@.venv/bin/ruff check .

@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{i}/{len(cases)}] {controller} / {case}: running {args.duration:g} s ...", flush=True)
         run_args = run_system.build_parser().parse_args(
             ["--controller", controller, "--case", case, "--duration", str(args.duration),
-             "--out", str(out / f"{controller}_{case}")])
+             "--out", str(out / f"{controller}_{case}"), "--pin"])  # the chain on one CPU: faster lock-step
         start = time.monotonic()
         result = run_system.run(run_args)
         ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})

@@ -107,7 +107,10 @@ def pinned_cpus(available: set[int]) -> dict[str, set[int]]:
 
     In lock-step the three nodes never compute at the same time (each waits for the other's
     answer), so one CPU costs them nothing and saves the cross-CPU wake-up of every message;
-    the recorder, which works while they do, gets the rest of the machine.
+    the recorder, which works while they do, gets the rest of the machine. In lock-step the
+    chain also runs under SCHED_BATCH (no wake-up preemption): a node that wakes the next one
+    by a publish finishes its step and blocks before that one runs, one context switch
+    instead of two (``make bench``: a few per cent less CPU per step).
     """
     chain = min(available)
     rest = available - {chain} or {chain}
@@ -166,11 +169,12 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
 
 def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
                 netns: dict[str, str] | None = None,
-                cpus: dict[str, set[int]] | None = None) -> dict[str, subprocess.Popen]:
+                cpus: dict[str, set[int]] | None = None, batch: set[str] = frozenset()) -> dict[str, subprocess.Popen]:
     """Start the node processes: recorder, controller and FOC first, plant (the time master) last.
 
     ``netns`` maps a node (plant, foc, controller, recorder) to the network namespace it runs in,
-    ``cpus`` to the CPUs it may run on (set before the node starts any thread, so all inherit it).
+    ``cpus`` to the CPUs it may run on (set before the node starts any thread, so all inherit it);
+    the nodes in ``batch`` run under SCHED_BATCH (see :func:`pinned_cpus`).
     """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
@@ -189,6 +193,8 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
         log.close()
         if cpus and short in cpus:
             os.sched_setaffinity(procs[short].pid, cpus[short])  # exec has happened: one thread so far
+        if short in batch:
+            os.sched_setscheduler(procs[short].pid, os.SCHED_BATCH, os.sched_param(0))
         if short == "recorder" and not params[short].get("lockstep", True):
             # Real time: the control loop comes first; the recorder takes what CPU is left.
             os.setpriority(os.PRIO_PROCESS, procs[short].pid, RECORDER_NICENESS)
@@ -252,7 +258,8 @@ def run(args: argparse.Namespace) -> RunResult:
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
-    procs = start_nodes(params, out / "logs", netns, cpus)
+    batch = {"plant", "foc", "controller"} if args.pin and args.mode == "lockstep" else set()
+    procs = start_nodes(params, out / "logs", netns, cpus, batch)
     lost: set[str] = set()  # nodes that died during the run (--keep-going carries on without them)
     try:
         while not interrupted:

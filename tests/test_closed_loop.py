@@ -84,7 +84,8 @@ def _bag_data(out) -> dict[str, list[bytes]]:
 
 
 def test_two_lockstep_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_path_factory):
-    """A second run, with run_system --pin (chain on one CPU, recorder on the others): the same bits."""
+    """A second run, with run_system --pin (chain on one CPU under SCHED_BATCH, recorder on the others): the same
+    bits."""
     first_messages, _, _, first_out = paper_runs[("adaptive", "load_disturbance")]
     second_messages, second_run, _, second_out = _recorded_run(
         tmp_path_factory.mktemp("pinned"), "adaptive", "load_disturbance", "--pin")
@@ -102,6 +103,9 @@ def test_two_lockstep_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_
     rest = sum(1 << c for c in allowed[1:]) or chain
     masks = {node: report["metrics"]["cpu_affinity_mask"] for node, report in second_run["reports"].items()}
     assert masks == {"plant_node": chain, "foc_node": chain, "position_controller_node": chain, "recorder": rest}
+    policies = {node: report["metrics"]["scheduling_policy"] for node, report in second_run["reports"].items()}
+    assert policies == {"plant_node": os.SCHED_BATCH, "foc_node": os.SCHED_BATCH,
+                        "position_controller_node": os.SCHED_BATCH, "recorder": os.SCHED_OTHER}
     for report in second_run["reports"].values():
         assert report["metrics"]["cpu_time"] > 0.0  # CPU seconds since the first message, every node
 

@@ -134,6 +134,7 @@ class RunReporter:
         if hot is not None:
             metrics["cpu_time"] = hot.cpu_time()
         metrics["cpu_affinity_mask"] = float(sum(1 << cpu for cpu in os.sched_getaffinity(0)))
+        metrics["scheduling_policy"] = float(os.sched_getscheduler(0))  # os.SCHED_OTHER 0, os.SCHED_BATCH 3
         msg.metric_names = list(metrics)
         msg.metric_values = [float(v) for v in metrics.values()]
         deadline = time.monotonic() + match_timeout
