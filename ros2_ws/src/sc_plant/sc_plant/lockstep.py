@@ -143,8 +143,10 @@ def wait_for_subscribers(publisher, count: int, timeout: float, stop: Callable[[
 # a sample that arrived just before the wait began (~1 in 1500 round trips here, each then costing the
 # whole wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
 WAIT_SLICE = 0.005
-# How often a HotLoop serves the node's other entities (parameters, services, /clock) [s of wall time].
-SERVICE_INTERVAL = 0.02
+# How often a HotLoop serves the node's other entities (parameters, services, /clock) [s of wall time]:
+# each time costs three executor spins (~0.2 ms each here: the executor rebuilds its wait set of every
+# entity); every 20 ms cost ~10 % of a pinned lock-step run's speed here (RTF 0.51 against 0.57 with no serving).
+SERVICE_INTERVAL = 0.05
 
 
 class HotCallbackGroup(CallbackGroup):
