@@ -82,7 +82,7 @@ def distributed(name: str, duration: float, *extra: str) -> dict:
                 if recorded.get(topic, 0) != n:
                     lost[topic] = n - recorded.get(topic, 0)
     return {**plant, "final_slider_error": ctrl["final_slider_error"], "lost": lost, "out": str(out),
-            "cpu_per_step": cpu}
+            "cpu_per_step": cpu, "foc_fault": run["reports"]["foc_node"]["metrics"].get("fault", 0.0)}
 
 
 def iae(bag: str) -> float:
@@ -189,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     table["real time: missed deadlines [% of steps]"] = stats([100 * x["missed_deadlines"] / x["steps"] for x in r])
     table["real time: largest command age at a deadline [ms]"] = stats([x["command_age_max"] * 1e3 for x in r])
     table["real time: drive tripped (0 = never)"] = stats([x["fault"] for x in r])
+    # The FOC's current-command watchdog (50 ms): a stall of the controller latches iq* at zero for the rest of
+    # the run (nobody resets it in the bench), and that trial's final error is then far from lock-step's.
+    table["real time: FOC command watchdog tripped (0 = never)"] = stats([x["foc_fault"] for x in r])
     table["real time - lock-step: final error [mm]"] = stats(
         [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["lockstep_150"],
                                                                                  strict=True)])

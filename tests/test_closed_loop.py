@@ -108,6 +108,7 @@ def test_two_lockstep_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_
                         "position_controller_node": os.SCHED_BATCH, "recorder": os.SCHED_OTHER}
     for report in second_run["reports"].values():
         assert report["metrics"]["cpu_time"] > 0.0  # CPU seconds since the first message, every node
+    assert second_run["reports"]["foc_node"]["metrics"]["fault"] == 0.0  # its command watchdog never tripped
 
 
 def test_the_optional_actuation_delay_matches_its_reference_loop(tmp_path):

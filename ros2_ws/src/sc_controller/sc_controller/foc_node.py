@@ -226,7 +226,7 @@ def main(args=None) -> int:
     stop = init_process(args)
     node = FocNode()
     status = run_node(node, stop)
-    node.reporter.publish(node.counts, status, hot=node.hot)
+    node.reporter.publish(node.counts, status, {"fault": float(node.fault.latch.code)}, hot=node.hot)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0 if status == "ok" else 1
