@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """make bench: the lock-step loop's speed against its floor, measured side by side in one run.
 
-Per trial (trials interleaved, so machine noise hits every row alike): the rclpy round-trip
+Per trial (trials interleaved, so machine noise hits every row alike): how often the machine
+stalls a sleeping process (its noise, measured, not assumed); the rclpy round-trip
 floor between two processes (free and on one CPU); the single-process reference loop; the
 distributed lock-step run at 5 kHz / 1 kHz without and with the recorder, free and with
 run_system --pin, with each process's CPU time per step (where the time goes); the real-time
@@ -52,6 +53,24 @@ def floor(n: int, pinned: bool = False) -> dict[str, float]:
         echo.wait()
     samples = sorted(json.loads(out))
     return {"p50": samples[len(samples) // 2], "p99": samples[int(0.99 * len(samples))]}
+
+
+def machine_stalls(duration: float = 3.0, sleep: float = 0.005, late: float = 0.010) -> dict[str, float]:
+    """How often this machine stops a process that asked for a ``sleep`` [s]: sleeps late by > ``late`` [s].
+
+    On a shared virtual machine every process can be held up now and then for tens of ms, idle or not;
+    such a stall hits every node at once, so it shows in every row's tail.
+    """
+    overshoots = []
+    end = time.monotonic() + duration
+    while time.monotonic() < end:
+        start = time.perf_counter()
+        time.sleep(sleep)
+        overshoot = time.perf_counter() - start - sleep
+        if overshoot > late:
+            overshoots.append(overshoot)
+    return {"per_second": len(overshoots) / duration, "max": max(overshoots, default=0.0),
+            "lost_fraction": sum(overshoots) / duration}
 
 
 def reference(duration: float) -> dict[str, float]:
@@ -120,11 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     OUT.mkdir(parents=True, exist_ok=True)
-    rows: dict[str, list] = {k: [] for k in ("floor", "floor_pinned", "reference", "lockstep", "lockstep_rec",
+    rows: dict[str, list] = {k: [] for k in ("stalls", "floor", "floor_pinned", "reference", "lockstep", "lockstep_rec",
                                              "lockstep_pin", "lockstep_pin_rec", "lockstep_delay_rec",
                                              "lockstep_150", "realtime_rec")}
     for trial in range(args.trials):
         print(f"trial {trial + 1}/{args.trials} ...", flush=True)
+        rows["stalls"].append(machine_stalls())
         rows["floor"].append(floor(3000))
         rows["floor_pinned"].append(floor(3000, pinned=True))
         rows["reference"].append(reference(1.0))
@@ -140,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     rt_iae = [iae(r["out"]) - iae(lk["out"]) for r, lk in zip(rows["realtime_rec"], rows["lockstep_150"], strict=True)]
     speed = analysis_speed(rows["lockstep_rec"][0]["out"])
     table = {
+        "machine: 5 ms sleeps late by > 10 ms, per second": stats([r["per_second"] for r in rows["stalls"]]),
+        "machine: the longest of them [ms]": stats([r["max"] * 1e3 for r in rows["stalls"]]),
+        "machine: time lost to them [%]": stats([100 * r["lost_fraction"] for r in rows["stalls"]]),
         "floor round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor"]]),
         "floor round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor"]]),
         # A plain step needs one plant -> FOC -> plant round trip, a position tick (1 in 5) one more through the
