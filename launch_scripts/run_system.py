@@ -31,6 +31,7 @@ NODES = {  # short name -> (package, executable)
     "foc": ("sc_controller", "foc_node"),
     "controller": ("sc_controller", "position_controller_node"),
 }
+CHAIN = ("plant", "foc", "controller")  # the lock-step control chain (--pin keeps it on one CPU)
 NODE_NAMES = {"plant": "plant_node", "foc": "foc_node", "controller": "position_controller_node",
               "recorder": "recorder"}
 
@@ -113,8 +114,7 @@ def pinned_cpus(available: set[int]) -> dict[str, set[int]]:
     instead of two (``make bench``: a few per cent less CPU per step).
     """
     chain = min(available)
-    rest = available - {chain} or {chain}
-    return {"plant": {chain}, "foc": {chain}, "controller": {chain}, "recorder": rest}
+    return {**{node: {chain} for node in CHAIN}, "recorder": available - {chain} or {chain}}
 
 
 def ros_value(value: object) -> str:
@@ -236,6 +236,7 @@ def run(args: argparse.Namespace) -> RunResult:
     netns = dict(parse_netns(text) for text in args.netns)
     cpus = pinned_cpus(os.sched_getaffinity(0)) if args.pin else {}
     cpus.update(parse_cpus(text) for text in args.cpus)
+    batch = set(CHAIN) if args.pin and args.mode == "lockstep" else set()
     out = pathlib.Path(args.out)
     result = RunResult()
     interrupted = []
@@ -258,7 +259,6 @@ def run(args: argparse.Namespace) -> RunResult:
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
-    batch = {"plant", "foc", "controller"} if args.pin and args.mode == "lockstep" else set()
     procs = start_nodes(params, out / "logs", netns, cpus, batch)
     lost: set[str] = set()  # nodes that died during the run (--keep-going carries on without them)
     try:

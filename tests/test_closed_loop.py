@@ -70,15 +70,13 @@ def test_distributed_run_matches_the_reference_loop(paper_runs, controller, case
     assert np.max(np.abs(joints[:, 2] - ref["slider_position"])) <= 1e-9
 
 
-HOT_TOPICS = ("/drive/state", "/drive/pwm_command", "/joint_states", "/drive/current_command", "/controller/state",
-              "/clock")
-
-
 def _bag_data(out) -> dict[str, list[bytes]]:
+    """The recorded message data of every sim-stamped (hot) topic, per topic in file order."""
     from sc_bag.bag_reader import Bag
+    from sc_bag.topics import SIM_STAMPED
 
-    data: dict[str, list[bytes]] = {topic: [] for topic in HOT_TOPICS}
-    for message in Bag(out).raw(HOT_TOPICS):
+    data: dict[str, list[bytes]] = {topic: [] for topic in SIM_STAMPED}
+    for message in Bag(out).raw(SIM_STAMPED):
         data[message.topic].append(bytes(message.data))
     return data
 

@@ -92,7 +92,6 @@ class FocNode(Node):
                                                  callback_group=self.hot_group)
         self.command_sub = self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
                                                     raw=True, callback_group=self.hot_group)
-
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
@@ -205,7 +204,7 @@ class FocNode(Node):
         executor = SingleThreadedExecutor()
         executor.add_node(self)
         hot = self.hot = HotLoop(self, executor, [self.state_sub, self.command_sub],
-                      writer_filters={self.command_sub: self.command_writers})
+                                 writer_filters={self.command_sub: self.command_writers})
         try:
             while not stop():
                 hot.take_all()

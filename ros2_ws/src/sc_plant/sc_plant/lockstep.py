@@ -219,12 +219,17 @@ class HotLoop:
         """CPU time [s] of this whole process (every thread: DDS's too) since the first message taken."""
         return 0.0 if self._first_message_cpu is None else time.process_time() - self._first_message_cpu
 
-    def wait(self, timeout: float) -> None:
-        """Block until one of the subscriptions has data or ``timeout`` [s] passes."""
+    def serve_if_due(self) -> None:
+        """:meth:`service` when ``SERVICE_INTERVAL`` has passed since the last time (a loop that never waits,
+        as the real-time plant running behind, calls this itself)."""
         now = time.monotonic()
         if now >= self._next_service:
             self._next_service = now + SERVICE_INTERVAL
             self.service()
+
+    def wait(self, timeout: float) -> None:
+        """Block until one of the subscriptions has data or ``timeout`` [s] passes."""
+        self.serve_if_due()
         ws = self._wait_set
         ws.clear_entities()
         for sub in self._subscriptions:

@@ -57,7 +57,6 @@ from sc_plant.protection import (
 from sc_plant.timing import StepSchedule, seconds
 from sc_plant.writer_filter import WriterFilter
 
-SERVICE_EVERY_STEPS = 50  # real time: serve parameters and ~/reset_fault at least this often [steps]
 RUNTIME_PARAMETERS = ("load_mass", "external_force", "friction_coefficient")
 DESCRIPTIONS = {
     "load_mass": ("mass added to the slider [kg]", 0.0, 100.0),
@@ -246,7 +245,7 @@ class PlantNode(Node):
                 + (f" for {self.duration:g} s" if last_step else ""))
             v_abc = (0.0, 0.0, 0.0)
             hot = self.hot = HotLoop(self, self.executor_, [self.pwm_sub],
-                                      writer_filters={self.pwm_sub: self.pwm_writers})
+                                     writer_filters={self.pwm_sub: self.pwm_writers})
             self.wall_start = time.perf_counter()
             while not stop():
                 self._apply_pending()
@@ -284,8 +283,7 @@ class PlantNode(Node):
     def _wait_real_time(self, stamp_ns: int) -> None:
         """Real-time mode: spin until this period's wall-clock deadline; take the latest command."""
         deadline = self.wall_start + seconds(stamp_ns) + self.schedule.period
-        if self.k % SERVICE_EVERY_STEPS == 0:
-            self.hot.service()  # services and parameters, also when running behind (then it never waits)
+        self.hot.serve_if_due()  # services and parameters, also when running behind (then it never waits)
         while True:
             self.hot.take_all()
             remaining = deadline - time.perf_counter()
