@@ -8,13 +8,15 @@ distributed lock-step run at 5 kHz / 1 kHz without and with the recorder, free a
 run_system --pin, with each process's CPU time per step (where the time goes); the real-time
 mode with the recorder.
 Then the analysis speed: the project's bag reader against rosbags' AnyReader on one bag.
-Reports medians and [min, max] over the trials, writes runs/bench/bench.json.
+Reports medians and [min, max] over the trials, writes runs/bench/bench.json, then judges the
+performance issue's targets on the medians: the exit status is 1 while one is not met.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import pathlib
 import statistics
@@ -127,6 +129,22 @@ def analysis_speed(bag: str) -> dict[str, float]:
     return {"messages": n_ours, "sc_bag_s": ours, "rosbags_s": theirs}
 
 
+def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
+    """Issue #4's "what it must show", judged on the medians of ``table``: (target, met)."""
+    rtf = table["lock-step --pin + recorder: real-time factor"]["median"]
+    p99 = table["real time: command latency p99 [us]"]["median"]
+    missed = table["real time: missed deadlines [% of steps]"]["median"]
+    error = table["real time - lock-step: final error [mm]"]["median"]
+    lost = max(table["messages lost with the recorder"]["max"], table["messages lost with the recorder, --pin"]["max"])
+    return [
+        (f"lock-step + recorder, 5 kHz / 1 kHz: real-time factor >= 1.0 (median, --pin: {rtf:.3f})", rtf >= 1.0),
+        (f"zero messages lost with the recorder (most in a trial: {lost:g})", lost == 0),
+        (f"real time: p99 command latency and missed deadlines reported ({p99:.0f} us, {missed:.1f} %)",
+         math.isfinite(p99) and math.isfinite(missed)),
+        (f"real time: final error within 1 mm of lock-step's (median: {error:+.3f} mm)", abs(error) <= 1.0),
+    ]
+
+
 def stats(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
@@ -228,9 +246,14 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"{key.ljust(width)}  {s['median']:8.3f}   [{s['min']:.3f}, {s['max']:.3f}]")
     text = "\n".join(lines)
     print(text)
-    (OUT / "bench.json").write_text(json.dumps({"table": table, "trials": rows}, indent=2, default=str))
+    verdicts = targets(table)
+    print("\ntargets of the performance issue:")
+    for target, met in verdicts:
+        print(f"  {'met    ' if met else 'NOT MET'}  {target}")
+    (OUT / "bench.json").write_text(json.dumps({"table": table, "trials": rows,
+                                                "targets": dict(verdicts)}, indent=2, default=str))
     (OUT / "bench.txt").write_text(text + "\n")
-    return 0
+    return 0 if all(met for _, met in verdicts) else 1
 
 
 if __name__ == "__main__":
