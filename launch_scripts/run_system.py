@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
 """Run one scenario of the slider-crank system as a real distributed system.
 
-One OS process per node (plant_node, foc_node, position_controller_node), each executable
-resolved through the ament index exactly as ``ros2 run PKG EXE`` resolves it. The run ends
-when the plant has simulated --duration seconds; every process is then stopped cleanly
-(also on Ctrl-C or when a node dies), a one-screen summary is printed and the exit code is
-non-zero if any node failed. ROS_DOMAIN_ID and discovery settings come from the environment.
+--deployment processes: one OS process per node (plant_node, foc_node, position_controller_node);
+--deployment composed: the three nodes in one process (``ros2 run sc_system composed``). Every
+executable is resolved through the ament index exactly as ``ros2 run PKG EXE`` resolves it, and
+every process loads the run's parameter file (OUT/params.yaml, a section per node). The run ends
+when the plant has simulated --duration seconds; every process is then stopped cleanly (also on
+Ctrl-C or when a node dies) and a one-screen summary is printed. Exit code: 0 ok, 1 a node failed,
+2 a bad argument (one line, nothing started), 3 the drive tripped or a watchdog fired (the
+result line says when and why). ROS_DOMAIN_ID and discovery settings come from the environment.
 
     run_system.py --controller adaptive --case load --duration 3 --param controller.k_gain=0.8
 """
@@ -15,28 +18,37 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import pathlib
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import yaml
 
-NODES = {  # short name -> (package, executable)
-    "recorder": ("sc_bag", "recorder"),
-    "plant": ("sc_plant", "plant_node"),
-    "foc": ("sc_controller", "foc_node"),
-    "controller": ("sc_controller", "position_controller_node"),
+PROCESSES = {  # process -> (package, executable, the nodes it hosts)
+    "recorder": ("sc_bag", "recorder", ("recorder",)),
+    "plant": ("sc_plant", "plant_node", ("plant_node",)),
+    "foc": ("sc_controller", "foc_node", ("foc_node",)),
+    "controller": ("sc_controller", "position_controller_node", ("position_controller_node",)),
+    "composed": ("sc_system", "composed", ("plant_node", "foc_node", "position_controller_node")),
 }
 CHAIN = ("plant", "foc", "controller")  # the lock-step control chain (--pin keeps it on one CPU)
 NODE_NAMES = {"plant": "plant_node", "foc": "foc_node", "controller": "position_controller_node",
               "recorder": "recorder"}
-
+DEPLOYMENTS = {"processes": ("recorder", "controller", "foc", "plant"),  # start order: the time master last
+               "composed": ("recorder", "composed")}
+EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGUMENT, EXIT_TRIPPED = 0, 1, 2, 3
 
 RECORDER_NICENESS = 10  # real-time mode: the recorder yields the CPU to the control loop
+
+
+class BadArgumentError(Exception):
+    """A command-line value that cannot be used: one line, exit code 2, nothing started."""
 
 
 def executable_path(package: str, executable: str) -> pathlib.Path:
@@ -46,65 +58,84 @@ def executable_path(package: str, executable: str) -> pathlib.Path:
     try:
         prefix = pathlib.Path(get_package_prefix(package))
     except PackageNotFoundError:
-        raise SystemExit(f"run_system: package {package!r} not found in AMENT_PREFIX_PATH (source env.sh)") from None
+        raise BadArgumentError(f"package {package!r} not found in AMENT_PREFIX_PATH (source env.sh)") from None
     path = prefix / "lib" / package / executable
     if not os.access(path, os.X_OK):
-        raise SystemExit(f"run_system: no executable {executable!r} in {prefix / 'lib' / package}")
+        raise BadArgumentError(f"no executable {executable!r} in {prefix / 'lib' / package}")
     return path
 
 
-def parameter_defaults() -> dict[str, dict]:
-    """Each node's parameter defaults from the packages' config/*.yaml (to type the --param values)."""
-    from sc_controller.config import CONTROLLER_KEY, FOC_KEY, load_config
-    from sc_plant.model.params import load_node_config
+def node_parameter_tables() -> dict[str, tuple[dict, Callable[[dict], None]]]:
+    """NODE -> (name -> Spec, check of a whole setting), for plant, foc and controller (no node started)."""
+    from sc_controller.parameters import check_controller, check_foc, controller_specs, foc_specs
+    from sc_plant.parameters import check_parameters, parameter_specs
+    from sc_runtime.parameters import COMMON_SPECS, specs_by_name
 
-    return {"plant": load_node_config(), "foc": load_config(FOC_KEY), "controller": load_config(CONTROLLER_KEY)}
+    return {"plant": (specs_by_name([*parameter_specs(), *COMMON_SPECS]), check_parameters),
+            "foc": (specs_by_name([*foc_specs(), *COMMON_SPECS]), check_foc),
+            "controller": (specs_by_name([*controller_specs(), *COMMON_SPECS]), check_controller)}
 
 
-def parse_param(text: str, defaults: dict[str, dict]) -> tuple[str, str, object]:
-    """'NODE.NAME=VALUE' -> (node, name, value typed like the parameter's default)."""
+def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
+    """'NODE.NAME=VALUE' -> (node, name, value of the parameter's type), or BadArgumentError with the reason."""
+    from sc_runtime.parameters import check_value
+
     try:
         target, raw = text.split("=", 1)
         node, name = target.split(".", 1)
     except ValueError:
-        raise SystemExit(f"run_system: --param {text!r} is not NODE.NAME=VALUE") from None
-    if node not in ("plant", "foc", "controller"):
-        raise SystemExit(f"run_system: --param {text!r}: NODE must be one of plant, foc, controller")
-    value = yaml.safe_load(raw)
-    default = defaults[node].get(name)
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        raise BadArgumentError(f"--param {text!r} is not NODE.NAME=VALUE") from None
+    if node not in tables:
+        raise BadArgumentError(f"--param {text!r}: NODE must be one of plant, foc, controller")
+    specs = tables[node][0]
+    if name not in specs:
+        raise BadArgumentError(f"--param {text!r}: {NODE_NAMES[node]} has no parameter {name!r}")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        value = raw
+    if specs[name].type is float and isinstance(value, str):
+        with contextlib.suppress(ValueError):
+            value = float(value)  # nan, inf
+    if specs[name].type is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
+    if specs[name].type is str and value is not None and not isinstance(value, str):
+        value = raw
+    reason = check_value(specs[name], value)
+    if reason:
+        raise BadArgumentError(f"--param {text!r}: {name} {reason}")
     return node, name, value
 
 
 def parse_netns(text: str) -> tuple[str, str]:
-    """``NODE=NAMESPACE`` of --netns -> (node, namespace), or SystemExit with one line."""
+    """``NODE=NAMESPACE`` of --netns -> (process, namespace), or BadArgumentError with one line."""
     node, sep, name = text.partition("=")
     if not sep or not name:
-        raise SystemExit(f"run_system: --netns {text!r} is not NODE=NAMESPACE")
-    if node not in NODES:
-        raise SystemExit(f"run_system: --netns NODE must be one of {', '.join(NODES)}, got {node!r}")
+        raise BadArgumentError(f"--netns {text!r} is not NODE=NAMESPACE")
+    if node not in PROCESSES:
+        raise BadArgumentError(f"--netns NODE must be one of {', '.join(PROCESSES)}, got {node!r}")
     return node, name
 
 
 def parse_cpus(text: str) -> tuple[str, set[int]]:
-    """``NODE=CPU[,CPU...]`` of --cpus -> (node, CPU set), or SystemExit with one line."""
+    """``NODE=CPU[,CPU...]`` of --cpus -> (process, CPU set), or BadArgumentError with one line."""
     node, sep, cpus = text.partition("=")
-    if node not in NODES or not sep:
-        raise SystemExit(f"run_system: --cpus {text!r} is not NODE=CPU[,CPU...] with NODE one of {', '.join(NODES)}")
+    if node not in PROCESSES or not sep:
+        raise BadArgumentError(f"--cpus {text!r} is not NODE=CPU[,CPU...] with NODE one of {', '.join(PROCESSES)}")
     try:
         chosen = {int(c) for c in cpus.split(",")}
     except ValueError:
-        raise SystemExit(f"run_system: --cpus {text!r}: CPUs are integers, as in plant=0 or recorder=1,2") from None
+        raise BadArgumentError(f"--cpus {text!r}: CPUs are integers, as in plant=0 or recorder=1,2") from None
     available = os.sched_getaffinity(0)
     if not chosen <= available:
-        raise SystemExit(f"run_system: --cpus {text!r}: CPU(s) {sorted(chosen - available)} not available "
-                         f"(this process may use {sorted(available)})")
+        raise BadArgumentError(f"--cpus {text!r}: CPU(s) {sorted(chosen - available)} not available "
+                          f"(this process may use {sorted(available)})")
     return node, chosen
 
 
 def pinned_cpus(available: set[int]) -> dict[str, set[int]]:
-    """--pin: the control chain (plant, FOC, controller) on one CPU, the recorder on the others.
+    """--pin: the control chain (plant, FOC, controller, or their composed process) on one CPU, the
+    recorder on the others.
 
     In lock-step the three nodes never compute at the same time (each waits for the other's
     answer), so one CPU costs them nothing and saves the cross-CPU wake-up of every message;
@@ -114,21 +145,12 @@ def pinned_cpus(available: set[int]) -> dict[str, set[int]]:
     instead of two (``make bench``: a few per cent less CPU per step).
     """
     chain = min(available)
-    return {**{node: {chain} for node in CHAIN}, "recorder": available - {chain} or {chain}}
-
-
-def ros_value(value: object) -> str:
-    """A value as it is written after ``-p name:=``."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+    return {**{node: {chain} for node in (*CHAIN, "composed")}, "recorder": available - {chain} or {chain}}
 
 
 @dataclass
 class RunResult:
-    """What a run produced: the nodes' reports, exit codes and failures."""
+    """What a run produced: the nodes' reports, exit codes, failures and the drive's trips."""
 
     reports: dict[str, dict] = field(default_factory=dict)
     exit_codes: dict[str, int | None] = field(default_factory=dict)
@@ -139,10 +161,22 @@ class RunResult:
     def ok(self) -> bool:
         return not self.failures
 
+    @property
+    def trips(self) -> list[str]:
+        """Every trip or watchdog of the run: "<node> at <t> s: <reason>"."""
+        return [f"{node} at {line}" for node, report in self.reports.items() for line in report.get("faults", [])]
 
-def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict[str, dict[str, object]]:
-    """The ROS parameters each node is started with (the recorder's too, when recording)."""
-    from sc_plant.model.params import load_cases
+    @property
+    def exit_code(self) -> int:
+        """0 ok, 1 a node failed, 3 the run went through but the drive tripped or a watchdog fired."""
+        if self.failures:
+            return EXIT_FAILED
+        return EXIT_TRIPPED if self.trips else EXIT_OK
+
+
+def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[str, object]]:
+    """The ROS parameters each node is started with (the recorder's too, when recording), checked."""
+    from sc_plant.config import load_cases
 
     lockstep = args.mode == "lockstep"
     rec = 0 if args.no_record else 1  # the recorder is one more subscriber every publisher waits for
@@ -162,31 +196,57 @@ def node_parameters(args: argparse.Namespace, defaults: dict[str, dict]) -> dict
                               "lockstep": lockstep,
                               "expected_report_subscribers": 2}  # run_system and its own subscription
     for text in args.param:
-        node, name, value = parse_param(text, defaults)
+        node, name, value = parse_param(text, tables)
         params[node][name] = value
+    for node, (specs, check) in tables.items():  # the whole setting of each node, as the node will check it
+        values = {name: spec.default for name, spec in specs.items()}
+        values.update(params[node])
+        try:
+            check(values)
+        except ValueError as error:
+            given = [text for text in args.param if text.startswith(f"{node}.")]
+            raise BadArgumentError(f"{NODE_NAMES[node]}: {error}" + (f" (with {' '.join(given)})" if given else "")) \
+                from None
     return params
 
 
-def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
-                netns: dict[str, str] | None = None,
-                cpus: dict[str, set[int]] | None = None, batch: set[str] = frozenset()) -> dict[str, subprocess.Popen]:
-    """Start the node processes: recorder, controller and FOC first, plant (the time master) last.
+def write_params_file(params: dict[str, dict[str, object]], path: pathlib.Path) -> pathlib.Path:
+    """The run's parameters as one ROS 2 parameter file, a section per node (what every process loads)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump({NODE_NAMES[short]: {"ros__parameters": values}
+                                    for short, values in params.items()}, sort_keys=False))
+    return path
 
-    ``netns`` maps a node (plant, foc, controller, recorder) to the network namespace it runs in,
-    ``cpus`` to the CPUs it may run on (set before the node starts any thread, so all inherit it);
-    the nodes in ``batch`` run under SCHED_BATCH (see :func:`pinned_cpus`).
+
+def deployment_processes(args: argparse.Namespace) -> dict[str, tuple[str, ...]]:
+    """The processes of the run, in start order (the recorder first, the plant last), and the nodes each hosts."""
+    recording = not args.no_record
+    if args.deployment == "processes":
+        return {short: PROCESSES[short][2] for short in DEPLOYMENTS["processes"] if recording or short != "recorder"}
+    if recording and args.recorder_placement == "composed":
+        return {"composed": ("recorder", *PROCESSES["composed"][2])}  # first: it hears every node's declarations
+    return {**({"recorder": ("recorder",)} if recording else {}), "composed": PROCESSES["composed"][2]}
+
+
+def start_processes(processes: dict[str, tuple[str, ...]], params: dict, params_file: pathlib.Path,
+                    log_dir: pathlib.Path, netns: dict[str, str] | None = None,
+                    cpus: dict[str, set[int]] | None = None,
+                    batch: set[str] = frozenset()) -> dict[str, subprocess.Popen]:
+    """Start ``processes`` (see :func:`deployment_processes`) in their order.
+
+    ``netns`` maps a process (plant, foc, controller, composed, recorder) to the network namespace it
+    runs in, ``cpus`` to the CPUs it may run on (set before the node starts any thread, so all inherit
+    it); the processes in ``batch`` run under SCHED_BATCH (see :func:`pinned_cpus`).
     """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
-    for short in ("recorder", "controller", "foc", "plant"):
-        if short not in params:
-            continue
-        package, executable = NODES[short]
-        argv = [str(executable_path(package, executable)), "--ros-args"]
+    for short, nodes in processes.items():
+        package, executable, default_nodes = PROCESSES[short]
+        components = list(nodes) if nodes != default_nodes else []  # the composed process with the recorder
+        argv = [str(executable_path(package, executable)), *components, "--ros-args", "--params-file",
+                str(params_file)]
         if netns and short in netns:
             argv = ["ip", "netns", "exec", netns[short], *argv]  # exec's the node: the PID stays its own
-        for name, value in params[short].items():
-            argv += ["-p", f"{name}:={ros_value(value)}"]
         log = open(log_dir / f"{short}.log", "w")  # noqa: SIM115 - closed with the process
         procs[short] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                         start_new_session=True)
@@ -195,7 +255,7 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
             os.sched_setaffinity(procs[short].pid, cpus[short])  # exec has happened: one thread so far
         if short in batch:
             os.sched_setscheduler(procs[short].pid, os.SCHED_BATCH, os.sched_param(0))
-        if short == "recorder" and not params[short].get("lockstep", True):
+        if short == "recorder" and not params["recorder"].get("lockstep", True):
             # Real time: the control loop comes first; the recorder takes what CPU is left.
             os.setpriority(os.PRIO_PROCESS, procs[short].pid, RECORDER_NICENESS)
     return procs
@@ -204,7 +264,7 @@ def start_nodes(params: dict[str, dict[str, object]], log_dir: pathlib.Path,
 def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 20.0, wait: bool = True) -> None:
     """SIGINT every process still running, then (``wait``) SIGKILL what has not exited after ``timeout``.
 
-    A node may take up to ~6 s to report (RunReporter: 5 s to match its listeners, 1 s for their
+    A node may take up to ~6 s to report (its report waits up to 5 s for its listeners, 1 s for their
     acknowledgement), then shuts rclpy down; 20 s leaves room for a loaded machine.
     """
     for proc in procs.values():
@@ -224,20 +284,41 @@ def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 20.0, wa
             proc.wait()
 
 
+def _placement(args: argparse.Namespace) -> tuple[dict[str, str], dict[str, set[int]], set[str]]:
+    """(network namespaces, CPU sets, SCHED_BATCH processes) per process of the deployment."""
+    composed = args.deployment == "composed"
+
+    def process(short: str) -> str:
+        return "composed" if composed and short in CHAIN else short
+
+    netns = {process(node): name for node, name in (parse_netns(text) for text in args.netns)}
+    cpus = {process(node): chosen for node, chosen in pinned_cpus(os.sched_getaffinity(0)).items()} \
+        if args.pin else {}
+    cpus.update((process(node), chosen) for node, chosen in (parse_cpus(text) for text in args.cpus))
+    batch = {process(node) for node in CHAIN} if args.pin and args.mode == "lockstep" else set()
+    return netns, cpus, batch
+
+
 def run(args: argparse.Namespace) -> RunResult:
-    """Run one scenario; return the reports of every node."""
+    """Run one scenario; return the reports of every node (BadArgumentError before anything starts)."""
+    tables = node_parameter_tables()
+    params = node_parameters(args, tables)
+    netns, cpus, batch = _placement(args)
+    processes = deployment_processes(args)
+    for short in processes:
+        executable_path(*PROCESSES[short][:2])
+
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sc_interfaces.msg import RunReport
-    from sc_plant.lockstep import REPORT_QOS, TOPIC_RUN_REPORT
+    from sc_runtime.process import use_middleware_profile
+    from sc_runtime.qos import REPORT_QOS
+    from sc_runtime.topics import TOPIC_RUN_REPORT
 
-    defaults = parameter_defaults()
-    params = node_parameters(args, defaults)
-    netns = dict(parse_netns(text) for text in args.netns)
-    cpus = pinned_cpus(os.sched_getaffinity(0)) if args.pin else {}
-    cpus.update(parse_cpus(text) for text in args.cpus)
-    batch = set(CHAIN) if args.pin and args.mode == "lockstep" else set()
+    use_middleware_profile()  # for run_system's own node and every process it starts
+
     out = pathlib.Path(args.out)
+    params_file = write_params_file(params, out / "params.yaml")
     result = RunResult()
     interrupted = []
     previous_handlers = {sig: signal.signal(sig, lambda *_: interrupted.append(True))
@@ -254,22 +335,24 @@ def run(args: argparse.Namespace) -> RunResult:
             "published": dict(zip(msg.topics, msg.published, strict=True)),
             "received": dict(zip(msg.input_topics, msg.received, strict=True)),
             "dropped": dict(zip(msg.input_topics, msg.dropped, strict=True)),
+            "faults": list(msg.faults),
             "metrics": dict(zip(msg.metric_names, msg.metric_values, strict=True)),
         }
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
-    procs = start_nodes(params, out / "logs", netns, cpus, batch)
-    lost: set[str] = set()  # nodes that died during the run (--keep-going carries on without them)
+    procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch)
+    hosts = processes
+    plant_proc = procs["composed" if args.deployment == "composed" else "plant"]
+    lost: set[str] = set()  # processes that died during the run (--keep-going carries on without them)
     try:
         while not interrupted:
             executor.spin_once(timeout_sec=0.05)
-            if "plant_node" in result.reports or procs["plant"].poll() is not None:
+            if "plant_node" in result.reports or plant_proc.poll() is not None:
                 break  # the plant has finished (or died)
-            dead = [s for s in ("foc", "controller", "recorder")
-                    if s in procs and s not in lost and procs[s].poll() is not None]
+            dead = [s for s, p in procs.items() if p is not plant_proc and s not in lost and p.poll() is not None]
             if dead:
-                result.failures += [f"{NODE_NAMES[s]} exited with code {procs[s].returncode} during the run"
+                result.failures += [f"{' + '.join(hosts[s])} exited with code {procs[s].returncode} during the run"
                                     for s in dead]
                 lost.update(dead)
                 if not args.keep_going:
@@ -280,11 +363,11 @@ def run(args: argparse.Namespace) -> RunResult:
         if interrupted:
             result.failures.append("interrupted (SIGINT/SIGTERM)")
         # The plant finished (or something failed): wait for its report, then stop the others.
-        _spin_for(executor, lambda: "plant_node" in result.reports or procs["plant"].poll() is not None, 5.0)
-        nodes = {s: p for s, p in procs.items() if s != "recorder"}
-        stop_processes({s: p for s, p in nodes.items() if s != "plant"}, wait=False)
-        stop_processes(nodes)
-        _spin_for(executor, lambda: all(NODE_NAMES[s] in result.reports for s in nodes), 5.0)
+        _spin_for(executor, lambda: "plant_node" in result.reports or plant_proc.poll() is not None, 5.0)
+        chain = {s: p for s, p in procs.items() if s != "recorder"}
+        stop_processes({s: p for s, p in chain.items() if p is not plant_proc}, wait=False)
+        stop_processes(chain)  # (a recorder composed with the nodes takes their reports before it closes)
+        _spin_for(executor, lambda: all(n in result.reports for s in chain for n in hosts[s]), 5.0)
         if "recorder" in procs:  # last, so that it has everything the nodes sent, their reports included
             stop_processes({"recorder": procs["recorder"]}, timeout=30.0)
             _spin_for(executor, lambda: "recorder" in result.reports, 5.0)
@@ -296,23 +379,29 @@ def run(args: argparse.Namespace) -> RunResult:
         rclpy.shutdown(context=context)
     result.wall_time = time.monotonic() - start
     for short, proc in procs.items():
-        result.exit_codes[NODE_NAMES[short]] = proc.returncode
-        report = result.reports.get(NODE_NAMES[short])
-        if report is None:
-            log_lines = (out / "logs" / f"{short}.log").read_text(errors="replace").strip().splitlines()
-            last = log_lines[-1].strip() if log_lines else "(no output)"
-            if short in lost:  # its death is a failure already: add what it said last
-                result.failures.append(f"{NODE_NAMES[short]}: {last}")
-            else:
-                result.failures.append(f"{NODE_NAMES[short]} sent no report (exit code {proc.returncode}): {last}")
-        elif report["status"] != "ok":
-            result.failures.append(report["status"])
-        elif proc.returncode not in (0, None):
-            result.failures.append(f"{NODE_NAMES[short]} exited with code {proc.returncode}")
+        for name in hosts[short]:
+            result.exit_codes[name] = proc.returncode
+            report = result.reports.get(name)
+            if report is None:
+                if short in lost:  # its death is a failure already: add what it said last
+                    result.failures.append(f"{name}: {_last_line(out, short)}")
+                else:
+                    result.failures.append(f"{name} sent no report (exit code {proc.returncode}): "
+                                           f"{_last_line(out, short)}")
+            elif report["status"] != "ok":
+                result.failures.append(report["status"])
+            elif proc.returncode not in (0, None) and short not in lost:
+                result.failures.append(f"{name} exited with code {proc.returncode}")
     (out / "run.json").write_text(json.dumps(
         {"args": vars(args), "parameters": params, "reports": result.reports, "exit_codes": result.exit_codes,
-         "failures": result.failures, "wall_time": result.wall_time}, indent=2, default=str))
+         "failures": result.failures, "trips": result.trips, "wall_time": result.wall_time}, indent=2, default=str))
     return result
+
+
+def _last_line(out: pathlib.Path, short: str) -> str:
+    """What a process logged last (its reason, when it ended at start), without a traceback's frames."""
+    lines = (out / "logs" / f"{short}.log").read_text(errors="replace").strip().splitlines()
+    return lines[-1].strip() if lines else "(no output)"
 
 
 def _spin_for(executor, done, timeout: float) -> None:
@@ -325,24 +414,33 @@ def summary(args: argparse.Namespace, result: RunResult) -> str:
     """The one-screen summary of a run."""
     plant = result.reports.get("plant_node", {}).get("metrics", {})
     ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})
-    lines = [f"run: {args.controller} controller, case {args.case}, {args.mode}, "
+    lines = [f"run: {args.controller} controller, case {args.case}, {args.mode}, {args.deployment}, "
              f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"]
-    if ctrl:
+    if "final_slider_position" in ctrl:
         lines.append(f"  final slider position  {ctrl['final_slider_position']:.5f} m "
                      f"(error {ctrl['final_slider_error'] * 1e3:+.3f} mm)")
         lines.append(f"  final S                {ctrl['final_sliding_surface']:+.4f} 1/s")
         lines.append(f"  peak |iq*|             {ctrl['peak_iq_ref']:.3f} A")
-    if plant:
+    if "simulated_time" in plant:
         lines.append(f"  simulated / wall time  {plant['simulated_time']:.3f} s / {plant['wall_time']:.2f} s "
                      f"(real-time factor {plant['real_time_factor']:.2f}; whole run {result.wall_time:.1f} s)")
         if "missed_deadlines" in plant:
             lines.append(f"  real time: rate {plant['achieved_rate']:.0f} Hz, missed deadlines "
-                         f"{plant['missed_deadlines']:.0f}, latency p50 {plant.get('latency_p50', 0) * 1e6:.0f} us, "
-                         f"p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
+                         f"{plant['missed_deadlines']:.0f} ({plant['missed_deadlines_in_stalls']:.0f} in stalls of "
+                         f"the process, {plant['late_steps']:.0f} steps late), latency p50 "
+                         f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
     dropped = {f"{n}:{t}": c for n, r in result.reports.items() for t, c in r["dropped"].items() if c}
     if dropped:
         lines.append(f"  dropped messages       {dropped}")
-    lines.append("  result                 " + ("ok" if result.ok else "FAILED: " + "; ".join(result.failures)))
+    if result.failures:
+        verdict = "FAILED: " + "; ".join(result.failures)
+    elif result.trips:
+        verdict = "TRIPPED: " + "; ".join(result.trips)
+    else:
+        verdict = "ok"
+    lines.append("  result                 " + verdict)
+    if result.failures and result.trips:
+        lines.append("  trips                  " + "; ".join(result.trips))
     return "\n".join(lines)
 
 
@@ -353,9 +451,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--case", choices=("nominal", "load", "load_disturbance"), default="nominal")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds (default 3.0)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--deployment", choices=tuple(DEPLOYMENTS), default="processes",
+                        help="processes: one process per node; composed: plant, FOC and controller in one")
     parser.add_argument("--out", default="runs/latest",
-                        help="run directory: the bag (metadata.yaml + .mcap), logs/ and run.json")
+                        help="run directory: the bag (metadata.yaml + .mcap), logs/, params.yaml and run.json")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
+    parser.add_argument("--recorder-placement", choices=("own", "composed"), default="composed",
+                        help="composed deployment: the recorder in its own process or in the nodes' process")
     parser.add_argument("--compression", choices=("none", "lz4", "zstd"), default="zstd",
                         help="MCAP chunk compression of the recording")
     parser.add_argument("--param", action="append", default=[], metavar="NODE.NAME=VALUE",
@@ -363,10 +465,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--keep-going", action="store_true",
                         help="carry on when a node other than the plant dies (it may be restarted by hand)")
     parser.add_argument("--netns", action="append", default=[], metavar="NODE=NAMESPACE",
-                        help="run NODE (plant, foc, controller, recorder) in a network namespace "
+                        help="run NODE (plant, foc, controller, composed, recorder) in a network namespace "
                              "(see run_multihost.sh); repeatable")
     parser.add_argument("--cpus", action="append", default=[], metavar="NODE=CPU[,CPU...]",
-                        help="run NODE (plant, foc, controller, recorder) on these CPUs only; repeatable")
+                        help="run NODE (plant, foc, controller, composed, recorder) on these CPUs only; repeatable")
     parser.add_argument("--pin", action="store_true",
                         help="plant, FOC and controller on one CPU, the recorder on the others (--cpus overrides)")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
@@ -375,11 +477,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.duration <= 0:
-        raise SystemExit("run_system: --duration must be > 0")
-    result = run(args)
+    try:
+        if not (args.duration > 0 and math.isfinite(args.duration)):
+            raise BadArgumentError(f"--duration must be a finite number > 0, got {args.duration}")
+        result = run(args)
+    except BadArgumentError as error:
+        print(f"run_system: {error}", file=sys.stderr)
+        return EXIT_BAD_ARGUMENT
     print(summary(args, result))
-    return 0 if result.ok else 1
+    return result.exit_code
 
 
 if __name__ == "__main__":

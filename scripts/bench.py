@@ -76,7 +76,7 @@ def machine_stalls(duration: float = 3.0, sleep: float = 0.005, late: float = 0.
 
 
 def reference(duration: float) -> dict[str, float]:
-    from sc_controller.reference_loop import make_setup, run_reference
+    from sc_system.reference_loop import make_setup, run_reference
 
     setup = make_setup("adaptive", "nominal")
     start = time.perf_counter()

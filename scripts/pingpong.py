@@ -16,7 +16,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import serialize_message
 from sc_interfaces.msg import DriveState, PwmCommand
-from sc_plant.lockstep import LOCKSTEP_QOS, WAIT_SLICE, HotCallbackGroup, HotLoop, to_stamp, wait_for_subscribers
+from sc_runtime.qos import LOCKSTEP_QOS, WAIT_SLICE, HotCallbackGroup, HotLoop, to_stamp, wait_for_subscribers
 
 
 def main(argv: list[str]) -> int:

@@ -58,5 +58,19 @@ if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f ros2_ws/ins
       > log/last_build.txt 2>&1 || { tail -40 log/last_build.txt >&2; exit 1; }
   ) || die "colcon build failed (full log: ros2_ws/log/last_build.txt)"
   echo "$src_hash" > "$stamps/build"
+  rm -f "$stamps/kernels"
+fi
+
+# 5. Compile the model's kernels once (numba caches them beside the installed sources), so that no node
+#    pays the compilation (a few seconds) at its start.
+if [ ! -f "$stamps/kernels" ]; then
+  echo "setup: compiling the model's kernels (numba)"
+  (
+    set +u
+    # shellcheck disable=SC1091
+    . "$top/env.sh" >/dev/null
+    python -m sc_system.reference_loop --duration 0.002 >/dev/null
+  ) || die "compiling the model's kernels failed (run: python -m sc_system.reference_loop)"
+  touch "$stamps/kernels"
 fi
 echo "setup: ready (source env.sh for an interactive shell)"

@@ -62,6 +62,14 @@ def no_process_left_behind():
     reap_domain()
 
 
+def wait_for_subscribers(publisher, count: int, timeout: float) -> None:
+    """Block (in a test) until ``publisher`` is matched by ``count`` subscriptions."""
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() < count:
+        assert time.monotonic() < deadline, f"{publisher.topic_name}: {count} subscriber(s) not matched in {timeout} s"
+        time.sleep(0.005)
+
+
 def run_system(out: pathlib.Path, *args: str, timeout: float = 240.0) -> tuple[subprocess.CompletedProcess, dict]:
     """Run launch_scripts/run_system.py to completion; return the process result and its run.json."""
     proc = subprocess.Popen([sys.executable, str(RUN_SYSTEM), "--out", str(out), *args],
@@ -148,7 +156,7 @@ class Probe:
 
     def record(self, msg_type, topic: str) -> None:
         """Keep every message of ``topic``."""
-        from sc_plant.lockstep import LOCKSTEP_QOS
+        from sc_runtime.qos import LOCKSTEP_QOS
 
         self.messages[topic] = []
 

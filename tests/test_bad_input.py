@@ -6,10 +6,10 @@ import math
 import time
 
 import pytest
-from conftest import Probe, run_system, start_run_system
-from sc_controller.reference_loop import make_setup, run_reference
+from conftest import Probe, run_system, start_run_system, wait_for_subscribers
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
-from sc_plant.lockstep import LOCKSTEP_QOS, wait_for_subscribers
+from sc_runtime.qos import LOCKSTEP_QOS
+from sc_system.reference_loop import make_setup, run_reference
 from sensor_msgs.msg import JointState
 
 
@@ -89,14 +89,14 @@ def test_bad_command_line_gives_one_clear_line(tmp_path):
 
 def test_a_refused_start_up_value_fails_the_run_with_the_reason(tmp_path):
     result, _ = run_system(tmp_path, "--duration", "0.2", "--param", "controller.target_position=0.9")
-    assert result.returncode == 1
+    assert result.returncode == 2
     assert "position_controller_node" in result.stdout and "outside the stroke" in result.stdout
 
 
 def test_right_stamped_commands_from_an_unexpected_node_are_dropped(tmp_path):
     """An impostor answers every /drive/state and /joint_states sample with valid, right-stamped commands."""
     from rclpy.serialization import deserialize_message
-    from sc_plant.cdr import decode_drive_state, decode_joint_state, encode_current_command, encode_pwm
+    from sc_runtime.cdr import decode_drive_state, decode_joint_state, encode_current_command, encode_pwm
 
     last_answered = 1_000_000_000  # answer samples up to 1 s: all arrive while the run goes on [ns]
     sent = {"/drive/pwm_command": 0, "/drive/current_command": 0}

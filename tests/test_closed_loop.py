@@ -1,4 +1,6 @@
-"""The paper's claims on the distributed lock-step system, its determinism and its reference loop."""
+"""The paper's claims on the distributed lock-step system, its determinism and its reference loop: the
+composed deployment (the paper's six runs), the processes deployment pinned to one CPU, and the reference
+loop give the same bits."""
 
 from __future__ import annotations
 
@@ -7,24 +9,25 @@ import os
 import numpy as np
 import pytest
 from conftest import Probe, run_system
-from sc_controller.reference_loop import make_setup, run_reference
 from sc_interfaces.msg import ControllerState
-from sc_plant.lockstep import from_stamp
-from sc_plant.timing import seconds
+from sc_model.timing import seconds
+from sc_runtime.messages import from_stamp
+from sc_system.reference_loop import make_setup, run_reference
 from sensor_msgs.msg import JointState
 
 CASES = ("nominal", "load", "load_disturbance")
 DURATION = 3.0
 
 
-def _recorded_run(out, controller, case, *extra):
+def _recorded_run(out, controller, case, *extra, deployment="composed"):
     """A 3 s lock-step run with a probe recording /joint_states (matched before the first step)."""
     with Probe() as probe:
         probe.record(JointState, "/joint_states")
         probe.record(ControllerState, "/controller/state")
         result, run = run_system(out, "--controller", controller, "--case", case, "--duration", str(DURATION),
                                  "--param", "plant.expected_joint_subscribers=3",
-                                 "--param", "controller.expected_state_subscribers=2", *extra)
+                                 "--param", "controller.expected_state_subscribers=2", "--deployment", deployment,
+                                 *extra)
     assert result.returncode == 0, result.stdout
     return probe.messages, run, result.stdout, out
 
@@ -81,12 +84,12 @@ def _bag_data(out) -> dict[str, list[bytes]]:
     return data
 
 
-def test_two_lockstep_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_path_factory):
-    """A second run, with run_system --pin (chain on one CPU under SCHED_BATCH, recorder on the others): the same
-    bits."""
+def test_composed_and_processes_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_path_factory):
+    """The composed run, and a processes run with run_system --pin (chain on one CPU under SCHED_BATCH, recorder on
+    the others): the same bits, message by message."""
     first_messages, _, _, first_out = paper_runs[("adaptive", "load_disturbance")]
     second_messages, second_run, _, second_out = _recorded_run(
-        tmp_path_factory.mktemp("pinned"), "adaptive", "load_disturbance", "--pin")
+        tmp_path_factory.mktemp("pinned"), "adaptive", "load_disturbance", "--pin", deployment="processes")
     first, second = _joints(first_messages), _joints(second_messages)
     assert first.shape == second.shape == (3001, 7)
     assert np.array_equal(first, second)  # bit for bit: stamps, positions, velocities, efforts
@@ -112,10 +115,10 @@ def test_two_lockstep_runs_are_identical_also_pinned_to_one_cpu(paper_runs, tmp_
 def test_the_optional_actuation_delay_matches_its_reference_loop(tmp_path):
     """plant.actuation_delay: the duties answering t_k are applied over [t_k+1, t_k+2), in both loops alike."""
     from sc_bag.bag_reader import Bag
-    from sc_plant.cdr import decode_joint_state
+    from sc_runtime.cdr import decode_joint_state
 
     result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "1.0",
-                             "--param", "plant.actuation_delay=true")
+                             "--param", "plant.actuation_delay=true", "--deployment", "composed")
     assert result.returncode == 0, result.stdout
     joints = np.array([(seconds(stamp), *positions) for stamp, _, positions, _ in
                        (decode_joint_state(m.data) for m in Bag(tmp_path).raw(["/joint_states"]))])

@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 from conftest import run_system
 from sc_bag.bag_reader import Bag
-from sc_controller.reference_loop import make_setup, run_reference
-from sc_plant.cdr import decode_drive_fault, decode_drive_state
-from sc_plant.protection import FAULT_NONE, FAULT_OVERCURRENT, peak_phase_current
+from sc_model.protection import FAULT_NONE, FAULT_OVERCURRENT, peak_phase_current
+from sc_runtime.cdr import decode_drive_fault, decode_drive_state
+from sc_system.reference_loop import make_setup, run_reference
 
 DRIVE_LIMIT = 4.0  # [A], below the 5.2 A the controller asks for at the start (it is allowed 20 A here)
 
@@ -16,7 +16,8 @@ DRIVE_LIMIT = 4.0  # [A], below the 5.2 A the controller asks for at the start (
 def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     result, run = run_system(tmp_path, "--duration", "1.0", "--param", f"plant.drive_current_limit={DRIVE_LIMIT}",
                              "--param", "controller.current_limit=20.0")
-    assert result.returncode == 0, result.stdout
+    assert result.returncode == 3, result.stdout  # the run went through, but the drive tripped: it says so
+    assert "TRIPPED: plant_node at " in result.stdout and f"beyond the drive's limit {DRIVE_LIMIT:g} A" in result.stdout
     bag = Bag(tmp_path)
     samples = [(decode_drive_state(m.data), decode_drive_fault(m.data)) for m in bag.raw(["/drive/state"])]
     codes = [code for _, (code, _) in samples]

@@ -62,7 +62,7 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
 def test_real_time_mode_runs_and_reports_its_timing(tmp_path):
     from conftest import run_system
 
-    result, run = run_system(tmp_path, "--mode", "realtime", "--duration", "0.5")
+    result, run = run_system(tmp_path, "--mode", "realtime", "--duration", "0.5", "--deployment", "composed")
     assert result.returncode == 0, result.stdout
     plant = run["reports"]["plant_node"]["metrics"]
     assert plant["simulated_time"] == 0.5, plant

@@ -15,7 +15,7 @@ from conftest import DOMAIN_ID, RUN_SYSTEM, _processes_in_domain, pid_of, reap_d
 from mcap.stream_reader import StreamReader
 from sc_bag.analyze import load_run
 from sc_bag.bag_reader import Bag
-from sc_controller.reference_loop import make_setup, run_reference
+from sc_system.reference_loop import make_setup, run_reference
 
 CHUNK = 1 << 18  # the recorder's default chunk size [bytes]
 

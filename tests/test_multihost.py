@@ -90,5 +90,5 @@ def test_a_failing_run_removes_the_namespaces(tmp_path):
         stdout, _ = proc.communicate(timeout=120)
     finally:
         stop(proc)
-    assert proc.returncode == 1 and "outside the stroke" in stdout
+    assert proc.returncode == 2 and "outside the stroke" in stdout  # refused before any node started
     assert _namespaces_left() == []

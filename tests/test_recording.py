@@ -19,7 +19,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sc_bag.bag_reader import Bag, BagError
 from sc_interfaces.msg import ControllerState, CurrentCommand
-from sc_plant.lockstep import from_stamp
+from sc_runtime.messages import from_stamp
 from sensor_msgs.msg import JointState
 
 DURATION = 3.0

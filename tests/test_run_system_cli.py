@@ -27,7 +27,7 @@ def _run_system_module():
 ])
 def test_pin_puts_the_chain_on_one_cpu_and_the_recorder_on_the_others(available, chain, recorder):
     cpus = _run_system_module().pinned_cpus(available)
-    assert cpus == {"plant": chain, "foc": chain, "controller": chain, "recorder": recorder}
+    assert cpus == {"plant": chain, "foc": chain, "controller": chain, "composed": chain, "recorder": recorder}
 
 
 @pytest.mark.parametrize(("value", "message"), [
@@ -40,7 +40,7 @@ def test_a_bad_cpus_option_gives_one_line_and_starts_nothing(tmp_path, value, me
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--cpus", value, "--out", str(out)],
                             capture_output=True, text=True, timeout=60)
-    assert result.returncode == 1
+    assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"run_system: --cpus {value!r}") and message in lines[0]
     assert not out.exists()  # nothing was started or written

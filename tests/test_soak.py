@@ -8,7 +8,7 @@ import pathlib
 
 from conftest import DOMAIN_ID, Probe, _processes_in_domain, run_system
 from sc_interfaces.msg import DriveState
-from sc_plant.lockstep import LOCKSTEP_QOS
+from sc_runtime.qos import LOCKSTEP_QOS
 from sensor_msgs.msg import JointState
 
 RUNS = 20

@@ -14,8 +14,8 @@ import pytest
 from ament_index_python.packages import get_package_prefix
 from conftest import ROOT, Probe, pid_of, start_run_system, stop, wait_for_steps
 from sc_bag.bag_reader import Bag
-from sc_plant.cdr import decode_current_command, decode_drive_fault, decode_drive_state, decode_pwm
-from sc_plant.protection import FAULT_COMMAND_TIMEOUT, FAULT_NONE
+from sc_model.protection import FAULT_COMMAND_TIMEOUT, FAULT_NONE
+from sc_runtime.cdr import decode_current_command, decode_drive_fault, decode_drive_state, decode_pwm
 from std_srvs.srv import Trigger
 
 FOC_WATCHDOG = 0.05  # foc_node command_watchdog default [s]

@@ -22,6 +22,7 @@ setup(
             "play = sc_bag.play:main",
             "analyze = sc_bag.analyze:main",
             "sc_bag = sc_bag.cli:main",
-        ]
+        ],
+        "sc_runtime.components": ["recorder = sc_bag.recorder:Recorder"],
     },
 )

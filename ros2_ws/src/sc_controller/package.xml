@@ -9,15 +9,14 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sc_interfaces</exec_depend>
-  <exec_depend>sc_plant</exec_depend>
+  <exec_depend>sc_model</exec_depend>
+  <exec_depend>sc_runtime</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>sc_plant</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -23,7 +23,10 @@ setup(
         "console_scripts": [
             "foc_node = sc_controller.foc_node:main",
             "position_controller_node = sc_controller.position_controller_node:main",
-            "reference_loop = sc_controller.reference_loop:main",
-        ]
+        ],
+        "sc_runtime.components": [
+            "foc_node = sc_controller.foc_node:FocNode",
+            "position_controller_node = sc_controller.position_controller_node:PositionControllerNode",
+        ],
     },
 )

@@ -9,13 +9,12 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sc_interfaces</exec_depend>
+  <exec_depend>sc_model</exec_depend>
+  <exec_depend>sc_runtime</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -19,5 +19,6 @@ setup(
     maintainer_email="maintainers@slider-crank.example.org",
     description="PM synchronous motor drive and slider-crank mechanism: pure model and plant node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["plant_node = sc_plant.plant_node:main"]},
+    entry_points={"console_scripts": ["plant_node = sc_plant.plant_node:main"],
+                  "sc_runtime.components": ["plant_node = sc_plant.plant_node:PlantNode"]},
 )

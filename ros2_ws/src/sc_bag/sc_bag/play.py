@@ -39,7 +39,7 @@ def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, star
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-    from sc_plant.lockstep import to_stamp
+    from sc_runtime.messages import to_stamp
 
     from sc_bag.topics import message_class
 

@@ -5,28 +5,23 @@
     subscribes  every topic of ``sc_bag.topics.RUN_TOPICS``, raw (the CDR bytes as received)
     publishes   /run_report at the end (messages written per topic)
 Log time = simulated time: the sample's stamp on the loop topics, the latest such stamp on
-the others (/rosout, /parameter_events, /run_report). SIGINT / SIGTERM close the bag cleanly.
+the others (/rosout, /parameter_events, /run_report). On a stop (SIGINT / SIGTERM) it takes
+what is still queued (until nothing has come for DRAIN_QUIET or DRAIN_LIMIT has passed; the
+other nodes' reports included when they are composed with it), then closes the bag cleanly.
 """
 
 from __future__ import annotations
 
 import struct
 import sys
+import time
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sc_plant.lockstep import (
-    LOCKSTEP_QOS,
-    REALTIME_RECORDER_QOS,
-    REPORT_QOS,
-    TOPIC_RUN_REPORT,
-    WAIT_SLICE,
-    HotCallbackGroup,
-    HotLoop,
-)
-from sc_plant.node_runtime import Counts, RunReporter, declare, init_process
+from sc_runtime.component import Component
+from sc_runtime.parameters import declare
+from sc_runtime.process import component_main
+from sc_runtime.qos import LOCKSTEP_QOS, REALTIME_RECORDER_QOS, REPORT_QOS
+from sc_runtime.topics import TOPIC_RUN_REPORT
 
 from sc_bag.bag_writer import BagWriter, qos_dict
 from sc_bag.msgdef import message_definition
@@ -39,6 +34,8 @@ _EVENTS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=Dura
 _ROSOUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST, depth=1000)
 _NAMES = {1: "keep_last", 2: "keep_all"}, {1: "reliable", 2: "best_effort"}, {1: "transient_local", 2: "volatile"}
+DRAIN_QUIET = 0.1  # [s] with nothing new after a stop: the bag is complete
+DRAIN_LIMIT = 0.5  # [s] at most after a stop (the run may still be going)
 
 
 def cdr_stamp_ns(data: bytes) -> int:
@@ -47,12 +44,13 @@ def cdr_stamp_ns(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-class Recorder(Node):
+class Recorder(Component):
     """Subscribes raw to the run's topics and writes what arrives, in arrival order."""
 
+    NODE_NAME = "recorder"
+
     def __init__(self) -> None:
-        super().__init__("recorder")
-        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
+        super().__init__(self.NODE_NAME)
         output = declare(self, "output", "runs/bag", "bag directory to write", read_only=True)
         compression = declare(self, "compression", "zstd", "MCAP chunk compression: none, lz4 or zstd",
                               read_only=True)
@@ -60,18 +58,17 @@ class Recorder(Node):
                              read_only=True, low=1024)
         lockstep = declare(self, "lockstep", True, "the run's mode (QoS of the loop topics)", read_only=True)
         self.writer = BagWriter(output, compression, chunk_size)
-        self.counts = Counts()
-        self.reporter = RunReporter(self)
         self.sim_time = 0
         loop_qos = LOCKSTEP_QOS if lockstep else REALTIME_RECORDER_QOS
         qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), TOPIC_RUN_REPORT: REPORT_QOS,
                "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS}
-        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
-        self.subscriptions_ = [
-            self.create_subscription(message_class(type_name), topic,
-                                     lambda data, t=topic, s=topic in SIM_STAMPED: self._on_message(t, s, data),
-                                     qos[topic], raw=True, callback_group=self.hot_group)
-            for topic, type_name in RUN_TOPICS.items()]
+        for topic, type_name in RUN_TOPICS.items():
+            self.create_hot_subscription(message_class(type_name), topic,
+                                         lambda data, t=topic, s=topic in SIM_STAMPED: self._on_message(t, s, data),
+                                         qos[topic], batched=True)
+        self._draining_since: float | None = None
+        self._last_message = 0.0
+        self.drain_wait = self.create_wait(DRAIN_QUIET, lambda: "")  # armed on a stop: quiet -> close
         self.get_logger().info(f"recording {len(RUN_TOPICS)} topics to {output} ({compression})")
 
     def _offered_qos(self, topic: str) -> list[dict]:
@@ -95,36 +92,28 @@ class Recorder(Node):
             log_time = self.sim_time
         self.writer.write(topic, log_time, data)
         self.counts.received[topic] += 1
+        if self._draining_since is not None and time.monotonic() - self._draining_since < DRAIN_LIMIT:
+            self.drain_wait.arm()  # something came: wait DRAIN_QUIET again
 
-    def run(self, stop) -> str:
-        """Record until stopped, then take what is still queued and close the bag."""
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
-        hot = self.hot = HotLoop(self, executor, self.subscriptions_)
-        while not stop():
-            hot.take_all()
-            hot.wait(WAIT_SLICE)
-        for _ in range(5):  # drain what arrived before the stop (bounded: the run may still be going)
-            if not hot.take_all():
-                break
-            hot.wait(0.02)
+    def on_stop(self) -> None:
+        """Take what is still coming, then close (see the module docstring)."""
+        self._draining_since = time.monotonic()
+        self.drain_wait.arm()
+
+    def on_timeout(self, wait) -> None:
+        """Nothing new for DRAIN_QUIET after a stop (or DRAIN_LIMIT passed): close the bag."""
+        if wait is not self.drain_wait:
+            super().on_timeout(wait)
+            return
         self.writer.close()
         self.get_logger().info(f"closed the bag: {dict(self.counts.received)}")
-        return "ok"
+        self.finish("ok")
+
+    def metrics(self) -> dict[str, float]:
+        return {"messages": float(sum(self.counts.received.values()))}
 
 
-def main(args=None) -> int:
-    """Entry point of ``ros2 run sc_bag recorder``."""
-    stop = init_process(args)
-    node = Recorder()
-    status = node.run(stop)
-    node.reporter.publish(node.counts, status, {"messages": float(sum(node.counts.received.values()))},
-                          hot=node.hot)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0 if status == "ok" else 1
-
+main = component_main(Recorder)
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv))
-

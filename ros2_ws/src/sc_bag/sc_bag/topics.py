@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import importlib
 
-from sc_plant.lockstep import (
+from sc_runtime.topics import (
     TOPIC_CLOCK,
     TOPIC_CONTROLLER_STATE,
     TOPIC_CURRENT_COMMAND,
+    TOPIC_DIAGNOSTICS,
     TOPIC_DRIVE_STATE,
     TOPIC_JOINTS,
     TOPIC_PWM,
@@ -28,7 +29,7 @@ OTHER = {
     TOPIC_RUN_REPORT: "sc_interfaces/msg/RunReport",
     "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
     "/rosout": "rcl_interfaces/msg/Log",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 RUN_TOPICS = {**SIM_STAMPED, **OTHER}
 

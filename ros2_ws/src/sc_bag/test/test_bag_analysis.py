@@ -18,7 +18,7 @@ from sc_bag.bag_writer import BagWriter, qos_dict
 from sc_bag.metrics import step_metrics
 from sc_bag.msgdef import message_definition
 from sc_interfaces.msg import ControllerState
-from sc_plant.lockstep import to_stamp
+from sc_runtime.messages import to_stamp
 
 TAU = 0.2  # time constant of the synthetic first-order step [s]
 TAU_S = 0.15  # decay of the synthetic S [s]

@@ -1,5 +1,8 @@
-# Parameters of the position controller (paper sections 3-4) and the FOC current loop.
-# The nominal plant model both use is sc_plant's config/plant.yaml (nominal condition).
+# Parameters of the position controller (paper sections 3-4) and of the FOC current loop.
+# Each holds its own model of the plant: the position controller's nominal model (eqns 22-23) and
+# the motor model the current loop is designed on. Their defaults are the paper's nominal plant
+# (the values of sc_plant's plant.yaml with no load and F_E = 0, a test holds them equal): in the
+# paper's cases the uncertainty is what the plant has and the model lacks.
 position_controller_node:
   ros__parameters:
     mode: adaptive              # robust (eqn 38) | adaptive (eqn 42)
@@ -9,9 +12,31 @@ position_controller_node:
     eta_gamma: 1.0              # eta_gamma
     target_position: 0.4425     # slider target X* [m]: theta* = 5.760 rad, the paper's 0.1 m stroke
     current_limit: 8.0          # |iq*| limit [A] (assumed: about twice the 3.9 A rating)
+    branch_angle: 4.712         # a crank angle on the half-turn the motion stays in (eqn 83's branch) until
+                                # the first sample; then the measured angle's [rad]
     lockstep: true              # answer every /joint_states sample (false: real time, newest sample only)
     expected_command_subscribers: 1   # subscribers of /drive/current_command to wait for (FOC [+ recorder])
     expected_state_subscribers: 0     # subscribers of /controller/state to wait for ([recorder])
+    nominal:                    # the nominal model theta'' = f_n + G_n u + W_n (eqns 22-23), paper eqns 11, 56-57
+      crank_mass: 3.64          # m1 [kg]
+      rod_mass: 1.18            # m2 [kg]
+      slider_mass: 1.8          # m3 [kg]
+      rod_length: 0.305         # l [m]
+      slider_offset: 0.055      # l' [m]
+      crank_disc_radius: 0.12   # R [m]
+      crank_pin_radius: 0.1     # r [m]
+      friction_coefficient: 0.1 # mu [-]
+      friction_velocity: 1.0e-4 # v_eps of the friction law [m/s]
+      gravity: 9.81             # g [m/s^2]
+      gear_ratio: 1.0           # n [-]
+      torque_constant: 0.6732   # Kt [N m/A]
+      rotor_inertia: 6.2e-3     # Jm [N m s^2]
+      rotor_damping: 1.53e-3    # Bm [N m s/rad]
+      pole_pairs: 2             # P
+      stator_resistance: 1.5    # Rs [ohm]
+      d_inductance: 6.0e-3      # Ld [H]
+      q_inductance: 6.0e-3      # Lq [H]
+      dc_bus_voltage: 311.0     # Vdc [V]
 foc_node:
   ros__parameters:
     current_bandwidth: 500.0    # closed-loop current bandwidth [Hz]; PI by pole-zero cancellation
@@ -24,3 +49,9 @@ foc_node:
     ramp_rate: 2000.0           # [A/s] of that ramp to zero (5 A in 2.5 ms)
     expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])
     command_publisher_node: position_controller_node  # /drive/current_command is accepted from this node only
+    motor:                      # the motor model of the PI design and the decoupling feed-forward
+      stator_resistance: 1.5    # Rs [ohm]
+      d_inductance: 6.0e-3      # Ld [H]
+      q_inductance: 6.0e-3      # Lq [H]
+      torque_constant: 0.6732   # Kt [N m/A], for lambda_m = Kt / (1.5 P)
+      pole_pairs: 2             # P

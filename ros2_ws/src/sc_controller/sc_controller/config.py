@@ -1,17 +1,19 @@
-"""Controller and FOC settings from ``config/controller.yaml`` mapped onto the pure laws (no ROS)."""
+"""The controllers' parameter file ``config/controller.yaml`` mapped onto the pure laws (no ROS)."""
 
 from __future__ import annotations
 
 import pathlib
 
-import yaml
-from sc_plant.model.params import PlantParams, package_config_path
+from sc_model.params import PlantParams, params_from_mapping
+from sc_runtime.config import load_node_parameters, package_config_path
 
 from sc_controller.laws.computed_torque import ComputedTorqueGains
-from sc_controller.laws.foc import FocGains, gains_from_bandwidth
+from sc_controller.laws.foc import FocGains, MotorModel, gains_from_bandwidth
 
 CONTROLLER_KEY = "position_controller_node"
 FOC_KEY = "foc_node"
+NOMINAL_PREFIX = "nominal."  # the position controller's nominal model: nominal.<PlantParams field>
+MOTOR_PREFIX = "motor."  # the current loop's motor model: motor.<MotorModel field>
 
 
 def default_config_path() -> pathlib.Path:
@@ -20,10 +22,21 @@ def default_config_path() -> pathlib.Path:
 
 
 def load_config(node_key: str, path: str | pathlib.Path | None = None) -> dict:
-    """The ``ros__parameters`` of ``node_key`` in controller.yaml."""
-    path = pathlib.Path(path) if path is not None else default_config_path()
-    with open(path) as stream:
-        return dict(yaml.safe_load(stream)[node_key]["ros__parameters"])
+    """Every parameter of ``node_key`` in controller.yaml, with flat names (``nominal.crank_mass``)."""
+    return load_node_parameters(path if path is not None else default_config_path(), node_key)
+
+
+def nominal_params(values: dict) -> PlantParams:
+    """The position controller's nominal model from its ``nominal.*`` parameters (no load, F_E = 0)."""
+    return params_from_mapping({name[len(NOMINAL_PREFIX):]: value for name, value in values.items()
+                                if name.startswith(NOMINAL_PREFIX)})
+
+
+def motor_model(values: dict) -> MotorModel:
+    """The current loop's motor model from its ``motor.*`` parameters."""
+    fields = {name[len(MOTOR_PREFIX):]: value for name, value in values.items() if name.startswith(MOTOR_PREFIX)}
+    return MotorModel(float(fields["stator_resistance"]), float(fields["d_inductance"]),
+                      float(fields["q_inductance"]), float(fields["torque_constant"]), int(fields["pole_pairs"]))
 
 
 def computed_torque_gains(values: dict) -> ComputedTorqueGains:
@@ -34,7 +47,7 @@ def computed_torque_gains(values: dict) -> ComputedTorqueGains:
     )
 
 
-def foc_gains(values: dict, motor: PlantParams) -> FocGains:
+def foc_gains(values: dict, motor: MotorModel) -> FocGains:
     """The current loop's gains: from ``current_bandwidth`` unless ``kp`` and ``ki`` are set (> 0)."""
     gains = gains_from_bandwidth(float(values["current_bandwidth"]), float(values["voltage_limit"]), motor)
     kp, ki = float(values.get("kp", 0.0)), float(values.get("ki", 0.0))

@@ -1,7 +1,8 @@
 """foc_node: the field-oriented current loop of the drive.
 
     parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V] (run time);
-                lockstep, command_timeout, command_watchdog [s], ramp_rate [A/s] (read-only)
+                lockstep, command_timeout, command_watchdog [s], ramp_rate [A/s], its motor model
+                motor.* (read-only; sc_controller.parameters)
     services    ~/reset_fault (std_srvs/Trigger): clear a latched command-timeout fault
     subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand) from
                 command_publisher_node's writer only
@@ -17,99 +18,79 @@ from __future__ import annotations
 import math
 import struct
 import sys
-import time
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
-from sc_plant.cdr import CdrError, decode_current_command, decode_drive_state, encode_pwm
-from sc_plant.lockstep import (
-    TOPIC_CURRENT_COMMAND,
-    TOPIC_DRIVE_STATE,
-    TOPIC_PWM,
-    WAIT_SLICE,
-    HotCallbackGroup,
-    HotLoop,
-    LockstepTimeoutError,
-    all_finite,
-    loop_qos,
-    wait_for_subscribers,
-)
-from sc_plant.model.params import load_plant_params
-from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process, run_node
-from sc_plant.protection import FAULT_COMMAND_TIMEOUT, command_overdue, ramp_to_zero
-from sc_plant.timing import seconds
-from sc_plant.writer_filter import WriterFilter
+from sc_model.protection import FAULT_COMMAND_TIMEOUT, command_overdue, ramp_to_zero
+from sc_model.timing import seconds
+from sc_runtime.cdr import CdrError, DriveSample, decode_current_command, decode_drive_state, encode_pwm
+from sc_runtime.component import Component
+from sc_runtime.faults import FaultChannel
+from sc_runtime.messages import all_finite
+from sc_runtime.parameters import declare_all
+from sc_runtime.process import component_main
+from sc_runtime.qos import loop_qos
+from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PWM
+from sc_runtime.writer_filter import WriterFilter
 
-from sc_controller.config import FOC_KEY, foc_gains, load_config
+from sc_controller.config import foc_gains, motor_model
 from sc_controller.laws.foc import FocMemory, foc_step
+from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
 
-RUNTIME = {
-    "current_bandwidth": ("closed-loop current bandwidth [Hz]; PI gains by pole-zero cancellation", 1.0, 2500.0),
-    "kp": ("PI proportional gain [V/A]; 0 = from current_bandwidth", 0.0, 1000.0),
-    "ki": ("PI integral gain [V/(A s)]; 0 = from current_bandwidth", 0.0, 1.0e6),
-    "voltage_limit": ("|v_dq| limit [V]; the inverter's Vdc/sqrt(3) also applies", 0.1, 1000.0),
-}
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
 
 
-class FocNode(Node):
+class FocNode(Component):
     """Answers every DriveState sample with PWM duty cycles."""
 
+    NODE_NAME = "foc_node"
+
     def __init__(self) -> None:
-        super().__init__("foc_node")
-        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
-        self.reporter = RunReporter(self)  # declares its parameter before the set-parameters callback
-        defaults = load_config(FOC_KEY)
-        self.values = {}
-        for name, (text, low, high) in RUNTIME.items():
-            self.values[name] = declare(self, name, float(defaults[name]), text, low=low, high=high)
-        self.lockstep = declare(self, "lockstep", bool(defaults["lockstep"]), "wait for current commands",
-                                read_only=True)
-        self.command_timeout = declare(self, "command_timeout", float(defaults["command_timeout"]),
-                                       "lock-step wait for a current command [s]", read_only=True)
-        self.expected_pwm_subscribers = declare(self, "expected_pwm_subscribers",
-                                                int(defaults["expected_pwm_subscribers"]),
-                                                "subscribers of /drive/pwm_command to wait for", read_only=True)
-        self.command_watchdog = declare(self, "command_watchdog", float(defaults["command_watchdog"]),
-                                        "real time: current-command timeout [s]", read_only=True, low=1e-6)
-        self.ramp_rate = declare(self, "ramp_rate", float(defaults["ramp_rate"]),
-                                 "ramp of iq* to zero after a command timeout [A/s]", read_only=True, low=1e-3)
-        self.command_publisher_node = declare(self, "command_publisher_node",
-                                              str(defaults["command_publisher_node"]),
-                                              "the node whose current commands are accepted", read_only=True)
+        super().__init__(self.NODE_NAME)
+        values = declare_all(self, foc_specs())
+        check_foc(values)
+        self.values = {name: values[name] for name in FOC_RUNTIME}
+        self.lockstep = bool(values["lockstep"])
+        self.expected_pwm_subscribers = int(values["expected_pwm_subscribers"])
+        self.command_watchdog = float(values["command_watchdog"])
         self.command_watchdog_ns = round(self.command_watchdog * 1e9)
-        self.motor = load_plant_params().nominal()
+        self.ramp_rate = float(values["ramp_rate"])
+        self.command_publisher_node = str(values["command_publisher_node"])
+        self.motor = motor_model(values)
         self.gains = foc_gains(self.values, self.motor)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = loop_qos(self.lockstep)
-        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
-        self.pwm_pub = self.create_publisher(PwmCommand, TOPIC_PWM, qos)
-        self.state_sub = self.create_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos, raw=True,
-                                                 callback_group=self.hot_group)
-        self.command_sub = self.create_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
-                                                    raw=True, callback_group=self.hot_group)
+        self.pwm_pub = self.create_hot_publisher(PwmCommand, TOPIC_PWM, qos)
+        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node, self.counts,
+                                            attribution_timeout=0.5 if self.lockstep else 0.0)
+        self.create_hot_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
+                                     writers=self.command_writers)
+        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos)
+        self.command_wait = self.create_wait(float(values["command_timeout"]), self._awaited)
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
-        self.counts = Counts()
-        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node, self.counts,
-                                            attribution_timeout=0.5 if self.lockstep else 0.0)
         self.memory = FocMemory()
+        for memory in (self.memory, self.memory._replace(time=0.0)):  # load the compiled law (both versions) now
+            foc_step((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, self.gains, memory)
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
-        self.waiting: tuple[int, tuple, float] | None = None  # (stamp, sample, wall time it started waiting)
+        self.waiting: tuple[int, DriveSample] | None = None  # lock-step: the sample waiting for its command
         self.last_stamp: int | None = None
         self.last_stamp_applied: int | None = None
-        self._ready = False
+
+    def not_ready(self) -> str | None:
+        """Its PWM commands are not sent before the plant (and the recorder) are matched."""
+        if self.pwm_pub.get_subscription_count() < self.expected_pwm_subscribers:
+            return (f"{self.expected_pwm_subscribers} subscriber(s) of {TOPIC_PWM} "
+                    f"(have {self.pwm_pub.get_subscription_count()})")
+        return None
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         values = dict(self.values)
         for param in parameters:
-            if param.name not in RUNTIME:
+            if param.name not in FOC_RUNTIME:
                 return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
             if isinstance(param.value, bool) or not isinstance(param.value, float):
                 return SetParametersResult(successful=False, reason=f"{param.name} must be a double")
@@ -119,6 +100,10 @@ class FocNode(Node):
         self.values = values
         self.gains = foc_gains(values, self.motor)  # takes effect at the next sample
         return SetParametersResult(successful=True)
+
+    def _awaited(self) -> str:
+        return (f"{TOPIC_CURRENT_COMMAND} from {self.command_publisher_node} with stamp "
+                f"{seconds(self.waiting[0]) if self.waiting else 0.0:.6f} s")
 
     def _on_command(self, data: bytes) -> None:
         try:
@@ -139,17 +124,18 @@ class FocNode(Node):
         self.command = (iq_ref, id_ref)
         self.command_stamp = stamp
         if self.waiting is not None and self.waiting[0] == stamp:
-            sample = self.waiting
+            stamp, sample = self.waiting
             self.waiting = None
-            self._answer(sample[0], sample[1])
+            self.command_wait.disarm()
+            self._answer(stamp, sample)
 
     def _on_state(self, data: bytes) -> None:
         try:
-            stamp, values, position_tick, power_stage_fault = decode_drive_state(data)
+            stamp, sample, position_tick, power_stage_fault = decode_drive_state(data)
         except (CdrError, struct.error):
             self.counts.drop(TOPIC_DRIVE_STATE, "malformed message")
             return
-        if not all_finite(*values[:6]) or values[5] <= 0.0:
+        if not all_finite(*sample[:6]) or sample.dc_bus_voltage <= 0.0:
             self.counts.drop(TOPIC_DRIVE_STATE, "non-finite value or no DC bus")
             return
         if self.last_stamp is not None and stamp <= self.last_stamp:
@@ -160,20 +146,20 @@ class FocNode(Node):
         if power_stage_fault:
             self.memory = FocMemory()  # the power stage is off: hold the PI at zero (no wind-up for the restart)
         if self.lockstep and position_tick and self.command_stamp != stamp:
-            self.waiting = (stamp, values, time.monotonic())
+            self.waiting = (stamp, sample)
+            self.command_wait.arm()
             return
-        self._answer(stamp, values)
+        self._answer(stamp, sample)
 
-    def _answer(self, stamp: int, values: tuple[float, ...]) -> None:
-        """PWM duties for the sample (i_a, i_b, i_c, theta_e, omega_r, Vdc, ...) taken at ``stamp`` [ns]."""
-        if not self._ready:
-            self._ready = wait_for_subscribers(self.pwm_pub, self.expected_pwm_subscribers, self.command_timeout)
+    def _answer(self, stamp: int, sample: DriveSample) -> None:
+        """PWM duties for the drive's ``sample`` taken at ``stamp`` [ns]."""
         iq_ref, id_ref = self.command
         if not self.lockstep:
             iq_ref = self._watchdog(stamp)
             id_ref = 0.0 if self.fault.latch.active else id_ref
         out, self.memory = foc_step(
-            values[0:3], values[3], values[4], values[5], iq_ref, id_ref, seconds(stamp), self.gains, self.memory,
+            (sample.i_a, sample.i_b, sample.i_c), sample.electrical_angle, sample.rotor_speed, sample.dc_bus_voltage,
+            iq_ref, id_ref, seconds(stamp), self.gains, self.memory,
         )
         self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
         self.counts.published[TOPIC_PWM] += 1
@@ -199,37 +185,14 @@ class FocNode(Node):
             return "current commands have not returned"
         return None
 
-    def run(self, stop) -> str:
-        """Spin until stopped; in lock-step fail when a current command is overdue."""
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
-        hot = self.hot = HotLoop(self, executor, [self.state_sub, self.command_sub],
-                                 writer_filters={self.command_sub: self.command_writers})
-        try:
-            while not stop():
-                hot.take_all()
-                hot.wait(WAIT_SLICE)
-                if self.waiting is not None and time.monotonic() - self.waiting[2] > self.command_timeout:
-                    stamp = seconds(self.waiting[0])
-                    raise LockstepTimeoutError(
-                        f"timed out after {self.command_timeout:g} s waiting for {TOPIC_CURRENT_COMMAND} from "
-                        f"position_controller_node with stamp {stamp:.6f} s")
-            return "ok"
-        except LockstepTimeoutError as error:
-            self.get_logger().error(f"foc_node: {error}")
-            return f"foc_node: {error}"
+    def fault_lines(self) -> list[str]:
+        return self.fault.report_lines()
+
+    def metrics(self) -> dict[str, float]:
+        return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history))}
 
 
-def main(args=None) -> int:
-    """Entry point of ``ros2 run sc_controller foc_node``."""
-    stop = init_process(args)
-    node = FocNode()
-    status = run_node(node, stop)
-    node.reporter.publish(node.counts, status, {"fault": float(node.fault.latch.code)}, hot=node.hot)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0 if status == "ok" else 1
-
+main = component_main(FocNode)
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv))

@@ -1,107 +1,83 @@
 """position_controller_node: robust / adaptive computed-torque control of the slider position.
 
     parameters  mode (robust|adaptive), lambda_e [1/s], k_gain [A s/rad], eta_beta, eta_gamma,
-                target_position [m], current_limit [A] (all at run time)
+                target_position [m], current_limit [A] (all at run time); its nominal model
+                nominal.* (read-only; sc_controller.parameters)
     subscribes  /joint_states (sensor_msgs/JointState: crank_joint, slider_joint)
     publishes   /drive/current_command (sc_interfaces/CurrentCommand), /controller/state
                 (sc_interfaces/ControllerState), both stamped with the JointState answered
+Every sample is answered at once (lock-step and real time alike).
 """
 
 from __future__ import annotations
 
-import math
 import struct
 import sys
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from sc_interfaces.msg import ControllerState, CurrentCommand
-from sc_plant.cdr import CdrError, decode_joint_state, encode_controller_state, encode_current_command
-from sc_plant.lockstep import (
-    TOPIC_CONTROLLER_STATE,
-    TOPIC_CURRENT_COMMAND,
-    TOPIC_JOINTS,
-    WAIT_SLICE,
-    HotCallbackGroup,
-    HotLoop,
-    all_finite,
-    loop_qos,
-    wait_for_subscribers,
+from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_model.plant import pack
+from sc_model.timing import seconds
+from sc_runtime.cdr import (
+    CdrError,
+    ControllerStateFields,
+    decode_joint_state,
+    encode_controller_state,
+    encode_current_command,
 )
-from sc_plant.model.mechanism import crank_angle_for_slider
-from sc_plant.model.params import load_node_config, params_from_mapping
-from sc_plant.node_runtime import Counts, RunReporter, declare, init_process, run_node
-from sc_plant.timing import seconds
+from sc_runtime.component import Component
+from sc_runtime.messages import all_finite
+from sc_runtime.parameters import declare_all
+from sc_runtime.process import component_main
+from sc_runtime.qos import loop_qos
+from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_JOINTS
 from sensor_msgs.msg import JointState
 
-from sc_controller.config import CONTROLLER_KEY, computed_torque_gains, load_config
-from sc_controller.laws.computed_torque import MODES, computed_torque_step
+from sc_controller.config import computed_torque_gains, nominal_params
+from sc_controller.laws.computed_torque import computed_torque_step
+from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
-RUNTIME = {
-    "lambda_e": ("lambda_e of S = de/dt + lambda_e e, eqn 30 [1/s]", 1e-6, 1e4),
-    "k_gain": ("K of the -K S term, eqn 38 [A s/rad]", 0.0, 1e3),
-    "eta_beta": ("adaptation gain of beta_hat, eqn 48", 0.0, 1e6),
-    "eta_gamma": ("adaptation gain of gamma_hat, eqn 49", 0.0, 1e6),
-    "target_position": ("slider target X* [m]", -10.0, 10.0),
-    "current_limit": ("|iq*| limit of the drive [A]", 1e-3, 100.0),
-}
 JOINT_NAMES = ["crank_joint", "slider_joint"]
 
 
-class PositionControllerNode(Node):
+class PositionControllerNode(Component):
     """Answers every /joint_states sample with a current command iq*."""
 
+    NODE_NAME = "position_controller_node"
+
     def __init__(self) -> None:
-        super().__init__("position_controller_node")
-        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
-        self.reporter = RunReporter(self)  # declares its parameter before the set-parameters callback
-        defaults = load_config(CONTROLLER_KEY)
-        self.values = {"mode": declare(self, "mode", str(defaults["mode"]), "robust (eqn 38) or adaptive (eqn 42)")}
-        for name, (text, low, high) in RUNTIME.items():
-            self.values[name] = declare(self, name, float(defaults[name]), text, low=low, high=high)
-        self.expected_subscribers = (
-            declare(self, "expected_command_subscribers", int(defaults["expected_command_subscribers"]),
-                    "subscribers of /drive/current_command to wait for", read_only=True),
-            declare(self, "expected_state_subscribers", int(defaults["expected_state_subscribers"]),
-                    "subscribers of /controller/state to wait for", read_only=True),
-        )
-        self.lockstep = declare(self, "lockstep", bool(defaults["lockstep"]),
-                                "answer every sample (false: real time, newest sample only)", read_only=True)
-        plant_cfg = load_node_config()
-        self.nominal = params_from_mapping(plant_cfg).nominal()
-        self.branch_angle = float(plant_cfg["initial_crank_angle"])  # the half-turn the motion stays in
-        self._check(self.values)
+        super().__init__(self.NODE_NAME)
+        values = declare_all(self, controller_specs())
+        check_controller(values)
+        self.nominal = nominal_params(values)
+        self.nominal_packed = pack(self.nominal)  # what the compiled nominal model takes
+        self.branch_angle = float(values["branch_angle"])  # the measured angle's once a sample has come
+        self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME)}
         self.gains = computed_torque_gains(self.values)
         self.target_angle = crank_angle_for_slider(self.values["target_position"], self.nominal, self.branch_angle)
+        self.expected_command_subscribers = int(values["expected_command_subscribers"])
+        self.expected_state_subscribers = int(values["expected_state_subscribers"])
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        qos = loop_qos(self.lockstep)
-        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
-        self.command_pub = self.create_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
-        self.state_pub = self.create_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
-        self.joint_sub = self.create_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos, raw=True,
-                                                 callback_group=self.hot_group)
-        self.counts = Counts()
+        qos = loop_qos(bool(values["lockstep"]))
+        self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
+        self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
+        self.create_hot_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
         self.memory = None
+        _, memory = computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
+                                         self.nominal_packed, None)  # the compiled model loaded now, not at a sample
         self.last_stamp: int | None = None
-        self._ready = False
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
 
-    def _check(self, values: dict) -> None:
-        """Raise ValueError with the reason when ``values`` are not a usable controller setting."""
-        if values["mode"] not in MODES:
-            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {values['mode']!r}")
-        for name in RUNTIME:
-            if not math.isfinite(values[name]):
-                raise ValueError(f"{name} must be finite, got {values[name]}")
-        if values["lambda_e"] <= 0.0:
-            raise ValueError(f"lambda_e must be > 0 (S must be a stable surface), got {values['lambda_e']}")
-        if values["current_limit"] <= 0.0:
-            raise ValueError(f"current_limit must be > 0, got {values['current_limit']}")
-        crank_angle_for_slider(values["target_position"], self.nominal, self.branch_angle)  # reachable?
+    def not_ready(self) -> str | None:
+        """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
+        for pub, count in ((self.command_pub, self.expected_command_subscribers),
+                           (self.state_pub, self.expected_state_subscribers)):
+            if pub.get_subscription_count() < count:
+                return f"{count} subscriber(s) of {pub.topic_name} (have {pub.get_subscription_count()})"
+        return None
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         values = dict(self.values)
@@ -113,7 +89,8 @@ class PositionControllerNode(Node):
                 return SetParametersResult(successful=False, reason=f"{param.name} must be a {expected.__name__}")
             values[param.name] = param.value
         try:
-            self._check(values)
+            check_controller({**values, **{f"nominal.{k}": v for k, v in self.nominal._asdict().items()},
+                              "branch_angle": self.branch_angle})
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         # Applied together, before the next sample.
@@ -142,17 +119,14 @@ class PositionControllerNode(Node):
         self.last_stamp = stamp
         self.branch_angle = theta
         out, self.memory = computed_torque_step(
-            theta, theta_dot, seconds(stamp), self.target_angle, self.gains, self.nominal, self.memory)
-        if not self._ready:
-            self._ready = (wait_for_subscribers(self.command_pub, self.expected_subscribers[0], 30.0)
-                           and wait_for_subscribers(self.state_pub, self.expected_subscribers[1], 30.0))
+            theta, theta_dot, seconds(stamp), self.target_angle, self.gains, self.nominal_packed, self.memory)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
         g, target = self.gains, self.values["target_position"]
-        self.state_pub.publish(encode_controller_state(stamp, g.mode, (
-            target, self.target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface, out.beta_hat,
-            out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref, g.lambda_e, g.k_gain, g.eta_beta, g.eta_gamma,
-            g.current_limit)))
+        self.state_pub.publish(encode_controller_state(stamp, ControllerStateFields(
+            g.mode, target, self.target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface,
+            out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref, g.lambda_e, g.k_gain, g.eta_beta,
+            g.eta_gamma, g.current_limit)))
         self.counts.published[TOPIC_CONTROLLER_STATE] += 1
         self.peak_iq_ref = max(self.peak_iq_ref, abs(out.iq_ref))
         self.final = {"final_time": seconds(stamp), "final_slider_position": slider,
@@ -161,27 +135,11 @@ class PositionControllerNode(Node):
                       "peak_iq_ref": self.peak_iq_ref, "final_beta_hat": out.beta_hat,
                       "final_gamma_hat": out.gamma_hat}
 
-    def run(self, stop) -> str:
-        """Spin until stopped."""
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
-        hot = self.hot = HotLoop(self, executor, [self.joint_sub])
-        while not stop():
-            hot.take_all()
-            hot.wait(WAIT_SLICE)
-        return "ok"
+    def metrics(self) -> dict[str, float]:
+        return dict(self.final)
 
 
-def main(args=None) -> int:
-    """Entry point of ``ros2 run sc_controller position_controller_node``."""
-    stop = init_process(args)
-    node = PositionControllerNode()
-    status = run_node(node, stop)
-    node.reporter.publish(node.counts, status, node.final, hot=node.hot)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0 if status == "ok" else 1
-
+main = component_main(PositionControllerNode)
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv))

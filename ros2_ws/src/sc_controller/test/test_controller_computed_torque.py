@@ -1,18 +1,19 @@
-"""Robust and adaptive computed torque: the law's terms, and the paper's claims on the reference loop."""
+"""Robust and adaptive computed torque: the law's terms (the paper's claims on the reference loop: sc_system)."""
 
-import numpy as np
 import pytest
 from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step, nominal_model
-from sc_controller.reference_loop import make_setup, run_reference
-from sc_plant.model.mechanism import crank_dynamics
-from sc_plant.model.params import load_plant_params
+from sc_model.mechanism import crank_dynamics
+from sc_model.params import nominal
+from sc_model.plant import pack
+from sc_plant.config import load_plant_params
 
-NOMINAL = load_plant_params().nominal()
+NOMINAL = nominal(load_plant_params())
+PACKED = pack(NOMINAL)
 GAINS = ComputedTorqueGains("robust", 10.0, 0.5, 1.0, 1.0, 8.0)
 
 
 def test_initial_sliding_surface_and_command():
-    out, _ = computed_torque_step(4.712, 0.0, 0.0, 5.760, GAINS, NOMINAL, None)
+    out, _ = computed_torque_step(4.712, 0.0, 0.0, 5.760, GAINS, PACKED, None)
     assert out.sliding_surface == pytest.approx(-10.48, abs=1e-9)  # S(0) = lambda_e (4.712 - 5.760)
     # At rest the nominal friction term vanishes (tanh(0) = 0): u = -K S.
     assert out.iq_ref == pytest.approx(0.5 * 10.48, abs=1e-9)
@@ -21,8 +22,8 @@ def test_initial_sliding_surface_and_command():
 def test_robust_law_cancels_the_nominal_model():
     # theta'' = f_n + G_n u + W_n with the robust u gives dS/dt = -G_n K S (eqns 38-41).
     theta, theta_dot = 5.0, 1.3
-    out, _ = computed_torque_step(theta, theta_dot, 0.0, 5.76, GAINS._replace(current_limit=1e9), NOMINAL, None)
-    m = nominal_model(theta, theta_dot, NOMINAL)
+    out, _ = computed_torque_step(theta, theta_dot, 0.0, 5.76, GAINS._replace(current_limit=1e9), PACKED, None)
+    m = nominal_model(theta, theta_dot, PACKED)
     theta_ddot = m.f_n + m.g_n * out.iq_ref + m.w_n
     s_dot = theta_ddot + GAINS.lambda_e * theta_dot  # S = theta_dot + lambda_e e, theta_d constant
     assert s_dot == pytest.approx(-m.g_n * GAINS.k_gain * out.sliding_surface, rel=1e-9)
@@ -30,40 +31,20 @@ def test_robust_law_cancels_the_nominal_model():
 
 def test_nominal_model_is_the_plant_physics():
     dyn = crank_dynamics(5.0, 1.3, NOMINAL)
-    m = nominal_model(5.0, 1.3, NOMINAL)
+    m = nominal_model(5.0, 1.3, PACKED)
     assert (m.f_n, m.g_n, m.w_n) == (dyn.f, dyn.g * NOMINAL.torque_constant, dyn.w)
 
 
 def test_adaptive_estimates_follow_eqns_48_49():
     gains = GAINS._replace(mode="adaptive", eta_beta=2.0, eta_gamma=3.0)
-    out0, mem = computed_torque_step(4.8, 0.5, 0.0, 5.76, gains, NOMINAL, None)
-    out1, _ = computed_torque_step(4.81, 0.6, 0.001, 5.76, gains, NOMINAL, mem)
-    f_n0 = nominal_model(4.8, 0.5, NOMINAL).f_n
+    out0, mem = computed_torque_step(4.8, 0.5, 0.0, 5.76, gains, PACKED, None)
+    out1, _ = computed_torque_step(4.81, 0.6, 0.001, 5.76, gains, PACKED, mem)
+    f_n0 = nominal_model(4.8, 0.5, PACKED).f_n
     assert out1.beta_hat == pytest.approx(out0.beta_hat - 0.001 * 2.0 * out0.sliding_surface * f_n0, rel=1e-12)
     assert out1.gamma_hat == pytest.approx(out0.gamma_hat - 0.001 * 3.0 * out0.sliding_surface, rel=1e-12)
 
 
 def test_command_is_saturated_at_the_current_limit():
-    out, _ = computed_torque_step(4.712, 0.0, 0.0, 5.760, GAINS._replace(current_limit=2.0), NOMINAL, None)
+    out, _ = computed_torque_step(4.712, 0.0, 0.0, 5.760, GAINS._replace(current_limit=2.0), PACKED, None)
     assert out.iq_ref_unsaturated == pytest.approx(5.24, abs=1e-9)
     assert out.iq_ref == 2.0
-
-
-def _final_error(mode, case, duration=3.0):
-    setup = make_setup(mode, case)
-    trace = run_reference(setup, duration)
-    return trace, trace["slider_position"][-1] - setup.target_position
-
-
-@pytest.mark.parametrize("case", ["nominal", "load", "load_disturbance"])
-def test_paper_claims_on_the_reference_loop(case):
-    adaptive, adaptive_err = _final_error("adaptive", case)
-    robust, robust_err = _final_error("robust", case)
-    assert adaptive["sliding_surface"][0] == pytest.approx(-10.48, abs=1e-3)  # theta* from X* = 0.4425 m
-    assert abs(adaptive_err) < 0.5e-3  # within 0.5 mm of the target after 3 s
-    assert abs(adaptive["sliding_surface"][-1]) < 0.01 * 10.48  # S has decayed towards zero
-    if case == "nominal":
-        assert abs(robust_err) < 0.1e-3  # the nominal model is exact: the robust law converges
-    else:
-        assert abs(robust_err) > 2 * abs(adaptive_err)  # the model mismatch leaves a steady error
-    assert np.abs(adaptive["iq_ref"]).max() == pytest.approx(5.24, abs=0.05)  # peak iq* near 5 A

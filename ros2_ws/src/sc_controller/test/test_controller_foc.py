@@ -3,15 +3,16 @@
 import math
 
 import pytest
-from sc_controller.config import foc_gains, load_config
+from sc_controller.config import foc_gains, load_config, motor_model
 from sc_controller.laws.foc import FocMemory, foc_step
 from sc_controller.laws.svpwm import space_vector_duties
-from sc_plant.model.inverter import max_voltage, phase_voltages
-from sc_plant.model.params import load_plant_params
-from sc_plant.model.plant import advance, initial_state, measure_drive
-from sc_plant.model.transforms import clarke
+from sc_model.inverter import max_voltage, phase_voltages
+from sc_model.plant import advance, initial_state, measure_drive
+from sc_model.transforms import clarke
+from sc_plant.config import load_plant_params
 
 P = load_plant_params()
+FOC = load_config("foc_node")
 TC = 1.0 / 5000.0
 
 
@@ -28,7 +29,7 @@ def _simulate(iq_refs, gains):
 
 
 def test_iq_step_is_tracked_within_a_few_periods_with_id_near_zero():
-    gains = foc_gains(load_config("foc_node"), P)
+    gains = foc_gains(FOC, motor_model(FOC))
     rows, state = _simulate([3.0] * 20, gains)
     iq = [out.i_q for out, _ in rows] + [state.i_q]
     assert iq[0] == 0.0
@@ -39,7 +40,7 @@ def test_iq_step_is_tracked_within_a_few_periods_with_id_near_zero():
 
 
 def test_voltage_limit_holds_and_integrators_do_not_wind_up():
-    gains = foc_gains(load_config("foc_node"), P)._replace(voltage_limit=10.0)
+    gains = foc_gains(FOC, motor_model(FOC))._replace(voltage_limit=10.0)
     saturating = [20.0] * 250  # 20 A needs 30 V in steady state: far beyond the 10 V limit
     rows, _ = _simulate(saturating + [1.0] * 50, gains)
     during = rows[:250]
@@ -52,7 +53,7 @@ def test_voltage_limit_holds_and_integrators_do_not_wind_up():
 
 
 def test_inverter_limit_applies_below_the_configured_limit():
-    gains = foc_gains(load_config("foc_node"), P)._replace(voltage_limit=1e6)
+    gains = foc_gains(FOC, motor_model(FOC))._replace(voltage_limit=1e6)
     rows, _ = _simulate([1000.0] * 5, gains)
     assert all(math.hypot(out.v_d, out.v_q) <= max_voltage(P.dc_bus_voltage) + 1e-9 for out, _ in rows)
 

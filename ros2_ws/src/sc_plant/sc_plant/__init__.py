@@ -1,1 +1,1 @@
-"""Plant of the slider-crank drive: pure physics in ``sc_plant.model``, the ROS node beside it."""
+"""The simulated plant of the slider-crank drive: plant_node, its parameters and files (the physics is sc_model)."""

@@ -1,97 +1,83 @@
 """plant_node: the drive's power stage, the PM synchronous motor and the slider-crank mechanism.
 
-The time master of the lock-step protocol (see ``sc_plant.lockstep``).
+The time master of the lock-step protocol (``sc_runtime.lockstep``).
     parameters  the physical values of config/plant.yaml (read-only), and at run time
-                load_mass [kg], external_force [N], friction_coefficient [-]
+                load_mass [kg], external_force [N], friction_coefficient [-] (sc_plant.parameters)
     subscribes  /drive/pwm_command (sc_interfaces/PwmCommand), from pwm_publisher_node's writer only
     publishes   /drive/state (sc_interfaces/DriveState) every step, /joint_states
                 (sensor_msgs/JointState) at position ticks, /clock at clock ticks,
                 /diagnostics when the power stage trips or is reset, /run_report at the end
     services    ~/reset_fault (std_srvs/Trigger): clear a trip once its cause is gone
-The power stage trips (a latched fault, zero voltage: sc_plant.protection) when a phase current
-exceeds drive_current_limit, and in real time when PWM commands stop for longer than pwm_watchdog.
+Lock-step: each PWM command answering the sample waited for advances the plant one period.
+Real time: a paced timer of the runtime advances it at every period's wall-clock deadline with
+the newest command (behind schedule, after a stall of its process, it catches up step by step).
+The power stage trips (a latched fault, zero voltage: sc_model.protection) when a phase current
+exceeds drive_current_limit, and in real time when PWM commands stop for longer than pwm_watchdog
+while the plant runs.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import struct
 import sys
 import time
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState, PwmCommand
-from sensor_msgs.msg import JointState
-
-from sc_plant.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
-from sc_plant.lockstep import (
-    TOPIC_CLOCK,
-    TOPIC_DRIVE_STATE,
-    TOPIC_JOINTS,
-    TOPIC_PWM,
-    HotCallbackGroup,
-    HotLoop,
-    LockstepTimeoutError,
-    all_finite,
-    loop_qos,
-    spin_until,
-    to_stamp,
-    wait_for_subscribers,
-)
-from sc_plant.model.params import check_params, load_node_config, params_from_mapping
-from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
-from sc_plant.node_runtime import Counts, FaultChannel, RunReporter, declare, init_process, run_node
-from sc_plant.protection import (
+from sc_model.params import check_params, params_from_mapping
+from sc_model.plant import DriveMeasurement, drive_of, initial_state, joints_of, pack, step
+from sc_model.protection import (
     FAULT_COMMAND_TIMEOUT,
     FAULT_OVERCURRENT,
+    SAFE_DUTIES,
     applied_duties,
-    command_overdue,
     overcurrent,
     peak_phase_current,
 )
-from sc_plant.timing import StepSchedule, seconds
-from sc_plant.writer_filter import WriterFilter
+from sc_model.timing import StepSchedule, seconds
+from sc_runtime.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
+from sc_runtime.component import Component
+from sc_runtime.faults import FaultChannel
+from sc_runtime.messages import all_finite, to_stamp
+from sc_runtime.parameters import declare_all
+from sc_runtime.process import component_main
+from sc_runtime.qos import loop_qos
+from sc_runtime.topics import TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM
+from sc_runtime.writer_filter import WriterFilter
+from sensor_msgs.msg import JointState
 
-RUNTIME_PARAMETERS = ("load_mass", "external_force", "friction_coefficient")
-DESCRIPTIONS = {
-    "load_mass": ("mass added to the slider [kg]", 0.0, 100.0),
-    "external_force": ("external force F_E on the slider along +x [N]", -1000.0, 1000.0),
-    "friction_coefficient": ("dry friction coefficient mu slider/foundation [-]", 0.0, 2.0),
-}
+from sc_plant.parameters import RUNTIME, check_parameters, parameter_specs
 
 
-class PlantNode(Node):
+def _percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+class PlantNode(Component):
     """Integrates the plant over each current-loop period with the duty cycles it was sent."""
 
+    NODE_NAME = "plant_node"
+
     def __init__(self) -> None:
-        super().__init__("plant_node")
-        self.hot: HotLoop | None = None  # the hot-topic loop, once the run has started
-        defaults = load_node_config()
-        values = {}
-        for name, default in defaults.items():
-            if name in DESCRIPTIONS:
-                text, low, high = DESCRIPTIONS[name]
-                values[name] = declare(self, name, default, text, low=low, high=high)
-            else:
-                values[name] = declare(self, name, default, f"see config/plant.yaml ({name})", read_only=True)
+        super().__init__(self.NODE_NAME)
+        values = declare_all(self, parameter_specs())
+        check_parameters(values)
         self.params = params_from_mapping(values)
+        self.packed = pack(self.params)  # what the compiled step takes
         self.schedule = StepSchedule(values["current_loop_rate"], values["position_loop_rate"], values["clock_rate"])
         self.substeps = int(values["rk4_substeps"])
         self.lockstep = bool(values["lockstep"])
         self.actuation_delay = bool(values["actuation_delay"]) and self.lockstep  # real time is delayed anyway
-        self.step_timeout = float(values["step_timeout"])
         self.start_timeout = float(values["start_timeout"])
-        self.expected_state_subscribers = int(values["expected_state_subscribers"])
-        self.expected_joint_subscribers = int(values["expected_joint_subscribers"])
-        self.expected_clock_subscribers = int(values["expected_clock_subscribers"])
-        self.expected_report_subscribers = int(values["expected_report_subscribers"])
+        self.expected = {TOPIC_DRIVE_STATE: int(values["expected_state_subscribers"]),
+                         TOPIC_JOINTS: int(values["expected_joint_subscribers"]),
+                         TOPIC_CLOCK: int(values["expected_clock_subscribers"])}
         self.duration = float(values["duration"])
-        self.pwm_watchdog_ns = round(float(values["pwm_watchdog"]) * 1e9)
+        self.last_step = self.schedule.steps_for(self.duration) if self.duration > 0 else None
+        self.pwm_watchdog = float(values["pwm_watchdog"])  # [s] of the plant's running
         self.drive_current_limit = float(values["drive_current_limit"])
         self.pwm_publisher_node = str(values["pwm_publisher_node"])
         self.state = initial_state(values["initial_crank_angle"])
@@ -99,44 +85,51 @@ class PlantNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = loop_qos(self.lockstep)
-        self.hot_group = HotCallbackGroup()  # taken by the HotLoop, never by the executor
-        self.state_pub = self.create_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
-        self.joint_pub = self.create_publisher(JointState, TOPIC_JOINTS, qos)
-        self.clock_pub = self.create_publisher(Clock, TOPIC_CLOCK, qos)
-        self.pwm_sub = self.create_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, raw=True,
-                                                 callback_group=self.hot_group)
-        self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
-        self.counts = Counts()
+        self.state_pub = self.create_hot_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
+        self.joint_pub = self.create_hot_publisher(JointState, TOPIC_JOINTS, qos)
+        self.clock_pub = self.create_hot_publisher(Clock, TOPIC_CLOCK, qos)
         self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node, self.counts,
                                         attribution_timeout=0.5 if self.lockstep else 0.0)
-        self.reporter = RunReporter(self, self.expected_report_subscribers)
+        self.create_hot_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, writers=self.pwm_writers)
+        self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
         self.fault = FaultChannel(self, "power stage", self._fault_cause_remaining,
                                   lambda: self.schedule.stamp_ns(self.k))
-        self.executor_ = SingleThreadedExecutor()
-        self.executor_.add_node(self)
+        if self.lockstep:
+            self.pwm_wait = self.create_wait(float(values["step_timeout"]), self._awaited)
+        else:
+            self.pacer = self.create_paced_timer(self.schedule.period, self._on_deadline)
+
+        # The first call of a compiled kernel loads it from numba's cache (tens of ms): not in the first step.
+        step(self.state, SAFE_DUTIES, self.schedule.period, self.substeps, self.packed)
+        joints_of(self.state, self.packed)
 
         self.k = 0
-        self.duties = (0.5, 0.5, 0.5)  # zero voltage until the first command
-        self._pwm_for_k: tuple[float, float, float] | None = None
+        self.duties = SAFE_DUTIES  # zero voltage until the first command
         self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
         self._currents = (0.0, 0.0, 0.0)  # (i_a, i_b, i_c) of the last sample [A]
-        self.command_age_max = 0  # real time: largest age of the PWM command in force at a deadline [ns]
         self.wall_start = self.wall_end = None
-        # Real-time statistics.
-        self._publish_wall: dict[int, float] = {}
-        self.latencies: list[float] = []
         # Lock-step: wall time from publishing /drive/state(t_k) to taking /drive/pwm_command(t_k) [s],
         # at plain steps (plant -> FOC -> plant) and at position ticks (with the controller's round trip).
         self.exchange_latencies: dict[bool, list[float]] = {False: [], True: []}
         self._published_at = 0.0
+        # Real time: command latency [s], steps whose command had not come at their deadline, steps run
+        # more than a period late (the process did not run: a stall), the oldest command at a deadline [ns].
+        self._publish_wall: dict[int, float] = {}
+        self.latencies: list[float] = []
         self.missed_deadlines = 0
+        self.missed_in_stalls = 0
+        self.late_steps = 0
+        self.max_lateness = 0.0
+        self.command_age_max = 0
+        self._last_deadline: float | None = None  # monotonic time of the last deadline served
+        self._running_since_command = 0.0  # wall time [s] the plant has run since the newest PWM command
 
     # -- parameters ---------------------------------------------------------------------------
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate run-time changes; apply them together at the next step boundary."""
         changes = {}
         for param in parameters:
-            if param.name not in RUNTIME_PARAMETERS:
+            if param.name not in RUNTIME:
                 return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
             value = param.value
             if isinstance(value, bool) or not isinstance(value, float):
@@ -145,7 +138,7 @@ class PlantNode(Node):
                 return SetParametersResult(successful=False, reason=f"{param.name} must be finite, got {value}")
             changes[param.name] = value
         try:
-            check_params(dataclasses.replace(self.params, **self._pending, **changes))
+            check_params(self.params._replace(**self._pending, **changes))
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         self._pending.update(changes)
@@ -153,12 +146,86 @@ class PlantNode(Node):
 
     def _apply_pending(self) -> None:
         if self._pending:
-            self.params = dataclasses.replace(self.params, **self._pending)
+            self.params = self.params._replace(**self._pending)
+            self.packed = pack(self.params)
             self.get_logger().info(f"step {self.k}: applied {self._pending}")
             self._pending = {}
 
+    # -- start ----------------------------------------------------------------------------------
+    def not_ready(self) -> str | None:
+        """Every subscriber matched (the recorder's too: nothing of the run is lost) and the FOC's writer known.
+        (The run report waits for its own listeners when it is sent.)"""
+        for pub in (self.state_pub, self.joint_pub, self.clock_pub):
+            if pub.get_subscription_count() < self.expected[pub.topic_name]:
+                return (f"{self.expected[pub.topic_name]} subscriber(s) of {pub.topic_name} "
+                        f"(have {pub.get_subscription_count()})")
+        if not self.pwm_writers.known_writer():
+            return f"a publisher of {TOPIC_PWM} ({self.pwm_publisher_node})"
+        return None
+
+    def on_start(self) -> None:
+        self.get_logger().info(
+            f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
+            + (f" for {self.duration:g} s" if self.last_step else ""))
+        self.wall_start = time.perf_counter()
+        self._apply_pending()
+        self._publish_sample((0.0, 0.0, 0.0), drive_of(self.state, self.packed))
+        if self.lockstep:
+            self.pwm_wait.arm()
+        else:
+            self.pacer.start(time.monotonic())
+
+    def _awaited(self) -> str:
+        stamp = self.schedule.stamp_ns(self.k)
+        return f"{TOPIC_PWM} from {self.pwm_publisher_node} with stamp {seconds(stamp):.6f} s (step {self.k})"
+
+    # -- the step -------------------------------------------------------------------------------
+    def _publish_sample(self, v_abc: tuple[float, float, float], m: DriveMeasurement) -> None:
+        """Publish sample k (``m``: the drive's measurement of the state): /clock and /joint_states at their
+        ticks, /drive/state always (the power stage trips first on an over-current)."""
+        stamp_ns = self.schedule.stamp_ns(self.k)
+        position_tick = self.schedule.is_position_tick(self.k)
+        if self.schedule.is_clock_tick(self.k):
+            self.clock_pub.publish(encode_clock(stamp_ns))
+            self.counts.published[TOPIC_CLOCK] += 1
+        if position_tick:
+            j = joints_of(self.state, self.packed)
+            self.joint_pub.publish(self._encode_joints(
+                stamp_ns, (j.crank_angle, j.slider_position), (j.crank_speed, j.slider_velocity),
+                (j.crank_torque, j.slider_force)))
+            self.counts.published[TOPIC_JOINTS] += 1
+        self._currents = (m.i_a, m.i_b, m.i_c)
+        if overcurrent(self._currents, self.drive_current_limit):
+            self.fault.trip(FAULT_OVERCURRENT,
+                            f"phase current {peak_phase_current(self._currents):.3f} A beyond the drive's limit "
+                            f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
+        latch = self.fault.latch
+        if not self.lockstep:
+            self._publish_wall[stamp_ns] = time.perf_counter()
+        self.state_pub.publish(encode_drive_state(
+            stamp_ns, (m.i_a, m.i_b, m.i_c, m.electrical_angle, m.rotor_speed, self.params.dc_bus_voltage, *v_abc,
+                       m.torque), position_tick, latch.code, latch.reason))
+        self._published_at = time.perf_counter()
+        self.counts.published[TOPIC_DRIVE_STATE] += 1
+
+    def _advance(self, duties: tuple[float, float, float]) -> None:
+        """Hold ``duties`` (zero voltage while tripped) over [t_k, t_k+1), integrate, publish sample k+1."""
+        self.state, v_abc, m = step(self.state, applied_duties(duties, self.fault.latch), self.schedule.period,
+                                    self.substeps, self.packed)
+        self.k += 1
+        if self._pending:  # a change of the plant's parameters: the sample of the new ones
+            self._apply_pending()
+            m = drive_of(self.state, self.packed)
+        self._publish_sample(v_abc, m)
+
+    def _end(self) -> None:
+        self.wall_end = time.perf_counter()
+        self.finish("ok")
+
     # -- messages -----------------------------------------------------------------------------
     def _on_pwm(self, data: bytes) -> None:
+        if self.finished:
+            return
         try:
             stamp, duties = decode_pwm(data)
         except (CdrError, struct.error):
@@ -172,136 +239,95 @@ class PlantNode(Node):
             return
         expected = self.schedule.stamp_ns(self.k)
         if self.lockstep:
-            if stamp != expected or self._pwm_for_k is not None:
+            if stamp != expected:
                 self.counts.drop(TOPIC_PWM, "stamp is not the step waited for")
                 return
-            self._pwm_for_k = duties
+            self.counts.received[TOPIC_PWM] += 1
             self.exchange_latencies[self.schedule.is_position_tick(self.k)].append(
                 time.perf_counter() - self._published_at)
-        else:
-            if stamp > expected or (self._latest_pwm is not None and stamp <= self._latest_pwm[0]):
-                self.counts.drop(TOPIC_PWM, "stamp from the future or not newer than the last")
-                return
-            self._latest_pwm = (stamp, duties)
-            sent = self._publish_wall.pop(stamp, None)
-            if sent is not None:
-                self.latencies.append(time.perf_counter() - sent)
+            self._step_lockstep(duties)
+            return
+        if stamp > expected or (self._latest_pwm is not None and stamp <= self._latest_pwm[0]):
+            self.counts.drop(TOPIC_PWM, "stamp from the future or not newer than the last")
+            return
+        self._latest_pwm = (stamp, duties)
+        self._running_since_command = 0.0
+        sent = self._publish_wall.pop(stamp, None)
+        if sent is not None:
+            self.latencies.append(time.perf_counter() - sent)
         self.counts.received[TOPIC_PWM] += 1
 
-    def _publish_sample(self, stamp_ns: int, v_abc: tuple[float, float, float]) -> None:
-        position_tick = self.schedule.is_position_tick(self.k)
-        if self.schedule.is_clock_tick(self.k):
-            self.clock_pub.publish(encode_clock(stamp_ns))
-            self.counts.published[TOPIC_CLOCK] += 1
-        if position_tick:
-            j = measure_joints(self.state, self.params)
-            self.joint_pub.publish(self._encode_joints(
-                stamp_ns, (j.crank_angle, j.slider_position), (j.crank_speed, j.slider_velocity),
-                (j.crank_torque, j.slider_force)))
-            self.counts.published[TOPIC_JOINTS] += 1
-        m = measure_drive(self.state, self.params)
-        self._currents = (m.i_a, m.i_b, m.i_c)
-        if overcurrent(self._currents, self.drive_current_limit):
-            self.fault.trip(FAULT_OVERCURRENT,
-                            f"phase current {peak_phase_current(self._currents):.3f} A beyond the drive's limit "
-                            f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
-        latch = self.fault.latch
-        self.state_pub.publish(encode_drive_state(
-            stamp_ns, (m.i_a, m.i_b, m.i_c, m.electrical_angle, m.rotor_speed, self.params.dc_bus_voltage, *v_abc,
-                       m.torque), position_tick, latch.code, latch.reason))
-        self._published_at = time.perf_counter()
-        self.counts.published[TOPIC_DRIVE_STATE] += 1
+    def _step_lockstep(self, duties: tuple[float, float, float]) -> None:
+        """The command answering sample k: integrate (with it, or with the previous one under the actuation
+        delay), publish sample k+1 and wait for its answer; or, after the last sample, end."""
+        self.pwm_wait.disarm()
+        if self.k == self.last_step:
+            self._end()
+            return
+        applied, self.duties = (self.duties, duties) if self.actuation_delay else (duties, duties)
+        self._advance(applied)
+        self.pwm_wait.arm()
 
-    # -- the run ------------------------------------------------------------------------------
-    def wait_for_peers(self, stop) -> bool:
-        """Block until the FOC, the controller (and the recorder, if expected) are matched."""
-        ok = wait_for_subscribers(self.state_pub, self.expected_state_subscribers, self.start_timeout, stop)
-        ok = ok and wait_for_subscribers(self.joint_pub, self.expected_joint_subscribers, self.start_timeout, stop)
-        ok = ok and wait_for_subscribers(self.clock_pub, self.expected_clock_subscribers, self.start_timeout, stop)
-        ok = ok and wait_for_subscribers(self.reporter.publisher, self.expected_report_subscribers,
-                                         self.start_timeout, stop)
-        ok = ok and spin_until(self.executor_, self.pwm_writers.known_writer, self.start_timeout,
-                               f"a publisher of {TOPIC_PWM} ({self.pwm_publisher_node})", stop)
-        return ok
+    # -- real time ----------------------------------------------------------------------------
+    def _on_deadline(self, n: int, lateness: float) -> bool:
+        """The wall-clock end of step k = n - 1: integrate [t_k, t_k+1) with the newest command.
+
+        The PWM watchdog counts the wall time the plant has run since the newest command arrived; a
+        gap between two deadlines longer than a period is the plant's own process not running (a stall
+        of the machine) and counts as one period: commands trip the drive when they stop while the
+        plant runs, not when the plant itself did not run. After a stall the runtime calls the
+        late steps back to back until the plant has caught up (each with the newest command).
+        """
+        now = time.monotonic()
+        period = self.schedule.period
+        if self._last_deadline is not None:
+            self._running_since_command += min(now - self._last_deadline, period)
+        self._last_deadline = now
+        stamp_ns = self.schedule.stamp_ns(self.k)
+        answered = self._latest_pwm is not None and self._latest_pwm[0] == stamp_ns
+        late = lateness > period  # behind schedule: the process was not running
+        if late:
+            self.late_steps += 1
+            self.max_lateness = max(self.max_lateness, lateness)
+        if not answered:
+            self.missed_deadlines += 1
+            self.missed_in_stalls += late
+        if self._latest_pwm is not None:
+            self.duties = self._latest_pwm[1]
+            self.command_age_max = max(self.command_age_max, stamp_ns - self._latest_pwm[0])
+            if self._running_since_command > self.pwm_watchdog:
+                self.fault.trip(FAULT_COMMAND_TIMEOUT,
+                                f"no PWM command for more than {self.pwm_watchdog * 1e3:g} ms of running (last "
+                                f"answered {seconds(self._latest_pwm[0]):.4f} s): zero voltage", stamp_ns)
+        if self.k == self.last_step:
+            self._end()
+            return True
+        if n % 1000 == 0:
+            stale = [s for s in self._publish_wall if s < stamp_ns - 100 * self.schedule.period_ns]
+            for s in stale:
+                del self._publish_wall[s]
+        self._advance(self.duties)
+        return True
 
     def _fault_cause_remaining(self) -> str | None:
         """Why a reset of the power stage must wait, or None (see FaultChannel)."""
         if overcurrent(self._currents, self.drive_current_limit):
             peak = peak_phase_current(self._currents)
             return f"phase current {peak:.3f} A still beyond {self.drive_current_limit:g} A"
-        if not self.lockstep and (self._latest_pwm is None or command_overdue(
-                self.schedule.stamp_ns(self.k), self._latest_pwm[0], self.pwm_watchdog_ns)):
+        if not self.lockstep and (self._latest_pwm is None or self._running_since_command > self.pwm_watchdog):
             return "PWM commands have not returned"
         return None
 
-    def run(self, stop) -> str:
-        """Step until ``duration`` (or a stop signal); return "ok" or the error that ended the run."""
-        try:
-            if not self.wait_for_peers(stop):
-                return "ok"
-            last_step = self.schedule.steps_for(self.duration) if self.duration > 0 else None
-            self.get_logger().info(
-                f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
-                + (f" for {self.duration:g} s" if last_step else ""))
-            v_abc = (0.0, 0.0, 0.0)
-            hot = self.hot = HotLoop(self, self.executor_, [self.pwm_sub],
-                                     writer_filters={self.pwm_sub: self.pwm_writers})
-            self.wall_start = time.perf_counter()
-            while not stop():
-                self._apply_pending()
-                stamp_ns = self.schedule.stamp_ns(self.k)
-                self._pwm_for_k = None
-                if not self.lockstep:
-                    self._publish_wall[stamp_ns] = time.perf_counter()
-                self._publish_sample(stamp_ns, v_abc)
-                if self.actuation_delay and self.k != last_step:  # [t_k, t_k+1) with the answer to t_k-1
-                    delayed = advance(self.state, applied_duties(self.duties, self.fault.latch), self.schedule.period,
-                                      self.substeps, self.params)
-                if self.lockstep:
-                    if not hot.run_until(lambda: self._pwm_for_k is not None, self.step_timeout,
-                                         f"{TOPIC_PWM} from foc_node with stamp {seconds(stamp_ns):.6f} s "
-                                         f"(step {self.k})", stop):
-                        break
-                    self.duties = self._pwm_for_k
-                else:
-                    self._wait_real_time(stamp_ns)
-                if self.k == last_step:
-                    break
-                if self.actuation_delay:
-                    self.state, v_abc = delayed
-                else:
-                    duties = applied_duties(self.duties, self.fault.latch)
-                    self.state, v_abc = advance(self.state, duties, self.schedule.period, self.substeps, self.params)
-                self.k += 1
-            self.wall_end = time.perf_counter()
-            return "ok"
-        except LockstepTimeoutError as error:
-            self.wall_end = time.perf_counter()
-            self.get_logger().error(f"plant_node: {error}")
-            return f"plant_node: {error}"
+    # -- report ---------------------------------------------------------------------------------
+    def on_stop(self) -> None:
+        self.wall_end = time.perf_counter()
+        self.finish("ok")
 
-    def _wait_real_time(self, stamp_ns: int) -> None:
-        """Real-time mode: spin until this period's wall-clock deadline; take the latest command."""
-        deadline = self.wall_start + seconds(stamp_ns) + self.schedule.period
-        self.hot.serve_if_due()  # services and parameters, also when running behind (then it never waits)
-        while True:
-            self.hot.take_all()
-            remaining = deadline - time.perf_counter()
-            if remaining <= 0.0:
-                break
-            self.hot.wait(remaining)
-        if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
-            self.missed_deadlines += 1
-        if self._latest_pwm is not None:
-            self.duties = self._latest_pwm[1]
-            self.command_age_max = max(self.command_age_max, stamp_ns - self._latest_pwm[0])
-            if command_overdue(stamp_ns, self._latest_pwm[0], self.pwm_watchdog_ns):
-                self.fault.trip(FAULT_COMMAND_TIMEOUT,
-                                f"no PWM command for more than {self.pwm_watchdog_ns / 1e6:g} ms (last at "
-                                f"{seconds(self._latest_pwm[0]):.4f} s): zero voltage", stamp_ns)
-        stale = [s for s in self._publish_wall if s < stamp_ns - 100 * self.schedule.period_ns]
-        for s in stale:
-            del self._publish_wall[s]
+    def report_stamp(self):
+        return to_stamp(self.schedule.stamp_ns(self.k))
+
+    def fault_lines(self) -> list[str]:
+        return self.fault.report_lines()
 
     def metrics(self) -> dict[str, float]:
         """End-of-run figures for the report."""
@@ -309,34 +335,26 @@ class PlantNode(Node):
         wall_time = (self.wall_end - self.wall_start) if self.wall_start and self.wall_end else 0.0
         out = {"simulated_time": sim, "wall_time": wall_time, "steps": float(self.k),
                "real_time_factor": sim / wall_time if wall_time > 0 else 0.0,
-               "fault": float(self.fault.latch.code)}
+               "fault": float(self.fault.latch.code), "faults": float(len(self.fault.history))}
         for tick, name in ((False, "exchange"), (True, "exchange_position_tick")):
-            lat = sorted(self.exchange_latencies[tick])
-            if lat:
-                out[f"{name}_p50"] = lat[len(lat) // 2]
-                out[f"{name}_p99"] = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
+            if self.exchange_latencies[tick]:
+                out[f"{name}_p50"] = _percentile(self.exchange_latencies[tick], 0.5)
+                out[f"{name}_p99"] = _percentile(self.exchange_latencies[tick], 0.99)
         if not self.lockstep:
-            lat = sorted(self.latencies)
             out["missed_deadlines"] = float(self.missed_deadlines)
+            out["missed_deadlines_in_stalls"] = float(self.missed_in_stalls)
+            out["late_steps"] = float(self.late_steps)
+            out["max_lateness"] = self.max_lateness
             out["command_age_max"] = seconds(self.command_age_max)
             out["achieved_rate"] = self.k / wall_time if wall_time > 0 else 0.0
-            if lat:
-                out["latency_p50"] = lat[len(lat) // 2]
-                out["latency_p99"] = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
-                out["latency_max"] = lat[-1]
+            if self.latencies:
+                out["latency_p50"] = _percentile(self.latencies, 0.5)
+                out["latency_p99"] = _percentile(self.latencies, 0.99)
+                out["latency_max"] = max(self.latencies)
         return out
 
 
-def main(args=None) -> int:
-    """Entry point of ``ros2 run sc_plant plant_node``."""
-    stop = init_process(args)
-    node = PlantNode()
-    status = run_node(node, stop)
-    node.reporter.publish(node.counts, status, node.metrics(), to_stamp(node.schedule.stamp_ns(node.k)), hot=node.hot)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0 if status == "ok" else 1
-
+main = component_main(PlantNode)
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv))

@@ -1,35 +1,33 @@
 """Energy balance, RK4 convergence and motor behaviour of the integrated plant."""
 
-import dataclasses
 import math
 
 import pytest
-from sc_plant.model.mechanism import crank_dynamics, kinetic_energy
-from sc_plant.model.motor import electromagnetic_torque, magnetic_energy
-from sc_plant.model.params import load_plant_params
-from sc_plant.model.plant import PlantState, advance, derivative, initial_state, measure_drive, rk4_step
-from sc_plant.model.transforms import clarke, inverse_clarke, inverse_park, park
+from sc_model.mechanism import kinetic_energy, slider_total_mass
+from sc_model.motor import electromagnetic_torque, magnetic_energy
+from sc_model.plant import PlantState, advance, initial_state, measure_drive, rk4_step
+from sc_model.protection import SAFE_DUTIES
+from sc_model.transforms import clarke, inverse_clarke, inverse_park, park
+from sc_plant.config import load_plant_params
 
 NOMINAL = load_plant_params()
 LOSSLESS = load_plant_params(friction_coefficient=0.0, rotor_damping=0.0, external_force=0.0)
 TC = 1.0 / 5000.0  # current-loop period [s]
 
 
-def _free_mechanism(x, p):
-    """The mechanism alone (tau_e = 0): theta'' = f + w."""
-    dyn = crank_dynamics(x[0], x[1], p)
-    return (x[1], dyn.f + dyn.w)
+# The mechanism alone: a motor without magnet (no torque, no back-EMF) at zero voltage carries no current.
+UNPOWERED = LOSSLESS._replace(torque_constant=0.0)
 
 
 def test_free_motion_conserves_kinetic_energy_over_3_s():
     # mu = 0, Bm = 0, F_E = 0, no motor torque: the crank turns freely through several revolutions.
-    x = (4.712, 12.0)
-    e0 = kinetic_energy(*x, LOSSLESS)
-    h = TC / 2  # the plant's RK4 sub-step at the default rates
+    x = PlantState(4.712, 12.0, 0.0, 0.0)
+    e0 = kinetic_energy(x[0], x[1], LOSSLESS)
     worst = 0.0
-    for _ in range(int(3.0 / h)):
-        x = rk4_step(_free_mechanism, x, h, LOSSLESS)
-        worst = max(worst, abs(kinetic_energy(*x, LOSSLESS) - e0) / e0)
+    for _ in range(int(3.0 / TC)):
+        x, _ = advance(x, SAFE_DUTIES, TC, 2, UNPOWERED)  # the plant's RK4 sub-step at the default rates
+        assert (x.i_d, x.i_q) == (0.0, 0.0)
+        worst = max(worst, abs(kinetic_energy(x[0], x[1], LOSSLESS) - e0) / e0)
     assert x[0] - 4.712 > 4 * math.pi  # it really went round
     assert worst < 1e-8  # stated bound: relative drift below 1e-8 over 3 s
 
@@ -49,7 +47,7 @@ def test_driven_motion_balances_electrical_energy():
     e_in = loss = 0.0
     pin0, loss0 = power(x)
     for _ in range(int(0.4 / h)):
-        x = rk4_step(derivative, x, h, v_alpha, v_beta, p)
+        x = rk4_step(x, h, v_alpha, v_beta, p)
         pin1, loss1 = power(x)
         e_in += 0.5 * h * (pin0 + pin1)
         loss += 0.5 * h * (loss0 + loss1)
@@ -100,8 +98,8 @@ def test_measured_phase_currents_follow_the_dq_state():
 
 def test_friction_opposes_motion_and_load_adds_inertia():
     moving = PlantState(4.712, 1.0, 0.0, 0.0)
-    p_friction = dataclasses.replace(NOMINAL, rotor_damping=0.0)
+    p_friction = NOMINAL._replace(rotor_damping=0.0)
     after, _ = advance(moving, (0.5, 0.5, 0.5), TC, 2, p_friction)
     assert after.crank_speed < moving.crank_speed
     loaded = load_plant_params(load_mass=1.4)
-    assert loaded.slider_total_mass == pytest.approx(3.2)
+    assert slider_total_mass(loaded) == pytest.approx(3.2)

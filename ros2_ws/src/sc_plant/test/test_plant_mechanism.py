@@ -3,21 +3,16 @@
 import math
 
 import pytest
-from sc_plant.model.mechanism import (
-    crank_angle_for_slider,
-    generalised_inertia,
-    slider_kinematics,
-    slider_position,
-    slider_stroke,
-)
-from sc_plant.model.params import load_plant_params
+from sc_model.inverse_kinematics import crank_angle_for_slider, slider_stroke
+from sc_model.mechanism import generalised_inertia, slider_kinematics, slider_position
+from sc_plant.config import load_plant_params
 
 P = load_plant_params()
 ANGLES = [0.3, 1.2, 2.0, 3.0, 3.5, 4.712, 5.2, 5.76, 6.1]
 
 
 def test_check_values_of_the_paper():
-    # MODEL.md: theta = 4.712 rad gives X = 0.3431 m; X* = 0.4425 m gives theta* = 5.760 rad.
+    # docs/model.md: theta = 4.712 rad gives X = 0.3431 m; X* = 0.4425 m gives theta* = 5.760 rad.
     assert slider_position(4.712, P) == pytest.approx(0.3431, abs=5e-5)
     assert crank_angle_for_slider(0.4425, P, branch_angle=4.712) == pytest.approx(5.760, abs=5e-4)
     # The paper's task: a 0.1 m stroke from theta = 4.712 rad to theta* = 5.760 rad.

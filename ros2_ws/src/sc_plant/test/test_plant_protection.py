@@ -4,8 +4,8 @@ import math
 
 import pytest
 from sc_interfaces.msg import DriveState
-from sc_plant.model.inverter import phase_voltages
-from sc_plant.protection import (
+from sc_model.inverter import phase_voltages
+from sc_model.protection import (
     FAULT_COMMAND_TIMEOUT,
     FAULT_NONE,
     FAULT_OVERCURRENT,

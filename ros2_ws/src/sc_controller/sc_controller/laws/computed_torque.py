@@ -8,7 +8,7 @@
     adaptive: u = alpha theta_ddot_ref + beta_hat f_n + gamma_hat - K S         (eqn 42)
               d beta_hat/dt = -eta_beta sgn(alpha) S f_n,  d gamma_hat/dt = -eta_gamma sgn(alpha) S
                                                                       (eqns 48-49)
-The nominal model is the plant's own :func:`crank_dynamics` with the nominal parameters.
+The nominal model is the plant's own :func:`crank_dynamics` with the nominal parameters (compiled).
 The estimates advance on the sample stamps (forward Euler over the last interval, using the
 previous sample's S and f_n), so the law needs no rate parameter.
 """
@@ -18,8 +18,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from sc_plant.model.mechanism import crank_dynamics
-from sc_plant.model.params import PlantParams
+import numpy as np
+from sc_model.kernel import kernel
+from sc_model.mechanism import crank_dynamics
 
 MODES = ("robust", "adaptive")
 
@@ -43,10 +44,13 @@ class NominalModel(NamedTuple):
     w_n: float  # [rad/s^2]
 
 
-def nominal_model(theta: float, theta_dot: float, nominal: PlantParams) -> NominalModel:
-    """f_n, G_n = n Kt / J_n, W_n = F_f,n x_B' / J_n from the plant's physics with nominal parameters."""
-    dyn = crank_dynamics(theta, theta_dot, nominal)
-    return NominalModel(dyn.f, dyn.g * nominal.torque_constant, dyn.w)
+@kernel
+def nominal_model(theta: float, theta_dot: float, nominal: np.ndarray) -> NominalModel:
+    """f_n, G_n = n Kt / J_n, W_n = F_f,n x_B' / J_n from the plant's physics with the nominal parameters
+    (``nominal``: sc_model.plant.pack of them)."""
+    p = nominal[0]
+    dyn = crank_dynamics(theta, theta_dot, p)
+    return NominalModel(dyn.f, dyn.g * p.torque_constant, dyn.w)
 
 
 class ControllerMemory(NamedTuple):
@@ -78,13 +82,15 @@ def computed_torque_step(
     time: float,
     target_crank_angle: float,
     gains: ComputedTorqueGains,
-    nominal: PlantParams,
+    nominal: np.ndarray,
     memory: ControllerMemory | None,
 ) -> tuple[ControlOutput, ControllerMemory]:
     """One position-loop sample: crank angle [rad] and speed [rad/s] at ``time`` [s] -> iq* [A].
 
-    ``memory`` is None at the first sample (and is reset when the mode changes): the adaptive
-    estimates then start from the nominal beta and gamma at the present state.
+    ``nominal``: the nominal model's parameters, packed (sc_model.plant.pack). ``memory`` is None at the
+    first sample (and is reset when the mode changes): the adaptive estimates then start from the
+    nominal beta and gamma at the present state. Plain Python around the compiled nominal model: its
+    few lines of arithmetic cost less than passing the gains and memory to compiled code.
     """
     error = theta - target_crank_angle
     error_rate = theta_dot  # step command: theta_dot_d = 0
@@ -93,13 +99,13 @@ def computed_torque_step(
     model = nominal_model(theta, theta_dot, nominal)
     alpha = 1.0 / model.g_n
     beta, gamma = -alpha, -alpha * model.w_n
-    if gains.mode == "adaptive" and memory is not None and memory.mode == "adaptive":
-        dt = time - memory.time
-        sign_alpha = math.copysign(1.0, alpha)
-        beta_hat = memory.beta_hat - dt * gains.eta_beta * sign_alpha * memory.sliding_surface * memory.f_n
-        gamma_hat = memory.gamma_hat - dt * gains.eta_gamma * sign_alpha * memory.sliding_surface
-    else:
-        beta_hat, gamma_hat = beta, gamma
+    beta_hat, gamma_hat = beta, gamma
+    if memory is not None:
+        if gains.mode == "adaptive" and memory.mode == "adaptive":
+            dt = time - memory.time
+            sign_alpha = math.copysign(1.0, alpha)
+            beta_hat = memory.beta_hat - dt * gains.eta_beta * sign_alpha * memory.sliding_surface * memory.f_n
+            gamma_hat = memory.gamma_hat - dt * gains.eta_gamma * sign_alpha * memory.sliding_surface
     u = alpha * theta_ddot_ref + beta_hat * model.f_n + gamma_hat - gains.k_gain * sliding_surface
     iq_ref = min(gains.current_limit, max(-gains.current_limit, u))
     return (

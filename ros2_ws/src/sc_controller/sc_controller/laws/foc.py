@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from sc_plant.model.inverter import max_voltage
-from sc_plant.model.params import PlantParams
-from sc_plant.model.transforms import clarke, inverse_park, park
+from sc_model.inverter import max_voltage
+from sc_model.kernel import kernel
+from sc_model.motor import magnet_flux
+from sc_model.transforms import clarke, inverse_park, park
 
 from sc_controller.laws.svpwm import space_vector_duties
 
@@ -35,13 +36,23 @@ class FocGains(NamedTuple):
     pole_pairs: int  # P
 
 
-def gains_from_bandwidth(bandwidth_hz: float, voltage_limit: float, motor: PlantParams) -> FocGains:
+class MotorModel(NamedTuple):
+    """What the current loop knows of the motor: its own parameters (foc_node's motor.*)."""
+
+    stator_resistance: float  # Rs [ohm]
+    d_inductance: float  # Ld [H]
+    q_inductance: float  # Lq [H]
+    torque_constant: float  # Kt [N m/A]
+    pole_pairs: int  # P
+
+
+def gains_from_bandwidth(bandwidth_hz: float, voltage_limit: float, motor: MotorModel) -> FocGains:
     """PI gains by pole-zero cancellation: Kp = L wc, Ki = Rs wc, wc = 2 pi bandwidth [Hz]."""
     wc = 2.0 * math.pi * bandwidth_hz
     return FocGains(
         motor.d_inductance * wc, motor.stator_resistance * wc,
         motor.q_inductance * wc, motor.stator_resistance * wc,
-        voltage_limit, motor.d_inductance, motor.q_inductance, motor.magnet_flux, motor.pole_pairs,
+        voltage_limit, motor.d_inductance, motor.q_inductance, magnet_flux(motor), motor.pole_pairs,
     )
 
 
@@ -53,7 +64,7 @@ class FocMemory(NamedTuple):
     error_d: float = 0.0  # e_d at the previous sample [A]
     error_q: float = 0.0  # e_q at the previous sample [A]
     saturated: bool = False  # voltage limited at the previous sample
-    time: float | None = None  # previous sample time [s]
+    time: float = math.nan  # previous sample time [s]; nan before the first sample
 
 
 class FocOutput(NamedTuple):
@@ -67,6 +78,7 @@ class FocOutput(NamedTuple):
     saturated: bool
 
 
+@kernel
 def foc_step(
     i_abc: tuple[float, float, float],
     electrical_angle: float,
@@ -80,10 +92,11 @@ def foc_step(
 ) -> tuple[FocOutput, FocMemory]:
     """One current-loop sample at ``time`` [s]: phase currents [A], theta_e [rad], omega_r [rad/s], Vdc [V]."""
     # Measure: Clarke and Park into the rotor frame.
-    i_d, i_q = park(*clarke(*i_abc), electrical_angle)
+    i_alpha, i_beta = clarke(i_abc[0], i_abc[1], i_abc[2])
+    i_d, i_q = park(i_alpha, i_beta, electrical_angle)
     # PI integrators, forward Euler over the last sample interval, held while saturated.
     integral_d, integral_q = memory.integral_d, memory.integral_q
-    if memory.time is not None and not memory.saturated:
+    if not math.isnan(memory.time) and not memory.saturated:
         dt = time - memory.time
         integral_d += gains.ki_d * dt * memory.error_d
         integral_q += gains.ki_q * dt * memory.error_q
@@ -99,7 +112,8 @@ def foc_step(
     if saturated:
         v_d, v_q = v_d * limit / magnitude, v_q * limit / magnitude
     # Back to the stator frame and on to the inverter.
-    duties = space_vector_duties(*inverse_park(v_d, v_q, electrical_angle), dc_bus_voltage)
+    v_alpha, v_beta = inverse_park(v_d, v_q, electrical_angle)
+    duties = space_vector_duties(v_alpha, v_beta, dc_bus_voltage)
     return (
         FocOutput(duties, i_d, i_q, v_d, v_q, saturated),
         FocMemory(integral_d, integral_q, error_d, error_q, saturated, time),

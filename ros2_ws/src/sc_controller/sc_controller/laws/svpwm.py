@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from sc_plant.model.transforms import inverse_clarke
+from sc_model.kernel import kernel
+from sc_model.transforms import inverse_clarke
 
 
+@kernel
 def space_vector_duties(v_alpha: float, v_beta: float, dc_bus_voltage: float) -> tuple[float, float, float]:
     """Duty cycles in [0, 1] that make the average-value inverter apply (v_alpha, v_beta) [V].
 
@@ -13,4 +15,10 @@ def space_vector_duties(v_alpha: float, v_beta: float, dc_bus_voltage: float) ->
     """
     v_a, v_b, v_c = inverse_clarke(v_alpha, v_beta)
     v_zero = -0.5 * (max(v_a, v_b, v_c) + min(v_a, v_b, v_c))
-    return tuple(min(1.0, max(0.0, 0.5 + (v + v_zero) / dc_bus_voltage)) for v in (v_a, v_b, v_c))
+    return (_duty(v_a, v_zero, dc_bus_voltage), _duty(v_b, v_zero, dc_bus_voltage), _duty(v_c, v_zero, dc_bus_voltage))
+
+
+@kernel
+def _duty(v: float, v_zero: float, dc_bus_voltage: float) -> float:
+    """One phase's duty cycle, clipped to [0, 1]."""
+    return min(1.0, max(0.0, 0.5 + (v + v_zero) / dc_bus_voltage))

@@ -12,7 +12,6 @@ publisher, not an attacker who names its node like the real one; that needs SROS
 from __future__ import annotations
 
 import ctypes
-import time
 
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
@@ -25,7 +24,7 @@ class _Allocator(ctypes.Structure):
 
 
 class _Uint8Array(ctypes.Structure):  # rcutils_uint8_array_t = rcl_serialized_message_t
-    _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
+    _fields_ = [("buffer", ctypes.c_void_p), ("buffer_length", ctypes.c_size_t),
                 ("buffer_capacity", ctypes.c_size_t), ("allocator", _Allocator)]
 
 
@@ -75,18 +74,21 @@ class GidTaker:
         self._info = _MessageInfo()
         self._buffer_ref = ctypes.byref(self._buffer)
         self._info_ref = ctypes.byref(self._info)
+        self._gid_address = ctypes.addressof(self._info) + _MessageInfo.publisher_gid.offset + _Gid.data.offset
+        # The rcl subscription's address, read once (the take runs many thousand times a second): the
+        # subscription lives as long as its node, which the runtime destroys only after its last take.
+        with subscription.handle:
+            self._subscription_pointer = ctypes.c_void_p(subscription.handle.pointer)
 
     def take(self) -> tuple[bytes, bytes] | None:
         """(CDR bytes, writer GID) of the next message, or None when there is none."""
-        handle = self._subscription.handle
-        with handle:
-            ret = _take(handle.pointer, self._buffer_ref, self._info_ref, None)
+        ret = _take(self._subscription_pointer, self._buffer_ref, self._info_ref, None)
         if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
             return None
         if ret != RCL_RET_OK:
             raise RuntimeError(f"rcl_take_serialized_message on {self._subscription.topic_name} returned {ret}")
-        data = ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length)
-        return data, bytes(self._info.publisher_gid.data)
+        buffer = self._buffer
+        return ctypes.string_at(buffer.buffer, buffer.buffer_length), ctypes.string_at(self._gid_address, GID_SIZE)
 
     def close(self) -> None:
         """Free the take buffer."""
@@ -105,16 +107,17 @@ class WriterFilter:
     """Accepts the writers on ``topic`` that belong to node ``node_name``, by their GID in the ROS graph.
 
     A writer's node name reaches the graph by discovery, which may lag the writer's first sample:
-    an unknown GID is looked up again for up to ``attribution_timeout`` seconds (the graph is
-    updated by the middleware's own thread, so this needs no spinning). A writer the graph
-    attributes to another node is remembered as foreign and rejected without a look-up.
+    :meth:`accepts` then answers None (not known yet) and the runtime holds the message and asks
+    again (the graph is updated by the middleware's own thread) for up to ``attribution_timeout``
+    seconds before dropping it. A writer the graph attributes to another node is remembered as
+    foreign and rejected without a look-up.
     """
 
     def __init__(self, node, topic: str, node_name: str, counts, attribution_timeout: float = 0.5) -> None:
         self._node = node
         self.topic = topic
         self.node_name = node_name.lstrip("/")
-        self._counts = counts  # node_runtime.Counts: where a rejected message is counted
+        self._counts = counts  # reports.Counts: where a rejected message is counted
         self._reason = f"from a writer that is not {self.node_name}'s"
         self.attribution_timeout = attribution_timeout
         self._trusted: set[bytes] = set()
@@ -124,24 +127,20 @@ class WriterFilter:
         return {bytes(info.endpoint_gid[:GID_SIZE]): info.node_name
                 for info in self._node.get_publishers_info_by_topic(self.topic)}
 
-    def accepts(self, gid: bytes) -> bool:
-        """True if ``gid`` is a writer of the expected node."""
+    def accepts(self, gid: bytes) -> bool | None:
+        """True if ``gid`` is a writer of the expected node, False if of another, None if not attributed yet."""
         if gid in self._trusted:
             return True
         if gid in self._foreign:
             return False
-        deadline = time.monotonic() + self.attribution_timeout
-        while True:
-            name = self._writers().get(gid)
-            if name == self.node_name:
-                self._trusted.add(gid)
-                return True
-            if name is not None and not name.startswith(UNKNOWN_NODE_NAME):
-                self._foreign.add(gid)
-                return False
-            if time.monotonic() >= deadline:
-                return False  # not attributed yet: rejected now, looked up again at its next sample
-            time.sleep(0.001)
+        name = self._writers().get(gid)
+        if name == self.node_name:
+            self._trusted.add(gid)
+            return True
+        if name is not None and not name.startswith(UNKNOWN_NODE_NAME):
+            self._foreign.add(gid)
+            return False
+        return None
 
     def reject(self) -> None:
         """Count a message of a writer that was not accepted as dropped."""

@@ -9,14 +9,17 @@ here, the simulator in the node or the reference loop).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import NamedTuple
 
-from sc_plant.model.inverter import phase_voltages
-from sc_plant.model.mechanism import crank_dynamics, slider_friction_force, slider_kinematics
-from sc_plant.model.motor import current_derivatives, electrical_angle, electromagnetic_torque, wrap_angle
-from sc_plant.model.params import PlantParams
-from sc_plant.model.transforms import clarke, inverse_clarke, inverse_park, park
+import numpy as np
+from numba import config as numba_config
+
+from sc_model.inverter import phase_voltages
+from sc_model.kernel import kernel
+from sc_model.mechanism import crank_dynamics, slider_friction_force, slider_kinematics
+from sc_model.motor import current_derivatives, electrical_angle, electromagnetic_torque, wrap_angle
+from sc_model.params import PARAM_FIELDS, PlantParams
+from sc_model.transforms import clarke, inverse_clarke, inverse_park, park
 
 
 class PlantState(NamedTuple):
@@ -33,6 +36,7 @@ def initial_state(crank_angle: float) -> PlantState:
     return PlantState(float(crank_angle), 0.0, 0.0, 0.0)
 
 
+@kernel
 def derivative(x: tuple[float, float, float, float], v_alpha: float, v_beta: float, p: PlantParams) -> tuple:
     """dx/dt for state x and stationary-frame voltage (v_alpha, v_beta) [V]."""
     theta, omega, i_d, i_q = x
@@ -44,28 +48,41 @@ def derivative(x: tuple[float, float, float, float], v_alpha: float, v_beta: flo
     return (omega, acc, di_d, di_q)
 
 
-def rk4_step(deriv: Callable[..., tuple], x: tuple, h: float, *args: object) -> tuple:
-    """One classical fourth-order Runge-Kutta step of length h [s]: x' = deriv(x, *args), args held."""
-    k1 = deriv(x, *args)
-    k2 = deriv(tuple(xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=True)), *args)
-    k3 = deriv(tuple(xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=True)), *args)
-    k4 = deriv(tuple(xi + h * ki for xi, ki in zip(x, k3, strict=True)), *args)
-    return tuple(
-        xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
-    )
+@kernel
+def rk4_step(x: tuple, h: float, v_alpha: float, v_beta: float, p: PlantParams) -> tuple:
+    """One classical fourth-order Runge-Kutta step of length h [s] of x' = derivative(x, v_alpha, v_beta, p)."""
+    k1 = derivative(x, v_alpha, v_beta, p)
+    k2 = derivative(_along(x, 0.5 * h, k1), v_alpha, v_beta, p)
+    k3 = derivative(_along(x, 0.5 * h, k2), v_alpha, v_beta, p)
+    k4 = derivative(_along(x, h, k3), v_alpha, v_beta, p)
+    return (_weighted(x[0], h, k1[0], k2[0], k3[0], k4[0]), _weighted(x[1], h, k1[1], k2[1], k3[1], k4[1]),
+            _weighted(x[2], h, k1[2], k2[2], k3[2], k4[2]), _weighted(x[3], h, k1[3], k2[3], k3[3], k4[3]))
 
 
+@kernel
+def _along(x: tuple, step: float, k: tuple) -> tuple:
+    """x + step k, component by component."""
+    return (x[0] + step * k[0], x[1] + step * k[1], x[2] + step * k[2], x[3] + step * k[3])
+
+
+@kernel
+def _weighted(xi: float, h: float, a: float, b: float, c: float, d: float) -> float:
+    """RK4's weighted sum of the four slopes of one component."""
+    return xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+
+
+@kernel
 def advance(
     state: PlantState, duties: tuple[float, float, float], period: float, substeps: int, p: PlantParams
 ) -> tuple[PlantState, tuple[float, float, float]]:
     """Integrate over one PWM period [s] with the duty cycles held; return (state, (v_a, v_b, v_c) [V])."""
     v_abc = phase_voltages(duties[0], duties[1], duties[2], p.dc_bus_voltage)
-    v_alpha, v_beta = clarke(*v_abc)
+    v_alpha, v_beta = clarke(v_abc[0], v_abc[1], v_abc[2])
     h = period / substeps
-    x = tuple(state)
+    x = (state[0], state[1], state[2], state[3])
     for _ in range(substeps):
-        x = rk4_step(derivative, x, h, v_alpha, v_beta, p)
-    return PlantState(*x), v_abc
+        x = rk4_step(x, h, v_alpha, v_beta, p)
+    return PlantState(x[0], x[1], x[2], x[3]), v_abc
 
 
 class DriveMeasurement(NamedTuple):
@@ -79,10 +96,12 @@ class DriveMeasurement(NamedTuple):
     torque: float  # electromagnetic torque tau_e [N m]
 
 
+@kernel
 def measure_drive(state: PlantState, p: PlantParams) -> DriveMeasurement:
     """Phase currents, encoder angle, rotor speed and torque of ``state`` (ideal sensors)."""
     theta_e = electrical_angle(state.crank_angle, p)
-    i_a, i_b, i_c = inverse_clarke(*inverse_park(state.i_d, state.i_q, theta_e))
+    i_alpha, i_beta = inverse_park(state.i_d, state.i_q, theta_e)
+    i_a, i_b, i_c = inverse_clarke(i_alpha, i_beta)
     return DriveMeasurement(
         i_a, i_b, i_c, wrap_angle(theta_e), p.gear_ratio * state.crank_speed,
         electromagnetic_torque(state.i_d, state.i_q, p),
@@ -100,6 +119,7 @@ class JointMeasurement(NamedTuple):
     slider_force: float  # F_E + F_f on the slider [N]
 
 
+@kernel
 def measure_joints(state: PlantState, p: PlantParams) -> JointMeasurement:
     """Crank and slider positions, velocities and efforts of ``state``."""
     kin = slider_kinematics(state.crank_angle, p)
@@ -112,3 +132,41 @@ def measure_joints(state: PlantState, p: PlantParams) -> JointMeasurement:
         slider_velocity,
         p.external_force + slider_friction_force(slider_velocity, p),
     )
+
+
+# The plant's parameters as a one-element structured array: what the node's compiled step takes (passing a
+# NamedTuple of 21 fields to compiled code costs ~4 us per call here, an array ~0.3 us; inside, ``packed[0]``
+# has the same fields, so every kernel reads it as it reads PlantParams).
+PACKED_DTYPE = np.dtype([(name, np.int64 if name == "pole_pairs" else np.float64) for name in PARAM_FIELDS])
+
+
+def pack(p: PlantParams) -> np.ndarray:
+    """``p`` as a one-element structured array (PACKED_DTYPE) for the kernels named ``*_of`` and :func:`step`.
+
+    Interpreted (``NUMBA_DISABLE_JIT=1``) it is a record array, whose elements have the fields as attributes.
+    """
+    packed = np.zeros(1, dtype=PACKED_DTYPE)
+    for name in PARAM_FIELDS:
+        packed[name][0] = getattr(p, name)
+    return packed.view(np.recarray) if numba_config.DISABLE_JIT else packed
+
+
+@kernel
+def step(state: PlantState, duties: tuple[float, float, float], period: float, substeps: int,
+         packed: np.ndarray) -> tuple[PlantState, tuple[float, float, float], DriveMeasurement]:
+    """:func:`advance` over one period, then :func:`measure_drive` of the new state, in one compiled call."""
+    p = packed[0]
+    new_state, v_abc = advance(state, duties, period, substeps, p)
+    return new_state, v_abc, measure_drive(new_state, p)
+
+
+@kernel
+def drive_of(state: PlantState, packed: np.ndarray) -> DriveMeasurement:
+    """:func:`measure_drive` with packed parameters."""
+    return measure_drive(state, packed[0])
+
+
+@kernel
+def joints_of(state: PlantState, packed: np.ndarray) -> JointMeasurement:
+    """:func:`measure_joints` with packed parameters."""
+    return measure_joints(state, packed[0])

@@ -12,6 +12,7 @@ encapsulation header. Only an empty frame_id is written; any frame_id is read.
 from __future__ import annotations
 
 import struct
+from typing import NamedTuple
 
 ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little endian
 NS = 1_000_000_000
@@ -19,6 +20,43 @@ NS = 1_000_000_000
 
 class CdrError(ValueError):
     """Bytes that are not the expected message."""
+
+
+class DriveSample(NamedTuple):
+    """The float64 fields of sc_interfaces/DriveState, in message order."""
+
+    i_a: float  # [A]
+    i_b: float  # [A]
+    i_c: float  # [A]
+    electrical_angle: float  # [rad]
+    rotor_speed: float  # [rad/s]
+    dc_bus_voltage: float  # [V]
+    v_a: float  # applied over the previous period [V]
+    v_b: float  # [V]
+    v_c: float  # [V]
+    torque: float  # [N m]
+
+
+class ControllerStateFields(NamedTuple):
+    """The fields of sc_interfaces/ControllerState after its header, in message order."""
+
+    mode: str
+    target_position: float  # [m]
+    target_crank_angle: float  # [rad]
+    crank_angle: float  # [rad]
+    slider_position: float  # [m]
+    error: float  # [rad]
+    error_rate: float  # [rad/s]
+    sliding_surface: float  # [rad/s]
+    beta_hat: float
+    gamma_hat: float  # [A]
+    iq_ref_unsaturated: float  # [A]
+    iq_ref: float  # [A]
+    lambda_e: float  # [1/s]
+    k_gain: float  # [A s/rad]
+    eta_beta: float
+    eta_gamma: float
+    current_limit: float  # [A]
 
 
 def _pad(n: int, align: int) -> int:
@@ -38,10 +76,9 @@ def _stamp(stamp_ns: int) -> tuple[int, int]:
     return stamp_ns // NS, stamp_ns % NS
 
 
-def encode_drive_state(stamp_ns: int, values: tuple[float, ...], position_tick: bool, fault: int,
+def encode_drive_state(stamp_ns: int, values: DriveSample, position_tick: bool, fault: int,
                        fault_reason: str = "") -> bytes:
-    """sc_interfaces/DriveState: values = (i_a, i_b, i_c, electrical_angle, rotor_speed, dc_bus_voltage,
-    v_a, v_b, v_c, torque); empty frame_id."""
+    """sc_interfaces/DriveState (a :class:`DriveSample` or the same ten floats in that order); empty frame_id."""
     if not fault_reason:
         return _DRIVE_STATE.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", *values, position_tick, fault, 1, b"\0")
     raw = fault_reason.encode() + b"\0"
@@ -97,8 +134,9 @@ def joint_state_encoder(names: list[str]):
     return encode
 
 
-def encode_controller_state(stamp_ns: int, mode: str, values: tuple[float, ...]) -> bytes:
-    """sc_interfaces/ControllerState: mode, then its 16 float64 fields in message order."""
+def encode_controller_state(stamp_ns: int, fields: ControllerStateFields) -> bytes:
+    """sc_interfaces/ControllerState."""
+    mode, values = fields[0], fields[1:]
     raw = mode.encode() + b"\0"
     offset = 16 + 4 + len(raw)  # body: header (16 with the empty frame_id padded to 16), length, text
     pad = _pad(offset, 8)
@@ -125,13 +163,13 @@ def _doubles(data: bytes, body_offset: int, count: int) -> tuple[tuple[float, ..
     return struct.unpack_from(f"<{count}d", data, 4 + body_offset), body_offset + 8 * count
 
 
-def decode_drive_state(data: bytes) -> tuple[int, tuple[float, ...], bool, int]:
-    """(stamp [ns], (i_a ... torque), position_tick, fault) of sc_interfaces/DriveState bytes."""
+def decode_drive_state(data: bytes) -> tuple[int, DriveSample, bool, int]:
+    """(stamp [ns], DriveSample, position_tick, fault) of sc_interfaces/DriveState bytes."""
     stamp, off = _header(data)
     values, off = _doubles(data, off, 10)
     if 4 + off + 2 > len(data):
         raise CdrError("message too short")
-    return stamp, values, data[4 + off] != 0, data[4 + off + 1]
+    return stamp, DriveSample._make(values), data[4 + off] != 0, data[4 + off + 1]
 
 
 def decode_drive_fault(data: bytes) -> tuple[int, str]:

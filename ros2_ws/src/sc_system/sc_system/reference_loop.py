@@ -1,6 +1,6 @@
 """Single-process reference loop: the same pure blocks as the distributed system, chained without ROS.
 
-Step k at t_k = k Tc, as in the lock-step protocol (ARCHITECTURE.md):
+Step k at t_k = k Tc, as in the lock-step protocol (sc_runtime.lockstep, docs/architecture.md):
 measure the drive (the power stage trips on an over-current, as plant_node's does); at a position
 tick measure the joints and compute iq*; the FOC computes the duty cycles from the latest iq*;
 the plant integrates over [t_k, t_k+1) with them held (zero voltage once tripped), or, with the
@@ -15,15 +15,23 @@ import time as wall
 from typing import NamedTuple
 
 import numpy as np
-from sc_plant.model.mechanism import crank_angle_for_slider
-from sc_plant.model.params import PlantParams, load_cases, load_node_config, params_from_mapping
-from sc_plant.model.plant import advance, initial_state, measure_drive, measure_joints
-from sc_plant.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
-from sc_plant.timing import StepSchedule, seconds
-
-from sc_controller.config import FOC_KEY, computed_torque_gains, foc_gains, load_config
+from sc_controller.config import (
+    CONTROLLER_KEY,
+    FOC_KEY,
+    computed_torque_gains,
+    foc_gains,
+    load_config,
+    motor_model,
+    nominal_params,
+)
 from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step
 from sc_controller.laws.foc import FocGains, FocMemory, foc_step
+from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_model.params import PlantParams, params_from_mapping
+from sc_model.plant import drive_of, initial_state, joints_of, pack, step
+from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
+from sc_model.timing import StepSchedule, seconds
+from sc_plant.config import load_cases, load_node_config
 
 TRACE_FIELDS = (
     "time", "crank_angle", "crank_speed", "slider_position", "error", "sliding_surface",
@@ -39,6 +47,7 @@ class Setup(NamedTuple):
     schedule: StepSchedule
     substeps: int
     initial_crank_angle: float
+    branch_angle: float
     gains: ComputedTorqueGains
     target_position: float
     foc: FocGains
@@ -48,24 +57,25 @@ class Setup(NamedTuple):
 
 def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: dict | None = None,
                controller_overrides: dict | None = None, foc_overrides: dict | None = None) -> Setup:
-    """Resolve a scenario from config/plant.yaml, config/cases.yaml and config/controller.yaml."""
+    """Resolve a scenario from sc_plant's plant.yaml and cases.yaml and sc_controller's controller.yaml, as the
+    nodes do: the plant from its file, the controllers' models from theirs."""
     plant_cfg = load_node_config()
-    nominal = params_from_mapping(plant_cfg).nominal()
     plant_cfg.update(load_cases()[case])
     plant_cfg.update(plant_overrides or {})
-    ctrl_cfg = load_config("position_controller_node")
+    ctrl_cfg = load_config(CONTROLLER_KEY)
     ctrl_cfg.update({"mode": mode, **(controller_overrides or {})})
     foc_cfg = load_config(FOC_KEY)
     foc_cfg.update(foc_overrides or {})
     return Setup(
         plant=params_from_mapping(plant_cfg),
-        nominal=nominal,
+        nominal=nominal_params(ctrl_cfg),
         schedule=StepSchedule(plant_cfg["current_loop_rate"], plant_cfg["position_loop_rate"], plant_cfg["clock_rate"]),
         substeps=int(plant_cfg["rk4_substeps"]),
         initial_crank_angle=float(plant_cfg["initial_crank_angle"]),
+        branch_angle=float(ctrl_cfg["branch_angle"]),
         gains=computed_torque_gains(ctrl_cfg),
         target_position=float(ctrl_cfg["target_position"]),
-        foc=foc_gains(foc_cfg, nominal),
+        foc=foc_gains(foc_cfg, motor_model(foc_cfg)),
         drive_current_limit=float(plant_cfg["drive_current_limit"]),
         actuation_delay=bool(plant_cfg["actuation_delay"]),
     )
@@ -75,25 +85,26 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
     """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS."""
     sched = setup.schedule
     p = setup.plant
+    plant, nominal = pack(p), pack(setup.nominal)  # the compiled kernels' form, as the nodes pass them
     state = initial_state(setup.initial_crank_angle)
-    target_angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.initial_crank_angle)
+    target_angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.branch_angle)
     ct_memory = None
     foc_memory = FocMemory()
     iq_ref, id_ref = 0.0, 0.0
     latch = FaultLatch()
     previous_duties = SAFE_DUTIES  # with the actuation delay: the answer to the previous sample (none before t_0)
     rows = []
+    drive = drive_of(state, plant)
     for k in range(sched.steps_for(duration) + 1):
         t = seconds(sched.stamp_ns(k))
-        drive = measure_drive(state, p)
         if overcurrent((drive.i_a, drive.i_b, drive.i_c), setup.drive_current_limit):
             latch.trip(FAULT_OVERCURRENT, "over-current", sched.stamp_ns(k))
         if latch.active:
             foc_memory = FocMemory()  # as foc_node: the PI is held at zero while the power stage is off
         if sched.is_position_tick(k):
-            joints = measure_joints(state, p)
+            joints = joints_of(state, plant)
             out, ct_memory = computed_torque_step(
-                joints.crank_angle, joints.crank_speed, t, target_angle, setup.gains, setup.nominal, ct_memory
+                joints.crank_angle, joints.crank_speed, t, target_angle, setup.gains, nominal, ct_memory
             )
             iq_ref = out.iq_ref
             rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, out.error,
@@ -107,7 +118,7 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
             commanded, previous_duties = previous_duties, foc_out.duties  # apply the previous answer, keep this one
         else:
             commanded = foc_out.duties
-        state, _ = advance(state, applied_duties(commanded, latch), sched.period, setup.substeps, p)
+        state, _, drive = step(state, applied_duties(commanded, latch), sched.period, setup.substeps, plant)
     data = np.array(rows)
     return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
 

@@ -10,25 +10,31 @@ from __future__ import annotations
 
 import math
 
+from sc_model.kernel import kernel
+
 SQRT3 = math.sqrt(3.0)
 
 
+@kernel
 def clarke(a: float, b: float, c: float) -> tuple[float, float]:
     """Phase quantities (a, b, c) -> (alpha, beta); the zero-sequence part is dropped."""
     return ((2.0 * a - b - c) / 3.0, (b - c) / SQRT3)
 
 
+@kernel
 def inverse_clarke(alpha: float, beta: float) -> tuple[float, float, float]:
     """(alpha, beta) -> balanced phase quantities (a, b, c)."""
     return (alpha, -0.5 * alpha + 0.5 * SQRT3 * beta, -0.5 * alpha - 0.5 * SQRT3 * beta)
 
 
+@kernel
 def park(alpha: float, beta: float, theta_e: float) -> tuple[float, float]:
     """Stationary (alpha, beta) -> rotor frame (d, q) at electrical angle theta_e [rad]."""
     c, s = math.cos(theta_e), math.sin(theta_e)
     return (alpha * c + beta * s, -alpha * s + beta * c)
 
 
+@kernel
 def inverse_park(d: float, q: float, theta_e: float) -> tuple[float, float]:
     """Rotor frame (d, q) -> stationary (alpha, beta) at electrical angle theta_e [rad]."""
     c, s = math.cos(theta_e), math.sin(theta_e)

@@ -7,7 +7,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import ControllerState, CurrentCommand, DriveState, PwmCommand
-from sc_plant import cdr
+from sc_runtime import cdr
 from sensor_msgs.msg import JointState
 
 RNG = random.Random(7)
@@ -67,7 +67,8 @@ def test_joint_state(names):
 @pytest.mark.parametrize("mode", ["robust", "adaptive", ""])
 def test_controller_state(mode):
     values = tuple(_r() for _ in range(16))
-    msg = deserialize_message(cdr.encode_controller_state(5_000_000, mode, values), ControllerState)
+    data = cdr.encode_controller_state(5_000_000, cdr.ControllerStateFields(mode, *values))
+    msg = deserialize_message(data, ControllerState)
     fields = ("target_position", "target_crank_angle", "crank_angle", "slider_position", "error", "error_rate",
               "sliding_surface", "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "lambda_e", "k_gain",
               "eta_beta", "eta_gamma", "current_limit")

@@ -14,7 +14,8 @@ The motion of the reduced system (one generalised co-ordinate theta) is
 
 which :func:`crank_dynamics` returns in the paper's affine form theta'' = f + g tau_e + w
 (eqn 22), so that the plant and the controllers' nominal model share every term.
-Functions take plain floats (the hot path of the simulation) and :class:`PlantParams`.
+Functions take plain floats and :class:`PlantParams`; those run at every step are compiled kernels
+(:mod:`sc_model.kernel`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from sc_plant.model.params import PlantParams
+from sc_model.kernel import kernel
+from sc_model.params import PlantParams
 
 TWO_PI = 2.0 * math.pi
 
@@ -35,6 +37,13 @@ class SliderKinematics(NamedTuple):
     d2x_b: float  # x_B'' [m/rad^2]
 
 
+@kernel
+def slider_total_mass(p: PlantParams) -> float:
+    """m3 plus the added load [kg]."""
+    return p.slider_mass + p.load_mass
+
+
+@kernel
 def slider_kinematics(theta: float, p: PlantParams) -> SliderKinematics:
     """x_B, dx_B/dtheta and d2x_B/dtheta2 at crank angle ``theta`` [rad] (eqn 59 solved for B)."""
     r, l = p.crank_pin_radius, p.rod_length
@@ -47,32 +56,10 @@ def slider_kinematics(theta: float, p: PlantParams) -> SliderKinematics:
     return SliderKinematics(x_b, dx_b, d2x_b)
 
 
+@kernel
 def slider_position(theta: float, p: PlantParams) -> float:
     """Slider position X = x_B + l' [m] at crank angle ``theta`` [rad]."""
     return slider_kinematics(theta, p).x_b + p.slider_offset
-
-
-def slider_stroke(p: PlantParams) -> tuple[float, float]:
-    """Reachable slider positions (X_min, X_max) [m]: theta = pi and theta = 0."""
-    return (p.rod_length - p.crank_pin_radius + p.slider_offset, p.rod_length + p.crank_pin_radius + p.slider_offset)
-
-
-def crank_angle_for_slider(target_position: float, p: PlantParams, branch_angle: float) -> float:
-    """Inverse kinematics, eqn 83: the crank angle theta* [rad] that puts the slider at X* [m].
-
-    cos theta* = (x_B*^2 + r^2 - l^2) / (2 r x_B*) with x_B* = X* - l'. Of the two solutions the
-    one on the half-turn of ``branch_angle`` is returned: in (pi, 2 pi) when sin(branch) < 0
-    (the paper's motion, theta* = 2 pi - arccos), else in [0, pi]. Raises ValueError for a
-    target outside the stroke.
-    """
-    lo, hi = slider_stroke(p)
-    if not (math.isfinite(target_position) and lo <= target_position <= hi):
-        raise ValueError(f"target slider position {target_position} m is outside the stroke [{lo:.4f}, {hi:.4f}] m")
-    r, l = p.crank_pin_radius, p.rod_length
-    x_b = target_position - p.slider_offset
-    cos_theta = min(1.0, max(-1.0, (x_b * x_b + r * r - l * l) / (2.0 * r * x_b)))
-    principal = math.acos(cos_theta)
-    return TWO_PI - principal if math.sin(branch_angle) < 0.0 else principal
 
 
 class Inertia(NamedTuple):
@@ -82,18 +69,24 @@ class Inertia(NamedTuple):
     dJ: float  # dJ/dtheta [kg m^2/rad]
 
 
-def generalised_inertia(theta: float, p: PlantParams, kin: SliderKinematics | None = None) -> Inertia:
-    """J(theta) and its analytic derivative J'(theta) (MODEL.md section 1).
+@kernel
+def generalised_inertia(theta: float, p: PlantParams) -> Inertia:
+    """J(theta) and its analytic derivative J'(theta) (docs/model.md, section 1)."""
+    return inertia_terms(theta, p, slider_kinematics(theta, p))
+
+
+@kernel
+def inertia_terms(theta: float, p: PlantParams, kin: SliderKinematics) -> Inertia:
+    """J(theta) and J'(theta) given ``kin`` = slider_kinematics(theta).
 
     J = m1 R^2/2 + n^2 Jm + m2 [((x_B' - r s)/2)^2 + (r c/2)^2] + I2 (k c/D)^2 + m3 x_B'^2,
-    with I2 = m2 l^2 / 12 and m3 including the load mass. ``kin``: slider_kinematics(theta), if known.
+    with I2 = m2 l^2 / 12 and m3 including the load mass.
     """
     r, l = p.crank_pin_radius, p.rod_length
     k = r / l
     s, c = math.sin(theta), math.cos(theta)
     d = math.sqrt(1.0 - k * k * s * s)
-    kin = kin if kin is not None else slider_kinematics(theta, p)
-    m2, m3 = p.rod_mass, p.slider_total_mass
+    m2, m3 = p.rod_mass, slider_total_mass(p)
     i2 = m2 * l * l / 12.0
     # Rod centre velocity per unit crank rate (u, v) and rod rate per unit crank rate w.
     u = 0.5 * (kin.dx_b - r * s)
@@ -114,12 +107,13 @@ def generalised_inertia(theta: float, p: PlantParams, kin: SliderKinematics | No
     return Inertia(J, dJ)
 
 
+@kernel
 def slider_friction_force(slider_velocity: float, p: PlantParams) -> float:
     """Dry friction on the slider F_f = -mu m3 g tanh(v / v_eps) [N], opposing ``slider_velocity`` [m/s].
 
     The tanh regularisation of sgn() keeps the ODE smooth; v_eps = ``friction_velocity``.
     """
-    return -p.friction_coefficient * p.slider_total_mass * p.gravity * math.tanh(slider_velocity / p.friction_velocity)
+    return -p.friction_coefficient * slider_total_mass(p) * p.gravity * math.tanh(slider_velocity / p.friction_velocity)
 
 
 class CrankDynamics(NamedTuple):
@@ -131,6 +125,7 @@ class CrankDynamics(NamedTuple):
     dx_b: float  # x_B' [m/rad], for the caller's use
 
 
+@kernel
 def crank_dynamics(theta: float, theta_dot: float, p: PlantParams) -> CrankDynamics:
     """Terms of theta'' = f + g tau_e + w at (theta [rad], theta_dot [rad/s]) (eqns 18/19).
 
@@ -138,7 +133,7 @@ def crank_dynamics(theta: float, theta_dot: float, p: PlantParams) -> CrankDynam
     The controllers' nominal model calls this with the nominal parameters (F_E = 0).
     """
     kin = slider_kinematics(theta, p)
-    inertia = generalised_inertia(theta, p, kin)
+    inertia = inertia_terms(theta, p, kin)
     dx_b = kin.dx_b
     n = p.gear_ratio
     bias = 0.5 * inertia.dJ * theta_dot * theta_dot + n * n * p.rotor_damping * theta_dot
@@ -147,6 +142,7 @@ def crank_dynamics(theta: float, theta_dot: float, p: PlantParams) -> CrankDynam
     return CrankDynamics(-bias * inv_j, n * inv_j, slider_force * dx_b * inv_j, dx_b)
 
 
+@kernel
 def kinetic_energy(theta: float, theta_dot: float, p: PlantParams) -> float:
     """Kinetic energy of mechanism and rotor, 1/2 J(theta) theta_dot^2 [J]."""
     return 0.5 * generalised_inertia(theta, p).J * theta_dot * theta_dot

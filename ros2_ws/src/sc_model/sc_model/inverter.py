@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import math
 
+from sc_model.kernel import kernel
 
+
+@kernel
 def phase_voltages(duty_a: float, duty_b: float, duty_c: float, dc_bus_voltage: float) -> tuple[float, float, float]:
     """Phase-to-neutral voltages (v_a, v_b, v_c) [V] from duty cycles in [0, 1] and Vdc [V]."""
     common = (duty_a + duty_b + duty_c) / 3.0
@@ -20,6 +23,7 @@ def phase_voltages(duty_a: float, duty_b: float, duty_c: float, dc_bus_voltage: 
     )
 
 
+@kernel
 def max_voltage(dc_bus_voltage: float) -> float:
     """Largest phase-voltage vector magnitude in the linear modulation range, Vdc/sqrt(3) [V]."""
     return dc_bus_voltage / math.sqrt(3.0)

@@ -1,0 +1,105 @@
+"""The parameters of position_controller_node and foc_node: specs (defaults from config/controller.yaml)
+and the checks of a whole setting. Pure (no node): the nodes declare from these specs, and
+run_system refuses a bad ``--param`` with the same reason before any node starts.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_runtime.parameters import Spec
+
+from sc_controller.config import (
+    CONTROLLER_KEY,
+    FOC_KEY,
+    MOTOR_PREFIX,
+    NOMINAL_PREFIX,
+    load_config,
+    motor_model,
+    nominal_params,
+)
+from sc_controller.laws.computed_torque import MODES
+
+# Changeable while running: name -> (description, low, high).
+CONTROLLER_RUNTIME = {
+    "lambda_e": ("lambda_e of S = de/dt + lambda_e e, eqn 30 [1/s]", 1e-6, 1e4),
+    "k_gain": ("K of the -K S term, eqn 38 [A s/rad]", 0.0, 1e3),
+    "eta_beta": ("adaptation gain of beta_hat, eqn 48", 0.0, 1e6),
+    "eta_gamma": ("adaptation gain of gamma_hat, eqn 49", 0.0, 1e6),
+    "target_position": ("slider target X* [m]", -10.0, 10.0),
+    "current_limit": ("|iq*| limit of the drive [A]", 1e-3, 100.0),
+}
+CONTROLLER_SETTINGS = {
+    "branch_angle": ("a crank angle on the half-turn of the motion (eqn 83's branch) until the first sample [rad]",
+                     None, None),
+    "lockstep": ("answer every sample (false: real time, newest sample only)", None, None),
+    "expected_command_subscribers": ("subscribers of /drive/current_command to wait for", 0, None),
+    "expected_state_subscribers": ("subscribers of /controller/state to wait for", 0, None),
+}
+FOC_RUNTIME = {
+    "current_bandwidth": ("closed-loop current bandwidth [Hz]; PI gains by pole-zero cancellation", 1.0, 2500.0),
+    "kp": ("PI proportional gain [V/A]; 0 = from current_bandwidth", 0.0, 1000.0),
+    "ki": ("PI integral gain [V/(A s)]; 0 = from current_bandwidth", 0.0, 1.0e6),
+    "voltage_limit": ("|v_dq| limit [V]; the inverter's Vdc/sqrt(3) also applies", 0.1, 1000.0),
+}
+FOC_SETTINGS = {
+    "lockstep": ("wait for current commands at position ticks (false: real time)", None, None),
+    "command_timeout": ("lock-step wait for a current command [s]", 1e-3, None),
+    "command_watchdog": ("real time: current-command timeout [s]", 1e-6, None),
+    "ramp_rate": ("ramp of iq* to zero after a command timeout [A/s]", 1e-3, None),
+    "expected_pwm_subscribers": ("subscribers of /drive/pwm_command to wait for", 0, None),
+    "command_publisher_node": ("the node whose current commands are accepted", None, None),
+}
+MODEL_TEXT = "of the controller's own model of the plant (read-only; see config/controller.yaml)"
+
+
+def _specs(defaults: dict, runtime: dict, settings: dict, model_prefix: str) -> list[Spec]:
+    specs = []
+    for name, default in defaults.items():
+        if name in runtime:
+            text, low, high = runtime[name]
+            specs.append(Spec(name, float(default), text, False, low, high))
+        elif name in settings:
+            text, low, high = settings[name]
+            specs.append(Spec(name, default, text, True, low, high))
+        elif name.startswith(model_prefix):
+            specs.append(Spec(name, default, f"{name[len(model_prefix):]} {MODEL_TEXT}", True))
+        elif name == "mode":
+            specs.append(Spec(name, str(default), "the law: robust (eqn 38) or adaptive (eqn 42)", choices=MODES))
+        else:
+            raise ValueError(f"controller.yaml: {name} is not a parameter")
+    return specs
+
+
+def controller_specs(defaults: dict | None = None) -> list[Spec]:
+    """Every parameter position_controller_node declares (defaults from controller.yaml)."""
+    return _specs(load_config(CONTROLLER_KEY) if defaults is None else defaults, CONTROLLER_RUNTIME,
+                  CONTROLLER_SETTINGS, NOMINAL_PREFIX)
+
+
+def foc_specs(defaults: dict | None = None) -> list[Spec]:
+    """Every parameter foc_node declares (defaults from controller.yaml)."""
+    return _specs(load_config(FOC_KEY) if defaults is None else defaults, FOC_RUNTIME, FOC_SETTINGS, MOTOR_PREFIX)
+
+
+def check_controller(values: dict) -> None:
+    """Raise ValueError with the reason when ``values`` are not a usable position-controller setting."""
+    if values["mode"] not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {values['mode']!r}")
+    for name in CONTROLLER_RUNTIME:
+        if not math.isfinite(values[name]):
+            raise ValueError(f"{name} must be finite, got {values[name]}")
+    if values["lambda_e"] <= 0.0:
+        raise ValueError(f"lambda_e must be > 0 (S must be a stable surface), got {values['lambda_e']}")
+    if values["current_limit"] <= 0.0:
+        raise ValueError(f"current_limit must be > 0, got {values['current_limit']}")
+    crank_angle_for_slider(values["target_position"], nominal_params(values), values["branch_angle"])  # reachable?
+
+
+def check_foc(values: dict) -> None:
+    """Raise ValueError with the reason when ``values`` are not a usable current-loop setting."""
+    motor = motor_model(values)
+    for name in ("stator_resistance", "d_inductance", "q_inductance", "torque_constant", "pole_pairs"):
+        if not getattr(motor, name) > 0:
+            raise ValueError(f"motor.{name} must be > 0, got {getattr(motor, name)}")

@@ -1,0 +1,14 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Fast DDS defaults of the slider-crank nodes (sc_runtime.process.use_middleware_profile sets
+     FASTRTPS_DEFAULT_PROFILES_FILE to this file unless it is set already).
+     heartbeatPeriod: a reliable writer announces what it has sent every 50 ms instead of Fast DDS's
+     default 3 s, so readers acknowledge (and ask again for anything lost) within ~50 ms. A node waits
+     for those acknowledgements before it exits (a sample still in flight to another process is lost
+     with its writer): with the default that wait took 1-3 s per process. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_writer profile_name="sc_default_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>

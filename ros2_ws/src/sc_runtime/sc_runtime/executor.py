@@ -1,0 +1,251 @@
+"""The runtime that drives every component of a process, in every deployment.
+
+One loop, in this order, until every component has finished and reported (or a stop):
+
+    take       the hot subscriptions that may have data, each message handed to its node's
+               callback: those a hot publisher of this process has just published to (Fast DDS
+               hands a sample to a reader of the same process at once, so a callback's answer
+               is taken in the next round, no wait), those the wait set reported ready, and all
+               of them every SWEEP_INTERVAL (samples from other processes, in a busy loop);
+               batched subscriptions (a recorder's) every BATCH_INTERVAL and when idle
+    pace       real time: call each paced timer whose wall-clock deadline has come
+    serve      every SERVICE_INTERVAL of wall time: rclpy's executor for everything that is
+               not hot (parameter services, ~/reset_fault, /clock for use_sim_time), the start
+               gates of components not started yet, overdue lock-step waits, pending reports
+    wait       nothing taken: check the lock-step waits, then block on one wait set of every
+               hot subscription until a message arrives, the next deadline, or WAIT_SLICE
+
+rclpy's executor rebuilds its wait set of every entity of every node at each spin (~0.2 ms
+per node here), so the hot path never goes through it; the hot subscriptions belong to a
+callback group it never executes (:class:`~sc_runtime.component.HotCallbackGroup`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+from sc_runtime.component import Component, HotSubscription
+
+# The longest single wait [s]. The middleware's wait set now and then misses the wake-up of a sample
+# that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
+# wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
+WAIT_SLICE = 0.005
+# How often the runtime serves everything that is not hot [s of wall time]: each time costs three
+# executor spins (~0.2 ms per node here); every 20 ms cost ~10 % of a pinned lock-step run's speed
+# (RTF 0.51 against 0.57 with no serving).
+SERVICE_INTERVAL = 0.05
+# How often every hot subscription is taken while the loop is busy [s]: samples from other processes
+# are not announced by a publisher of ours (a take that finds nothing costs ~2-6 us here).
+SWEEP_INTERVAL = 0.001
+# How often batched subscriptions are taken while the hot ones keep the loop busy [s of wall time].
+BATCH_INTERVAL = 0.002
+# How long a process waits at its end, at most, for its readers to acknowledge what it published, all
+# publishers together [s]. Only then may it exit: a reliable sample still in flight to a reader of another
+# process (the recorder, say) is lost with the writer. Readers in the same process acknowledge at once;
+# another process's do at the writer's next heartbeat (about a second here).
+ACK_TIMEOUT = 5.0
+# Real time: how long before a deadline the runtime stops blocking and polls instead [s] (a wait-set
+# wake-up here comes tens of microseconds late, a fifth of a 5 kHz period).
+SPIN_MARGIN = 0.00015
+
+
+class HotExecutor:
+    """Drives ``components`` (rclpy nodes of one context) until all have finished and reported."""
+
+    def __init__(self, components: Sequence[Component], context=None) -> None:
+        self.components = list(components)
+        self.executor = SingleThreadedExecutor(context=context)
+        for component in self.components:
+            self.executor.add_node(component)
+            component.finished_hook = self._on_finished
+            for publisher in component.hot_publishers:
+                publisher.attach(self.queue_topic)
+        self._context = self.components[0].context if self.components else context
+        self._not_started = list(self.components)
+        self._created = time.monotonic()
+        self._hot: list[HotSubscription] = []  # of the started components, taken in this order
+        self._batched: list[HotSubscription] = []
+        self._by_topic: dict[str, list[HotSubscription]] = {}  # the started hot subscriptions of each topic
+        self._queue: list[HotSubscription] = []  # may have data: taken in the next round
+        self._waits = []
+        self._timers = []
+        self._wait_set = None
+        self._wait_entities: list[HotSubscription] = []
+        self._serve_now = True
+        self._cpu_at_first_message: float | None = None
+
+    # -- the loop ----------------------------------------------------------------------------------
+    def spin(self, stop: Callable[[], bool]) -> None:
+        """Run until every component has finished and its report is out; ``stop()`` asks them to stop."""
+        stopping = False
+        next_service = next_batch = next_sweep = 0.0
+        take_queued, take_batched, timers = self._take_queued, self._take_batched, self._timers
+        while True:
+            if not stopping and stop():
+                stopping = True
+                for component in self.components:
+                    if not component.finished:
+                        component.on_stop()
+            now = time.monotonic()
+            if self._serve_now or now >= next_service:
+                self._serve_now = False
+                next_service = now + SERVICE_INTERVAL
+                if self._serve(now):
+                    return
+            if now >= next_sweep:
+                next_sweep = now + SWEEP_INTERVAL
+                self._queue_all()
+            taken = take_queued()
+            if now >= next_batch:
+                next_batch = now + BATCH_INTERVAL
+                taken += take_batched()
+            if timers and not self._queue and self._fire_timers():  # (after what the last step set off)
+                continue
+            if not taken and not self._queue and not take_batched():
+                self._idle()
+
+    def queue_topic(self, topic: str) -> None:
+        """A hot publisher of this process has published on ``topic``: its readers here have the sample."""
+        queue = self._queue
+        for hot in self._by_topic.get(topic, ()):
+            if not hot.queued:
+                hot.queued = True
+                queue.append(hot)
+
+    def _queue_all(self) -> None:
+        for hot in self._hot:
+            if not hot.queued:
+                hot.queued = True
+                self._queue.append(hot)
+
+    def _take_queued(self) -> int:
+        """Take the subscriptions queued so far (those their callbacks queue are taken in the next round)."""
+        queue, self._queue = self._queue, []
+        n = 0
+        for hot in queue:
+            hot.queued = False
+            n += hot.take_all()
+        if n and self._cpu_at_first_message is None:
+            self._first_message()
+        return n
+
+    def _take_batched(self) -> int:
+        n = 0
+        for hot in self._batched:
+            n += hot.take_all()
+        if n and self._cpu_at_first_message is None:
+            self._first_message()
+        return n
+
+    def _fire_timers(self) -> bool:
+        now = time.monotonic()
+        fired = False
+        for timer in self._timers:
+            fired |= timer.fire(now)
+        return fired
+
+    def _idle(self) -> None:
+        """Nothing to take: fail overdue waits, then block until a message, the next deadline or WAIT_SLICE."""
+        now = time.monotonic()
+        for wait in self._waits:
+            if wait.overdue(now):
+                self._timed_out(wait)
+        timeout = WAIT_SLICE
+        if self._timers:
+            timeout = min(timeout, min(t.due for t in self._timers) - SPIN_MARGIN - now)
+            if timeout <= 0.0:
+                return  # the deadline is close: poll
+        wait_set = self._wait_set
+        if wait_set is None:
+            time.sleep(timeout)
+            return
+        wait_set.clear_entities()
+        for hot in self._wait_entities:
+            wait_set.add_subscription(hot.subscription.handle)
+        wait_set.wait(int(timeout * 1e9))
+        for index, hot in enumerate(self._wait_entities):
+            if not hot.batched and not hot.queued and wait_set.is_ready("subscription", index):
+                hot.queued = True
+                self._queue.append(hot)
+
+    # -- serving -----------------------------------------------------------------------------------
+    def _serve(self, now: float) -> bool:
+        """Everything that is not hot; True when every component has finished and reported."""
+        for _ in range(3):
+            self.executor.spin_once(timeout_sec=0.0)
+        for component in list(self._not_started):
+            if component.finished:
+                self._not_started.remove(component)
+                continue
+            waiting_for = component.not_ready()
+            if waiting_for is None:
+                self._start(component)
+            elif now - self._created > component.start_timeout:
+                self._not_started.remove(component)
+                error = (f"{component.get_name()}: timed out after {component.start_timeout:g} s waiting for "
+                         f"{waiting_for}")
+                component.get_logger().error(error)
+                component.finish(error)
+        for wait in self._waits:
+            if wait.overdue(now):
+                self._timed_out(wait)
+        done = True
+        for component in self.components:
+            done &= component.finished and component.reporter.try_send()
+        return done
+
+    def _start(self, component: Component) -> None:
+        self._not_started.remove(component)
+        self._hot.extend(h for h in component.hot_subscriptions if not h.batched)
+        self._batched.extend(h for h in component.hot_subscriptions if h.batched)
+        self._waits.extend(component.waits)
+        self._timers.extend(component.paced_timers)
+        self._rebuild()
+        component.on_start()
+
+    def _on_finished(self, component: Component) -> None:
+        """A component's run is over: stop taking its topics, send its report soon."""
+        mine = component.hot_subscriptions
+        self._hot = [h for h in self._hot if h not in mine]
+        self._batched = [h for h in self._batched if h not in mine]
+        self._queue = [h for h in self._queue if h not in mine]
+        self._waits = [w for w in self._waits if w not in component.waits]
+        self._timers[:] = [t for t in self._timers if t not in component.paced_timers]
+        self._rebuild()
+        self._serve_now = True
+
+    def _timed_out(self, wait) -> None:
+        owner = next(c for c in self.components if wait in c.waits)
+        wait.disarm()
+        owner.on_timeout(wait)
+
+    def _rebuild(self) -> None:
+        """The topic map of the hot subscriptions and the wait set of them all, after a start or an end."""
+        self._by_topic = {}
+        for hot in self._hot:
+            self._by_topic.setdefault(hot.subscription.topic_name, []).append(hot)
+        self._wait_entities = self._hot + self._batched
+        count = len(self._wait_entities)
+        self._wait_set = _rclpy.WaitSet(count, 0, 0, 0, 0, 0, self._context.handle) if count else None
+
+    def _first_message(self) -> None:
+        self._cpu_at_first_message = time.process_time()
+        for component in self.components:
+            component.cpu_at_first_message = self._cpu_at_first_message
+
+    # -- the end -----------------------------------------------------------------------------------
+    def shutdown(self, ack_timeout: float = ACK_TIMEOUT) -> None:
+        """Wait (``ack_timeout`` at most, for all together) until every hot sample and report published here
+        is acknowledged by its readers, then free the take buffers."""
+        deadline = time.monotonic() + ack_timeout
+        for component in self.components:
+            for publisher in component.hot_publishers:
+                publisher.wait_acked(max(0.0, deadline - time.monotonic()))
+            component.reporter.wait_acked(max(0.0, deadline - time.monotonic()))
+            for hot in component.hot_subscriptions:
+                hot.close()
+        self.executor.shutdown(timeout_sec=0.0)

@@ -1,0 +1,107 @@
+"""Parameters of the nodes: one table of specs per node, used to declare them and to check values.
+
+A node declares every parameter from its :class:`Spec` (typed descriptor, range, description,
+read-only where a change mid-run would be meaningless). The same table lets a launcher refuse a
+bad value before any node starts (:func:`check_value`), with the reason a node would give.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+          float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+_TYPE_NAMES = {bool: "a bool", int: "an integer", float: "a double", str: "a string"}
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One parameter of a node: its default (whose type is the parameter's), unit-bearing description,
+    whether it may change while running, and its range (inclusive) or allowed strings."""
+
+    name: str
+    default: bool | int | float | str
+    description: str
+    read_only: bool = False
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def type(self) -> type:
+        return type(self.default)
+
+
+def check_value(spec: Spec, value: object) -> str | None:
+    """Why ``value`` is not acceptable for ``spec`` (type, finiteness, range, choices), or None."""
+    if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(value) is not spec.type:
+        return f"must be {_TYPE_NAMES[spec.type]}, got {value!r}"
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"must be finite, got {value}"
+    if spec.low is not None and value < spec.low:
+        return f"must be >= {spec.low:g}, got {value}"
+    if spec.high is not None and value > spec.high:
+        return f"must be <= {spec.high:g}, got {value}"
+    if spec.choices is not None and value not in spec.choices:
+        return f"must be one of {', '.join(spec.choices)}, got {value!r}"
+    return None
+
+
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    """The ROS parameter descriptor of ``spec``."""
+    text = spec.description + (f" (one of: {', '.join(spec.choices)})" if spec.choices else "")
+    out = ParameterDescriptor(name=spec.name, type=_TYPES[spec.type], description=text, read_only=spec.read_only)
+    if spec.low is not None or spec.high is not None:
+        if spec.type is float:
+            out.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if spec.low is None else float(spec.low),
+                to_value=math.inf if spec.high is None else float(spec.high), step=0.0)]
+        elif spec.type is int:
+            out.integer_range = [IntegerRange(
+                from_value=-(2**63) if spec.low is None else int(spec.low),
+                to_value=2**63 - 1 if spec.high is None else int(spec.high), step=1)]
+    return out
+
+
+def declare_all(node, specs: list[Spec]) -> dict:
+    """Declare every parameter of ``specs`` on ``node``; return name -> value (overrides applied).
+
+    Raises ValueError naming the parameter when a start-up value is refused by its spec.
+    """
+    values = {}
+    overrides = getattr(node, "_parameter_overrides", {})  # rclpy's start-up values (--ros-args -p, params files)
+    for spec in specs:
+        if spec.name in overrides:  # checked here first: our reason, not rclpy's descriptor message
+            reason = check_value(spec, overrides[spec.name].value)
+            if reason:
+                raise ValueError(f"{spec.name} {reason}")
+        value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+        if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        reason = check_value(spec, value)
+        if reason:
+            raise ValueError(f"{spec.name} {reason}")
+        values[spec.name] = value
+    return values
+
+
+def declare(node, name: str, default, description: str, *, read_only: bool = False,
+            low: float | None = None, high: float | None = None):
+    """Declare one parameter with a typed descriptor (and a range when ``low``/``high`` are given)."""
+    return declare_all(node, [Spec(name, default, description, read_only, low, high)])[name]
+
+
+# What every component has: the report's listeners (declared by RunReporter) and rclpy's own use_sim_time.
+REPORT_SUBSCRIBERS = Spec("expected_report_subscribers", 0, "subscribers of /run_report to wait for before reporting",
+                          read_only=True, low=0)
+COMMON_SPECS = (REPORT_SUBSCRIBERS, Spec("use_sim_time", False, "follow /clock (rclpy's own parameter)"))
+
+
+def specs_by_name(specs: list[Spec]) -> dict[str, Spec]:
+    """name -> Spec."""
+    return {spec.name: spec for spec in specs}

@@ -1,0 +1,141 @@
+"""The ``main()`` of every node executable and of the component container: one pattern, written once.
+
+    init rclpy (our own SIGINT/SIGTERM handling: a node finishes its step, reports and closes)
+    create the components  (a refused start-up value: one line naming the node and the reason, exit 1)
+    HotExecutor(components).spin(stop)
+    wait for the reports to be acknowledged, destroy the nodes, shut down; exit 0 if every run was ok
+
+``SC_PROFILE_DIR=DIR`` runs the loop under cProfile (stats to DIR/<first node's name>.prof).
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import os
+import pathlib
+import signal
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
+
+from sc_runtime.component import Component
+from sc_runtime.executor import HotExecutor
+
+PROFILE_DIR_ENV = "SC_PROFILE_DIR"
+MIDDLEWARE_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+COMPONENTS_GROUP = "sc_runtime.components"  # entry points: component name -> Component class
+
+
+class StopFlag:
+    """Set by SIGINT or SIGTERM, so that the components can finish their step, report and close cleanly."""
+
+    def __init__(self) -> None:
+        self.stopped = False
+        signal.signal(signal.SIGINT, self._set)
+        signal.signal(signal.SIGTERM, self._set)
+
+    def _set(self, signum, frame) -> None:  # noqa: ARG002
+        self.stopped = True
+
+    def __call__(self) -> bool:
+        return self.stopped
+
+
+def middleware_profile() -> pathlib.Path:
+    """sc_runtime's Fast DDS profile (config/fastdds.xml: reliable writers' heartbeat every 50 ms)."""
+    from sc_runtime.config import package_config_path
+
+    return package_config_path("sc_runtime", "fastdds.xml", pathlib.Path(__file__).resolve().parents[1])
+
+
+def use_middleware_profile() -> None:
+    """Point Fast DDS at :func:`middleware_profile` unless the user has a profile file of their own (called before
+    the first participant of the process is created, and inherited by the processes it starts)."""
+    os.environ.setdefault(MIDDLEWARE_PROFILE_ENV, str(middleware_profile()))
+
+
+def init_process(args: Sequence[str] | None = None) -> StopFlag:
+    """rclpy.init without rclpy's signal handlers (ours let the nodes report before shutting down)."""
+    use_middleware_profile()
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # SIGUSR1: every thread's stack to the log
+    return StopFlag()
+
+
+def _start_error(error: Exception) -> str:
+    if isinstance(error, (InvalidParameterValueException, InvalidParameterTypeException)):
+        return str(error).splitlines()[0]
+    return str(error)
+
+
+def run_components(factories: Sequence[Callable[[], Component]], args: Sequence[str] | None = None) -> int:
+    """Create the components in one process and drive them until their runs are over; the exit code."""
+    stop = init_process(args)
+    components: list[Component] = []
+    for factory in factories:
+        try:
+            components.append(factory())
+        except (ValueError, ParameterException, InvalidParameterValueException, InvalidParameterTypeException) as error:
+            name = getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
+            print(f"{name}: {_start_error(error)}", file=sys.stderr, flush=True)
+            for component in components:
+                component.destroy_node()
+            rclpy.try_shutdown()
+            return 1
+    runtime = HotExecutor(components)
+    directory = os.environ.get(PROFILE_DIR_ENV)
+    if directory:
+        import cProfile
+
+        profiler = cProfile.Profile()
+        try:
+            profiler.runcall(runtime.spin, stop)
+        finally:
+            os.makedirs(directory, exist_ok=True)
+            profiler.dump_stats(os.path.join(directory, f"{components[0].get_name()}.prof"))
+    else:
+        runtime.spin(stop)
+    for signum in (signal.SIGINT, signal.SIGTERM):  # stopping already: a late stop signal must not kill the
+        signal.signal(signum, signal.SIG_IGN)       # interpreter as it finalizes (it would exit with -2)
+    runtime.shutdown()
+    ok = all(component.status == "ok" for component in components)
+    for component in components:
+        component.destroy_node()
+    rclpy.try_shutdown()
+    return 0 if ok else 1
+
+
+def component_main(component: Callable[[], Component]) -> Callable[..., int]:
+    """The ``main`` of a node's own executable: the component alone in its process."""
+
+    def main(args: Sequence[str] | None = None) -> int:
+        return run_components([component], sys.argv if args is None else args)
+
+    main.__doc__ = f"Entry point of the {getattr(component, 'NODE_NAME', 'node')} executable."
+    return main
+
+
+def registered_components() -> dict[str, Callable[[], Component]]:
+    """Every component the installed packages register (entry point group ``sc_runtime.components``)."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=COMPONENTS_GROUP)}
+
+
+def container_main(argv: Sequence[str] | None = None, default: Sequence[str] = ()) -> int:
+    """``container [COMPONENT ...] [--ros-args ...]``: the named components composed in one process."""
+    argv = list(sys.argv if argv is None else argv)
+    names = [a for a in rclpy.utilities.remove_ros_args(argv)[1:]] or list(default)
+    available = registered_components()
+    unknown = [n for n in names if n not in available]
+    if not names or unknown:
+        what = f"unknown component(s) {', '.join(unknown)}" if unknown else "no component named"
+        print(f"container: {what}; installed: {', '.join(sorted(available)) or 'none'}", file=sys.stderr)
+        return 2
+    return run_components([available[n].load() for n in names], argv)
+
+
+if __name__ == "__main__":
+    sys.exit(container_main())

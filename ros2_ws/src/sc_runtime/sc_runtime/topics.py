@@ -1,0 +1,10 @@
+"""The topic names of the system (one place; the recorder's table of types is sc_bag.topics)."""
+
+TOPIC_DRIVE_STATE = "/drive/state"
+TOPIC_PWM = "/drive/pwm_command"
+TOPIC_JOINTS = "/joint_states"
+TOPIC_CURRENT_COMMAND = "/drive/current_command"
+TOPIC_CONTROLLER_STATE = "/controller/state"
+TOPIC_CLOCK = "/clock"
+TOPIC_RUN_REPORT = "/run_report"
+TOPIC_DIAGNOSTICS = "/diagnostics"
