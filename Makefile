@@ -26,7 +26,7 @@ bench: setup
 	@$(RUN) python scripts/bench.py
 
 profile: setup
-	@$(RUN) python scripts/profile_run.py -- --pin --no-record
+	@$(RUN) python scripts/profile_run.py -- --deployment composed
 
 lint: setup
 	@.venv/bin/ruff check .

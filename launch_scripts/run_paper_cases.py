@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Run the paper's six cases (robust and adaptive x nominal, load, load_disturbance) as recorded runs.
 
-Each case is one distributed, recorded run_system.py run into OUT/<controller>_<case>/ (a
+Each case is one recorded lock-step run_system.py run (composed: the same bits as one process per node) into OUT/<controller>_<case>/ (a
 rosbag2 directory). Then ``sc_bag analyze`` of the six bags writes the report into
 OUT/report/ (metrics, the paper's four panels per run, robust-vs-adaptive overlays per case)
 and the summary table is printed.
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{i}/{len(cases)}] {controller} / {case}: running {args.duration:g} s ...", flush=True)
         run_args = run_system.build_parser().parse_args(
             ["--controller", controller, "--case", case, "--duration", str(args.duration),
-             "--out", str(out / f"{controller}_{case}"), "--pin"])  # the chain on one CPU: faster lock-step
+             "--out", str(out / f"{controller}_{case}"), "--deployment", "composed"])  # the fast deployment
         start = time.monotonic()
         result = run_system.run(run_args)
         ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})

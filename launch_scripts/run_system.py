@@ -425,9 +425,12 @@ def summary(args: argparse.Namespace, result: RunResult) -> str:
         lines.append(f"  simulated / wall time  {plant['simulated_time']:.3f} s / {plant['wall_time']:.2f} s "
                      f"(real-time factor {plant['real_time_factor']:.2f}; whole run {result.wall_time:.1f} s)")
         if "missed_deadlines" in plant:
+            steps = max(plant["steps"], 1.0)
+            missed, stalls = plant["missed_deadlines"], plant["missed_deadlines_in_stalls"]
             lines.append(f"  real time: rate {plant['achieved_rate']:.0f} Hz, missed deadlines "
-                         f"{plant['missed_deadlines']:.0f} ({plant['missed_deadlines_in_stalls']:.0f} in stalls of "
-                         f"the process, {plant['late_steps']:.0f} steps late), latency p50 "
+                         f"{100 * missed / steps:.1f} % ({stalls:.0f} of {missed:.0f} after stalls of the process), "
+                         f"commands late "
+                         f"{100 * plant['commands_late'] / steps:.1f} %, latency p50 "
                          f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
     dropped = {f"{n}:{t}": c for n, r in result.reports.items() for t, c in r["dropped"].items() if c}
     if dropped:

@@ -1,15 +1,15 @@
 #!/usr/bin/env python3
-"""make bench: the lock-step loop's speed against its floor, measured side by side in one run.
+"""make bench: the speed of every deployment, measured side by side in one run, and its targets judged.
 
-Per trial (trials interleaved, so machine noise hits every row alike): how often the machine
-stalls a sleeping process (its noise, measured, not assumed); the rclpy round-trip
-floor between two processes (free and on one CPU); the single-process reference loop; the
-distributed lock-step run at 5 kHz / 1 kHz without and with the recorder, free and with
-run_system --pin, with each process's CPU time per step (where the time goes); the real-time
-mode with the recorder.
-Then the analysis speed: the project's bag reader against rosbags' AnyReader on one bag.
-Reports medians and [min, max] over the trials, writes runs/bench/bench.json, then judges the
-performance issue's targets on the medians: the exit status is 1 while one is not met.
+Per trial (trials interleaved, so the machine's noise hits every row alike): how often the machine
+stalls a sleeping process (its noise, measured, not assumed); the round-trip floor between two
+processes (free and on one CPU); the compiled reference loop; lock-step runs at 5 kHz / 1 kHz with
+the recorder — composed (without the recorder too, and with a passive observer process), processes
+(free and --pin) —, the whole wall time of a 1 s composed run, and 10 s real-time runs with the
+drive's default parameters, composed and processes, against the composed lock-step run. Each
+process's CPU time per 200 us step comes from the run reports. Then the analysis speed.
+Reports medians and [min, max] over the trials, writes runs/bench/bench.json and bench.txt, and
+judges the targets of the composition issue on the medians: the exit status is 1 while one is not met.
 """
 
 from __future__ import annotations
@@ -26,12 +26,8 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "bench"
-# Real time at 5 kHz / 1 kHz on this 2-core machine: a current loop that tolerates the 1-10 samples of
-# command delay seen here (500 Hz goes unstable under them), and watchdog / over-current limits above
-# what normal running shows here (command ages up to ~0.13 s, current overshoots to ~12 A); the
-# lock-step run it is compared with uses the same FOC bandwidth.
-REALTIME = ("--param", "foc.current_bandwidth=150.0", "--param", "plant.pwm_watchdog=0.25",
-            "--param", "plant.drive_current_limit=25.0")
+RUN_SYSTEM = ROOT / "launch_scripts" / "run_system.py"
+CHAIN = ("plant_node", "foc_node", "position_controller_node")
 
 
 def floor(n: int, pinned: bool = False) -> dict[str, float]:
@@ -44,7 +40,7 @@ def floor(n: int, pinned: bool = False) -> dict[str, float]:
             os.sched_setaffinity(proc.pid, cpu)  # before its middleware starts a thread
         return proc
 
-    echo = start("echo", "120")
+    echo = start("echo", "120", stdout=subprocess.DEVNULL)
     try:
         ping = start("ping", str(n), stdout=subprocess.PIPE, text=True)
         out, _ = ping.communicate(timeout=120)
@@ -53,7 +49,7 @@ def floor(n: int, pinned: bool = False) -> dict[str, float]:
     finally:
         echo.kill()
         echo.wait()
-    samples = sorted(json.loads(out))
+    samples = sorted(json.loads(out.strip().splitlines()[-1]))
     return {"p50": samples[len(samples) // 2], "p99": samples[int(0.99 * len(samples))]}
 
 
@@ -79,37 +75,46 @@ def reference(duration: float) -> dict[str, float]:
     from sc_system.reference_loop import make_setup, run_reference
 
     setup = make_setup("adaptive", "nominal")
+    run_reference(setup, 0.01)  # the compiled kernels loaded
     start = time.perf_counter()
     run_reference(setup, duration)
     return {"real_time_factor": duration / (time.perf_counter() - start)}
 
 
-def distributed(name: str, duration: float, *extra: str) -> dict:
+def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict:
+    """One run_system run; its plant metrics, CPU per step by process, losses, trips, whole wall time."""
     out = OUT / name
-    result = subprocess.run([sys.executable, str(ROOT / "launch_scripts" / "run_system.py"), "--duration",
-                             str(duration), "--out", str(out), *extra], capture_output=True, text=True, timeout=600)
-    run = json.loads((out / "run.json").read_text())
-    if result.returncode != 0:
-        raise RuntimeError(f"{name}: {result.stdout}")
-    plant = run["reports"]["plant_node"]["metrics"]
-    cpu = {node: report["metrics"]["cpu_time"] / plant["steps"] for node, report in run["reports"].items()
-           if "cpu_time" in report["metrics"]}
-    ctrl = run["reports"]["position_controller_node"]["metrics"]
-    lost = {}
-    if "recorder" in run["reports"]:
-        recorded = run["reports"]["recorder"]["received"]
-        for node in ("plant_node", "foc_node", "position_controller_node"):
-            for topic, n in run["reports"][node]["published"].items():
-                if recorded.get(topic, 0) != n:
-                    lost[topic] = n - recorded.get(topic, 0)
-    return {**plant, "final_slider_error": ctrl["final_slider_error"], "lost": lost, "out": str(out),
-            "cpu_per_step": cpu, "foc_fault": run["reports"]["foc_node"]["metrics"].get("fault", 0.0)}
-
-
-def iae(bag: str) -> float:
-    from sc_bag.analyze import load_run, run_metrics
-
-    return run_metrics(load_run(bag))["iae"]
+    watcher = None
+    if observer:
+        watcher = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "observer.py"), "120"],
+                                   stdout=subprocess.PIPE, text=True)
+        time.sleep(1.0)  # up and discovering before the run starts
+    start = time.monotonic()
+    result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--duration", str(duration), "--out", str(out),
+                             *extra], capture_output=True, text=True, timeout=600)
+    whole = time.monotonic() - start
+    if watcher is not None:
+        watcher.terminate()
+        watcher.wait()
+    report = json.loads((out / "run.json").read_text())
+    if result.returncode not in (0, 3):  # 3: the drive tripped (a row of its own)
+        raise RuntimeError(f"{name}: {result.stdout}{result.stderr}")
+    reports = report["reports"]
+    plant = reports["plant_node"]["metrics"]
+    cpu: dict[str, float] = {}  # process -> CPU s per step (a composed process reports once per node)
+    for rep in reports.values():
+        metrics = rep["metrics"]
+        if "cpu_time" in metrics:
+            key = "+".join(n for n, r in reports.items() if r["metrics"].get("pid") == metrics.get("pid"))
+            cpu[key] = metrics["cpu_time"] / plant["steps"]
+        if metrics.get("writer_cpu_time"):
+            cpu["bag writer"] = metrics["writer_cpu_time"] / plant["steps"]
+    lost = 0
+    if "recorder" in reports:
+        recorded = reports["recorder"]["received"]
+        lost = sum(n - recorded.get(topic, 0) for node in CHAIN for topic, n in reports[node]["published"].items())
+    return {**plant, "final_slider_error": reports["position_controller_node"]["metrics"]["final_slider_error"],
+            "lost": lost, "cpu_per_step": cpu, "trips": len(report.get("trips", [])), "whole": whole, "out": str(out)}
 
 
 def analysis_speed(bag: str) -> dict[str, float]:
@@ -129,129 +134,137 @@ def analysis_speed(bag: str) -> dict[str, float]:
     return {"messages": n_ours, "sc_bag_s": ours, "rosbags_s": theirs}
 
 
-def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
-    """Issue #4's "what it must show", judged on the medians of ``table``: (target, met)."""
-    rtf = table["lock-step --pin + recorder: real-time factor"]["median"]
-    p99 = table["real time: command latency p99 [us]"]["median"]
-    missed = table["real time: missed deadlines [% of steps]"]["median"]
-    error = table["real time - lock-step: final error [mm]"]["median"]
-    lost = max(table["messages lost with the recorder"]["max"], table["messages lost with the recorder, --pin"]["max"])
-    return [
-        (f"lock-step + recorder, 5 kHz / 1 kHz: real-time factor >= 1.0 (median, --pin: {rtf:.3f})", rtf >= 1.0),
-        (f"zero messages lost with the recorder (most in a trial: {lost:g})", lost == 0),
-        (f"real time: p99 command latency and missed deadlines reported ({p99:.0f} us, {missed:.1f} %)",
-         math.isfinite(p99) and math.isfinite(missed)),
-        (f"real time: final error within 1 mm of lock-step's (median: {error:+.3f} mm)", abs(error) <= 1.0),
-    ]
-
-
 def stats(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=3)
-    parser.add_argument("--duration", type=float, default=3.0)
-    args = parser.parse_args(argv)
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    OUT.mkdir(parents=True, exist_ok=True)
-    rows: dict[str, list] = {k: [] for k in ("stalls", "floor", "floor_pinned", "reference", "lockstep", "lockstep_rec",
-                                             "lockstep_pin", "lockstep_pin_rec", "lockstep_delay_rec",
-                                             "lockstep_150", "realtime_rec")}
-    for trial in range(args.trials):
-        print(f"trial {trial + 1}/{args.trials} ...", flush=True)
-        rows["stalls"].append(machine_stalls())
-        rows["floor"].append(floor(3000))
-        rows["floor_pinned"].append(floor(3000, pinned=True))
-        rows["reference"].append(reference(1.0))
-        rows["lockstep"].append(distributed(f"lockstep_{trial}", args.duration, "--no-record"))
-        rows["lockstep_rec"].append(distributed(f"lockstep_rec_{trial}", args.duration))
-        rows["lockstep_pin"].append(distributed(f"lockstep_pin_{trial}", args.duration, "--pin", "--no-record"))
-        rows["lockstep_pin_rec"].append(distributed(f"lockstep_pin_rec_{trial}", args.duration, "--pin"))
-        rows["lockstep_delay_rec"].append(distributed(f"lockstep_delay_rec_{trial}", args.duration,
-                                                      "--param", "plant.actuation_delay=true"))
-        rows["lockstep_150"].append(distributed(f"lockstep_150_{trial}", args.duration, REALTIME[0], REALTIME[1]))
-        rows["realtime_rec"].append(distributed(f"realtime_rec_{trial}", args.duration, "--mode", "realtime",
-                                                *REALTIME))
-    rt_iae = [iae(r["out"]) - iae(lk["out"]) for r, lk in zip(rows["realtime_rec"], rows["lockstep_150"], strict=True)]
-    speed = analysis_speed(rows["lockstep_rec"][0]["out"])
+RUNS = {  # row key -> (label, duration key, run_system arguments, with an observer)
+    "composed": ("composed lock-step + recorder", "lockstep", ("--deployment", "composed"), False),
+    "composed_norec": ("composed lock-step, no recorder", "lockstep", ("--deployment", "composed", "--no-record"),
+                       False),
+    "composed_observed": ("composed lock-step + recorder + observer", "lockstep", ("--deployment", "composed"), True),
+    "composed_1s": ("composed lock-step + recorder, 1 s", "one", ("--deployment", "composed"), False),
+    "processes": ("processes lock-step + recorder", "lockstep", ("--deployment", "processes"), False),
+    "processes_pin": ("processes --pin lock-step + recorder", "lockstep", ("--deployment", "processes", "--pin"),
+                      False),
+    "composed_10s": ("composed lock-step + recorder, 10 s", "realtime", ("--deployment", "composed"), False),
+    "rt_composed": ("real time composed", "realtime", ("--deployment", "composed", "--mode", "realtime"), False),
+    "rt_processes": ("real time processes", "realtime", ("--deployment", "processes", "--mode", "realtime"), False),
+}
+
+
+def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
     table = {
         "machine: 5 ms sleeps late by > 10 ms, per second": stats([r["per_second"] for r in rows["stalls"]]),
         "machine: the longest of them [ms]": stats([r["max"] * 1e3 for r in rows["stalls"]]),
         "machine: time lost to them [%]": stats([100 * r["lost_fraction"] for r in rows["stalls"]]),
         "floor round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor"]]),
         "floor round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor"]]),
-        # A plain step needs one plant -> FOC -> plant round trip, a position tick (1 in 5) one more through the
-        # controller: with no computation at all, lock-step could not beat Tc / (1.2 x the floor).
-        "floor bound on the lock-step real-time factor": stats([200e-6 / (1.2 * r["p50"]) for r in rows["floor"]]),
         "floor, both on one CPU: round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor_pinned"]]),
-        "floor, both on one CPU: round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor_pinned"]]),
-        "floor bound, one CPU": stats([200e-6 / (1.2 * r["p50"]) for r in rows["floor_pinned"]]),
-        "reference loop real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
+        "reference loop (compiled, no ROS) real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
     }
-    for key, label in (("lockstep", "lock-step"), ("lockstep_rec", "lock-step + recorder"),
-                       ("lockstep_pin", "lock-step --pin"), ("lockstep_pin_rec", "lock-step --pin + recorder"),
-                       ("lockstep_delay_rec", "option one-sample delay + recorder")):
-        r = rows[key]
+    for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin"):
+        label, r = RUNS[key][0], rows[key]
         table[f"{label}: real-time factor"] = stats([x["real_time_factor"] for x in r])
         table[f"{label}: step (plant->FOC->plant) p50 [us]"] = stats([x["exchange_p50"] * 1e6 for x in r])
-        table[f"{label}: step p99 [us]"] = stats([x["exchange_p99"] * 1e6 for x in r])
         table[f"{label}: position tick (+ controller) p50 [us]"] = stats(
             [x["exchange_position_tick_p50"] * 1e6 for x in r])
-        table[f"{label}: position tick p99 [us]"] = stats([x["exchange_position_tick_p99"] * 1e6 for x in r])
-        table[f"{label}: step p50 / floor p50"] = stats(
-            [x["exchange_p50"] / f["p50"] for x, f in zip(r, rows["floor"], strict=True)])
-    # Where the time goes: CPU time of each process (all its threads) per 200 us step.
-    for key, label in (("lockstep_rec", "lock-step + recorder"), ("lockstep_pin", "lock-step --pin"),
-                       ("lockstep_pin_rec", "lock-step --pin + recorder")):
-        for node in ("plant_node", "foc_node", "position_controller_node", "recorder"):
-            values = [x["cpu_per_step"][node] * 1e6 for x in rows[key] if node in x["cpu_per_step"]]
-            if values:
-                table[f"{label}: CPU per step, {node} [us]"] = stats(values)
-        chain = [sum(x["cpu_per_step"].get(n, 0.0) for n in ("plant_node", "foc_node", "position_controller_node"))
-                 * 1e6 for x in rows[key]]
-        table[f"{label}: CPU per step, the three nodes [us]"] = stats(chain)
-    table["--pin speed-up with the recorder (RTF pinned / not)"] = stats(
-        [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["lockstep_pin_rec"], rows["lockstep_rec"],
+        for process in sorted({p for x in r for p in x["cpu_per_step"]}):
+            values = [x["cpu_per_step"][process] * 1e6 for x in r if process in x["cpu_per_step"]]
+            table[f"{label}: CPU per step, {process} [us]"] = stats(values)
+    table["composed: recorder's cost (RTF without / with)"] = stats(
+        [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["composed_norec"], rows["composed"],
                                                                       strict=True)])
-    table["recorder overhead (RTF without / with)"] = stats(
-        [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["lockstep"], rows["lockstep_rec"],
+    table["composed: a passive observer's cost [% of the speed]"] = stats(
+        [100 * (1 - b["real_time_factor"] / a["real_time_factor"])
+         for a, b in zip(rows["composed"], rows["composed_observed"], strict=True)])
+    table["composed / processes --pin speed (RTF ratio)"] = stats(
+        [a["real_time_factor"] / b["real_time_factor"] for a, b in zip(rows["composed"], rows["processes_pin"],
                                                                       strict=True)])
-    table["messages lost with the recorder"] = stats([float(sum(x["lost"].values())) for x in rows["lockstep_rec"]])
-    table["messages lost with the recorder, --pin"] = stats(
-        [float(sum(x["lost"].values())) for x in rows["lockstep_pin_rec"]])
-    r = rows["realtime_rec"]
-    table["real time: achieved loop rate [Hz]"] = stats([x["achieved_rate"] for x in r])
-    table["real time: command latency p50 [us]"] = stats([x.get("latency_p50", float("nan")) * 1e6 for x in r])
-    table["real time: command latency p99 [us]"] = stats([x.get("latency_p99", float("nan")) * 1e6 for x in r])
-    table["real time: command latency max [us]"] = stats([x.get("latency_max", float("nan")) * 1e6 for x in r])
-    table["real time: missed deadlines [% of steps]"] = stats([100 * x["missed_deadlines"] / x["steps"] for x in r])
-    table["real time: largest command age at a deadline [ms]"] = stats([x["command_age_max"] * 1e3 for x in r])
-    table["real time: drive tripped (0 = never)"] = stats([x["fault"] for x in r])
-    # The FOC's current-command watchdog (50 ms): a stall of the controller latches iq* at zero for the rest of
-    # the run (nobody resets it in the bench), and that trial's final error is then far from lock-step's.
-    table["real time: FOC command watchdog tripped (0 = never)"] = stats([x["foc_fault"] for x in r])
-    table["real time - lock-step: final error [mm]"] = stats(
-        [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["lockstep_150"],
-                                                                                 strict=True)])
-    table["real time - lock-step: IAE [rad s]"] = stats(rt_iae)
+    table["composed 1 s lock-step run, whole wall time (start and stop) [s]"] = stats(
+        [x["whole"] for x in rows["composed_1s"]])
+    for key in ("composed", "processes", "processes_pin", "composed_10s"):
+        table[f"messages lost, {RUNS[key][0]}"] = stats([float(x["lost"]) for x in rows[key]])
+    for key in ("rt_composed", "rt_processes"):
+        label, r = RUNS[key][0], rows[key]
+        table[f"{label}: achieved rate [% of 5 kHz]"] = stats([100 * x["achieved_rate"] / 5000.0 for x in r])
+        table[f"{label}: command latency p50 [us]"] = stats([x.get("latency_p50", math.nan) * 1e6 for x in r])
+        table[f"{label}: command latency p99 [us]"] = stats([x.get("latency_p99", math.nan) * 1e6 for x in r])
+        table[f"{label}: command latency max [us]"] = stats([x.get("latency_max", math.nan) * 1e6 for x in r])
+        table[f"{label}: missed deadlines [% of steps]"] = stats([100 * x["missed_deadlines"] / x["steps"] for x in r])
+        table[f"{label}: of them after stalls of the process [%]"] = stats(
+            [100 * x["missed_deadlines_in_stalls"] / max(x["missed_deadlines"], 1.0) for x in r])
+        table[f"{label}: commands late (not the step's own) [% of steps]"] = stats(
+            [100 * x["commands_late"] / x["steps"] for x in r])
+        table[f"{label}: trips and watchdogs (0 = none)"] = stats([float(x["trips"]) for x in r])
+        table[f"{label} - lock-step: final error [mm]"] = stats(
+            [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["composed_10s"],
+                                                                                     strict=True)])
+    return table
+
+
+def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
+    """The composition issue's targets, judged on the medians of ``table``: (target, met)."""
+    def m(key: str) -> float:
+        return table[key]["median"]
+
+    rtf = m("composed lock-step + recorder: real-time factor")
+    pinned = m("processes --pin lock-step + recorder: real-time factor")
+    whole = m("composed 1 s lock-step run, whole wall time (start and stop) [s]")
+    observer = m("composed: a passive observer's cost [% of the speed]")
+    lost = max(table[k]["max"] for k in table if k.startswith("messages lost"))
+    rate, p99 = m("real time composed: achieved rate [% of 5 kHz]"), m("real time composed: command latency p99 [us]")
+    trips, error = m("real time composed: trips and watchdogs (0 = none)"), m("real time composed - lock-step: final "
+                                                                                 "error [mm]")
+    processes_trips = m("real time processes: trips and watchdogs (0 = none)")
+    return [
+        (f"composed lock-step + recorder: real-time factor >= 2.0 (stretch 4.0): {rtf:.2f}", rtf >= 2.0),
+        (f"processes --pin lock-step + recorder: real-time factor >= 0.8 (stretch 1.0): {pinned:.2f}", pinned >= 0.8),
+        (f"1 s composed lock-step run, start and stop included: <= 3 s: {whole:.2f} s", whole <= 3.0),
+        (f"a passive observer costs the composed run <= 15 % of its speed: {observer:.1f} %", observer <= 15.0),
+        (f"zero messages lost with the recorder (most in a trial: {lost:g})", lost == 0),
+        (f"real time composed, default drive: no trip ({trips:g}), >= 99 % of 5 kHz ({rate:.2f} %), "
+         f"p99 latency < 200 us ({p99:.0f} us), within 1 mm of lock-step ({error:+.3f} mm)",
+         trips == 0 and rate >= 99.0 and p99 < 200.0 and abs(error) <= 1.0),
+        (f"real time processes, default drive: no trip ({processes_trips:g})", processes_trips == 0),
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=3.0, help="lock-step runs [s]")
+    parser.add_argument("--realtime-duration", type=float, default=10.0, help="real-time runs [s]")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    OUT.mkdir(parents=True, exist_ok=True)
+    durations = {"lockstep": args.duration, "one": 1.0, "realtime": args.realtime_duration}
+    rows: dict[str, list] = {k: [] for k in ("stalls", "floor", "floor_pinned", "reference", *RUNS)}
+    for trial in range(args.trials):
+        print(f"trial {trial + 1}/{args.trials} ...", flush=True)
+        rows["stalls"].append(machine_stalls())
+        rows["floor"].append(floor(3000))
+        rows["floor_pinned"].append(floor(3000, pinned=True))
+        rows["reference"].append(reference(2.0))
+        for key, (_, duration, extra, observer) in RUNS.items():
+            rows[key].append(run(f"{key}_{trial}", durations[duration], *extra, observer=observer))
+    speed = analysis_speed(rows["composed"][0]["out"])
+    table = table_of(rows)
     table[f"analysis: sc_bag read+decode {speed['messages']} msgs [s]"] = stats([speed["sc_bag_s"]])
     table["analysis: rosbags AnyReader read+decode [s]"] = stats([speed["rosbags_s"]])
-    table["analysis: rosbags / sc_bag time"] = stats([speed["rosbags_s"] / speed["sc_bag_s"]])
     width = max(len(k) for k in table)
-    lines = [f"{'measure'.ljust(width)}   median   [min, max]   ({args.trials} trials, {args.duration:g} s runs)"]
+    lines = [f"{'measure'.ljust(width)}     median   [min, max]   "
+             f"({args.trials} trials, lock-step {args.duration:g} s, real time {args.realtime_duration:g} s)"]
     for key, s in table.items():
-        lines.append(f"{key.ljust(width)}  {s['median']:8.3f}   [{s['min']:.3f}, {s['max']:.3f}]")
+        lines.append(f"{key.ljust(width)}  {s['median']:9.3f}   [{s['min']:.3f}, {s['max']:.3f}]")
+    verdicts = targets(table)
+    lines.append("\ntargets of the composition issue (medians):")
+    lines += [f"  {'met    ' if met else 'NOT MET'}  {target}" for target, met in verdicts]
     text = "\n".join(lines)
     print(text)
-    verdicts = targets(table)
-    print("\ntargets of the performance issue:")
-    for target, met in verdicts:
-        print(f"  {'met    ' if met else 'NOT MET'}  {target}")
-    (OUT / "bench.json").write_text(json.dumps({"table": table, "trials": rows,
-                                                "targets": dict(verdicts)}, indent=2, default=str))
+    (OUT / "bench.json").write_text(json.dumps({"table": table, "trials": rows, "targets": dict(verdicts)},
+                                               indent=2, default=str))
     (OUT / "bench.txt").write_text(text + "\n")
     return 0 if all(met for _, met in verdicts) else 1
 

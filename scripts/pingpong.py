@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""The floor of the lock-step exchange: an rclpy round trip between two processes.
+"""The floor of the lock-step exchange: a DriveState -> PwmCommand round trip between two processes.
 
-``pingpong.py echo`` answers every DriveState on /bench/state with a PwmCommand on
-/bench/pwm; ``pingpong.py ping N`` sends N DriveStates, one at a time, and prints the round
-trip times as JSON. Same message types and sizes, QoS and wait-set loop as the system.
+``pingpong.py echo SECONDS`` answers every DriveState on /bench/state with a PwmCommand on /bench/pwm;
+``pingpong.py ping N`` sends N DriveStates, one at a time, and prints the round-trip times as JSON. The
+same message types and sizes, QoS, codec and runtime (sc_runtime.HotExecutor) as the system, no computation.
 """
 
 from __future__ import annotations
@@ -12,55 +12,75 @@ import json
 import sys
 import time
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.serialization import serialize_message
 from sc_interfaces.msg import DriveState, PwmCommand
-from sc_runtime.qos import LOCKSTEP_QOS, WAIT_SLICE, HotCallbackGroup, HotLoop, to_stamp, wait_for_subscribers
+from sc_runtime.cdr import encode_drive_state, encode_pwm
+from sc_runtime.component import Component
+from sc_runtime.process import run_components
+from sc_runtime.qos import LOCKSTEP_QOS
+
+WARM_UP = 200
+
+
+class Echo(Component):
+    NODE_NAME = "bench_echo"
+
+    def __init__(self) -> None:
+        super().__init__(self.NODE_NAME)
+        self.pub = self.create_hot_publisher(PwmCommand, "/bench/pwm", LOCKSTEP_QOS)
+        self.create_hot_subscription(DriveState, "/bench/state", self._on_state, LOCKSTEP_QOS)
+        self.answer = encode_pwm(0, 0.5, 0.5, 0.5)
+        self.deadline = time.monotonic() + float(sys.argv[2])
+        self.end_wait = self.create_wait(float(sys.argv[2]), lambda: "the end")
+
+    def on_start(self) -> None:
+        self.end_wait.arm()
+
+    def on_timeout(self, wait) -> None:
+        self.finish("ok")
+
+    def _on_state(self, data: bytes) -> None:
+        self.pub.publish(self.answer)
+
+
+class Ping(Component):
+    NODE_NAME = "bench_ping"
+
+    def __init__(self) -> None:
+        super().__init__(self.NODE_NAME)
+        self.n = int(sys.argv[2])
+        self.pub = self.create_hot_publisher(DriveState, "/bench/state", LOCKSTEP_QOS)
+        self.sub = self.create_hot_subscription(PwmCommand, "/bench/pwm", self._on_answer, LOCKSTEP_QOS)
+        self.samples: list[float] = []
+        self.k = 0
+        self.sent = 0.0
+
+    def not_ready(self) -> str | None:
+        if self.pub.get_subscription_count() < 1 or self.sub.subscription.get_publisher_count() < 1:
+            return "the echo"
+        return None
+
+    def on_start(self) -> None:
+        self._send()
+
+    def _send(self) -> None:
+        data = encode_drive_state(self.k * 200_000, (0.0,) * 10, False, 0)
+        self.sent = time.perf_counter()
+        self.pub.publish(data)
+
+    def _on_answer(self, data: bytes) -> None:
+        if self.k >= WARM_UP:
+            self.samples.append(time.perf_counter() - self.sent)
+        self.k += 1
+        if self.k == self.n + WARM_UP:
+            print(json.dumps(self.samples), flush=True)
+            self.finish("ok")
+        else:
+            self._send()
 
 
 def main(argv: list[str]) -> int:
-    role = argv[0]
-    rclpy.init()
-    node = rclpy.create_node(f"bench_{role}")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    got: list[bytes] = []
-    if role == "echo":
-        pub = node.create_publisher(PwmCommand, "/bench/pwm", LOCKSTEP_QOS)
-        answer = serialize_message(PwmCommand())
-
-        def on_state(data: bytes) -> None:
-            pub.publish(answer)
-
-        sub = node.create_subscription(DriveState, "/bench/state", on_state, LOCKSTEP_QOS, raw=True,
-                                       callback_group=HotCallbackGroup())  # as the nodes: only the HotLoop takes it
-        hot = HotLoop(node, executor, [sub])
-        deadline = time.monotonic() + float(argv[1]) if len(argv) > 1 else None
-        while deadline is None or time.monotonic() < deadline:
-            hot.take_all()
-            hot.wait(WAIT_SLICE)
-        return 0
-    n = int(argv[1])
-    pub = node.create_publisher(DriveState, "/bench/state", LOCKSTEP_QOS)
-    sub = node.create_subscription(PwmCommand, "/bench/pwm", got.append, LOCKSTEP_QOS, raw=True,
-                                   callback_group=HotCallbackGroup())
-    hot = HotLoop(node, executor, [sub])
-    wait_for_subscribers(pub, 1, 30.0)
-    hot.run_until(lambda: sub.get_publisher_count() > 0, 30.0, "the echo")
-    msg = DriveState()
-    samples = []
-    for k in range(n + 200):
-        msg.header.stamp = to_stamp(k * 200_000)
-        data = serialize_message(msg)
-        start = time.perf_counter()
-        pub.publish(data)
-        hot.run_until(lambda k=k: len(got) > k, 10.0, "the answer")
-        if k >= 200:  # warm-up excluded
-            samples.append(time.perf_counter() - start)
-    print(json.dumps(samples))
-    return 0
+    return run_components([Echo if argv[1] == "echo" else Ping], argv[:1])
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main(sys.argv))

@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """make profile: where a lock-step run's time goes, node by node.
 
-Runs launch_scripts/run_system.py once with every node under cProfile ($SC_PROFILE_DIR, see
-sc_plant.node_runtime.run_node), then prints each node's CPU time per 200 us step (its whole
-process, the middleware's threads included, from the run report) and the functions with the
-most time of their own. cProfile slows Python code down, so the shares, not the absolute times,
+Runs launch_scripts/run_system.py once with every process under cProfile ($SC_PROFILE_DIR, see
+sc_runtime.process.run_components: stats per process, named after its first node), then prints each
+process's CPU time per 200 us step (the middleware's threads included, from the run reports) and the
+functions with the most time of their own. cProfile slows Python code down, so the shares, not the absolute times,
 are the result; `make bench` measures the speed without it.
 
     python scripts/profile_run.py [--duration 3] [--top 12] [-- run_system options, e.g. --pin]
@@ -22,7 +22,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "profile"
-NODES = ("plant_node", "foc_node", "position_controller_node")
+NODES = ("plant_node", "foc_node", "position_controller_node", "recorder")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,9 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{steps:.0f} steps; real-time factor under the profiler "
           f"{reports['plant_node']['metrics']['real_time_factor']:.3f}")
     for node in NODES:
+        path = profiles / f"{node}.prof"
+        if not path.exists():  # composed with another node: profiled in that node's process
+            continue
         cpu = reports[node]["metrics"].get("cpu_time", 0.0) / steps * 1e6
-        print(f"\n== {node}: {cpu:.0f} us of CPU per step (whole process); own time of its top functions:")
-        stats = pstats.Stats(str(profiles / f"{node}.prof"))
+        print(f"\n== the process of {node}: {cpu:.0f} us of CPU per step; own time of its top functions:")
+        stats = pstats.Stats(str(path))
         total = stats.total_tt
         rows = sorted(stats.stats.items(), key=lambda item: item[1][2], reverse=True)[:args.top]
         for (filename, line, function), (_, calls, own, _cumulative, _) in rows:

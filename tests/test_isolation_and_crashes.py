@@ -71,12 +71,13 @@ def test_sigkill_of_the_recorder_at_random_moments_loses_at_most_the_last_chunk(
     rng = random.Random(20261212)
     for attempt in range(10):
         out = tmp_path / f"kill_{attempt}"
-        run = start_run_system(out, "--duration", "3.0", "--compression", rng.choice(["zstd", "lz4", "none"]))
+        run = start_run_system(out, "--duration", "3.0", "--compression", rng.choice(["zstd", "lz4", "none"]),
+                               "--deployment", "processes")
         try:
             recorder = pid_of("recorder")
             wait_for_steps(out)
             time.sleep(rng.uniform(0.2, 2.5))
-            os.kill(recorder, signal.SIGKILL)
+            os.killpg(os.getpgid(recorder), signal.SIGKILL)  # the recorder and its bag writer: a crash of both
             run.communicate(timeout=90)
         finally:
             if run.poll() is None:

@@ -159,13 +159,18 @@ def test_open_loop_replay_reproduces_the_recorded_current_commands(recorded):
     assert np.array_equal(replayed, original)  # the same commands, bit for bit
 
 
-def _kill_recorder_mid_run(out: pathlib.Path, sig: int, compression: str) -> str:
-    run = start_run_system(out, "--duration", str(DURATION), "--compression", compression)
+def _kill_recorder_mid_run(out: pathlib.Path, sig: int, compression: str, group: bool = False) -> str:
+    """Signal the recorder (a process of its own) mid-run; ``group``: with its bag writer (a crash of both)."""
+    run = start_run_system(out, "--duration", str(DURATION), "--compression", compression,
+                           "--deployment", "processes")
     try:
         recorder = pid_of("recorder")
         wait_for_steps(out)
         time.sleep(3.0)  # several chunks into the run
-        os.kill(recorder, sig)
+        if group:
+            os.killpg(os.getpgid(recorder), sig)
+        else:
+            os.kill(recorder, sig)
         stdout, _ = run.communicate(timeout=90)
     finally:
         if run.poll() is None:
@@ -191,8 +196,18 @@ def test_sigint_of_the_recorder_leaves_a_complete_indexed_file(tmp_path):
         assert sum(c.msgcount for c in reader.connections) == n
 
 
-def test_sigkill_of_the_recorder_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
-    _kill_recorder_mid_run(tmp_path, signal.SIGKILL, "none")
+def test_sigkill_of_the_recorder_alone_its_writer_closes_the_bag_with_all_it_was_handed(tmp_path):
+    stdout = _kill_recorder_mid_run(tmp_path, signal.SIGKILL, "zstd")
+    assert "recorder exited with code -9 during the run" in stdout
+    bag = Bag(tmp_path)  # complete and indexed: no --recover needed
+    stamps = [m.log_time for m in bag.raw(["/drive/state"])]
+    assert len(stamps) > 1000 and stamps == [k * 200_000 for k in range(len(stamps))]  # a gap-free prefix
+    meta = yaml.safe_load((tmp_path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == sum(bag.topic_counts().values())
+
+
+def test_sigkill_of_the_recorder_and_its_writer_leaves_a_file_readable_up_to_its_last_chunk(tmp_path):
+    _kill_recorder_mid_run(tmp_path, signal.SIGKILL, "none", group=True)
     with pytest.raises(BagError, match="--recover"):
         Bag(tmp_path)
     recovered = Bag(tmp_path, recover=True)

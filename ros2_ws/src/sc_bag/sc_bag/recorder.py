@@ -5,13 +5,16 @@
     subscribes  every topic of ``sc_bag.topics.RUN_TOPICS``, raw (the CDR bytes as received)
     publishes   /run_report at the end (messages written per topic)
 Log time = simulated time: the sample's stamp on the loop topics, the latest such stamp on
-the others (/rosout, /parameter_events, /run_report). On a stop (SIGINT / SIGTERM) it takes
-what is still queued (until nothing has come for DRAIN_QUIET or DRAIN_LIMIT has passed; the
-other nodes' reports included when they are composed with it), then closes the bag cleanly.
+the others (/rosout, /parameter_events, /run_report). The MCAP writing happens in a child process
+(sc_bag.writer_process), so that a recorder composed with the nodes costs their loop little more
+than its takes. On a stop (SIGINT / SIGTERM) it takes what is still queued (until nothing has come
+for DRAIN_QUIET or DRAIN_LIMIT has passed; the other nodes' reports included when they are
+composed with it), then closes the bag cleanly (waiting, at the end only, for its writer).
 """
 
 from __future__ import annotations
 
+import resource
 import struct
 import sys
 import time
@@ -23,9 +26,10 @@ from sc_runtime.process import component_main
 from sc_runtime.qos import LOCKSTEP_QOS, REALTIME_RECORDER_QOS, REPORT_QOS
 from sc_runtime.topics import TOPIC_RUN_REPORT
 
-from sc_bag.bag_writer import BagWriter, qos_dict
+from sc_bag.bag_writer import qos_dict
 from sc_bag.msgdef import message_definition
 from sc_bag.topics import RUN_TOPICS, SIM_STAMPED, message_class
+from sc_bag.writer_process import BagWriterClient
 
 _STAMP = struct.Struct("<iI")
 _STAMP_BE = struct.Struct(">iI")
@@ -57,7 +61,7 @@ class Recorder(Component):
         chunk_size = declare(self, "chunk_size", 1 << 18, "MCAP chunk size [bytes]: a crash loses at most one",
                              read_only=True, low=1024)
         lockstep = declare(self, "lockstep", True, "the run's mode (QoS of the loop topics)", read_only=True)
-        self.writer = BagWriter(output, compression, chunk_size)
+        self.writer = BagWriterClient(output, compression, chunk_size)  # the writing in a process of its own
         self.sim_time = 0
         loop_qos = LOCKSTEP_QOS if lockstep else REALTIME_RECORDER_QOS
         qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), TOPIC_RUN_REPORT: REPORT_QOS,
@@ -67,6 +71,7 @@ class Recorder(Component):
                                          lambda data, t=topic, s=topic in SIM_STAMPED: self._on_message(t, s, data),
                                          qos[topic], batched=True)
         self._draining_since: float | None = None
+        self.writer_cpu_time = 0.0  # [s] of the bag writer's process
         self._last_message = 0.0
         self.drain_wait = self.create_wait(DRAIN_QUIET, lambda: "")  # armed on a stop: quiet -> close
         self.get_logger().info(f"recording {len(RUN_TOPICS)} topics to {output} ({compression})")
@@ -106,11 +111,13 @@ class Recorder(Component):
             super().on_timeout(wait)
             return
         self.writer.close()
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)  # the writer process, now ended
+        self.writer_cpu_time = usage.ru_utime + usage.ru_stime
         self.get_logger().info(f"closed the bag: {dict(self.counts.received)}")
         self.finish("ok")
 
     def metrics(self) -> dict[str, float]:
-        return {"messages": float(sum(self.counts.received.values()))}
+        return {"messages": float(sum(self.counts.received.values())), "writer_cpu_time": self.writer_cpu_time}
 
 
 main = component_main(Recorder)

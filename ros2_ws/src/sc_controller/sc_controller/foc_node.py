@@ -21,6 +21,7 @@ import sys
 
 from rcl_interfaces.msg import SetParametersResult
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
+from sc_model.kernel import pack
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, command_overdue, ramp_to_zero
 from sc_model.timing import seconds
 from sc_runtime.cdr import CdrError, DriveSample, decode_current_command, decode_drive_state, encode_pwm
@@ -34,7 +35,7 @@ from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PW
 from sc_runtime.writer_filter import WriterFilter
 
 from sc_controller.config import foc_gains, motor_model
-from sc_controller.laws.foc import FocMemory, foc_step
+from sc_controller.laws.foc import FocMemory, foc_step_packed
 from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
 
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
@@ -58,6 +59,7 @@ class FocNode(Component):
         self.command_publisher_node = str(values["command_publisher_node"])
         self.motor = motor_model(values)
         self.gains = foc_gains(self.values, self.motor)
+        self.gains_packed = pack(self.gains)  # what the compiled law takes
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = loop_qos(self.lockstep)
@@ -73,7 +75,7 @@ class FocNode(Component):
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.memory = FocMemory()
         for memory in (self.memory, self.memory._replace(time=0.0)):  # load the compiled law (both versions) now
-            foc_step((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, self.gains, memory)
+            foc_step_packed((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, self.gains_packed, memory)
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
         self.waiting: tuple[int, DriveSample] | None = None  # lock-step: the sample waiting for its command
@@ -99,6 +101,7 @@ class FocNode(Component):
             values[param.name] = param.value
         self.values = values
         self.gains = foc_gains(values, self.motor)  # takes effect at the next sample
+        self.gains_packed = pack(self.gains)
         return SetParametersResult(successful=True)
 
     def _awaited(self) -> str:
@@ -157,9 +160,9 @@ class FocNode(Component):
         if not self.lockstep:
             iq_ref = self._watchdog(stamp)
             id_ref = 0.0 if self.fault.latch.active else id_ref
-        out, self.memory = foc_step(
+        out, self.memory = foc_step_packed(
             (sample.i_a, sample.i_b, sample.i_c), sample.electrical_angle, sample.rotor_speed, sample.dc_bus_voltage,
-            iq_ref, id_ref, seconds(stamp), self.gains, self.memory,
+            iq_ref, id_ref, seconds(stamp), self.gains_packed, self.memory,
         )
         self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
         self.counts.published[TOPIC_PWM] += 1

@@ -17,7 +17,7 @@ import sys
 from rcl_interfaces.msg import SetParametersResult
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.inverse_kinematics import crank_angle_for_slider
-from sc_model.plant import pack
+from sc_model.kernel import pack
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
     CdrError,
@@ -25,6 +25,7 @@ from sc_runtime.cdr import (
     decode_joint_state,
     encode_controller_state,
     encode_current_command,
+    joint_state_decoder,
 )
 from sc_runtime.component import Component
 from sc_runtime.messages import all_finite
@@ -64,6 +65,7 @@ class PositionControllerNode(Component):
         self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
+        self._decode_joints = joint_state_decoder(JOINT_NAMES)
         self.memory = None
         _, memory = computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
                                          self.nominal_packed, None)  # the compiled model loaded now, not at a sample
@@ -100,14 +102,18 @@ class PositionControllerNode(Component):
         return SetParametersResult(successful=True)
 
     def _on_joints(self, data: bytes) -> None:
-        try:
-            stamp, names, positions, velocities = decode_joint_state(data)
-        except (CdrError, struct.error):
-            self.counts.drop(TOPIC_JOINTS, "malformed message")
-            return
-        if names[:2] != JOINT_NAMES or len(positions) < 2 or len(velocities) < 2:
-            self.counts.drop(TOPIC_JOINTS, "not the crank_joint/slider_joint layout")
-            return
+        decoded = self._decode_joints(data)  # the plant's exact layout, read at once
+        if decoded is not None:
+            stamp, positions, velocities = decoded
+        else:
+            try:
+                stamp, names, positions, velocities = decode_joint_state(data)
+            except (CdrError, struct.error):
+                self.counts.drop(TOPIC_JOINTS, "malformed message")
+                return
+            if names[:2] != JOINT_NAMES or len(positions) < 2 or len(velocities) < 2:
+                self.counts.drop(TOPIC_JOINTS, "not the crank_joint/slider_joint layout")
+                return
         theta, theta_dot, slider = positions[0], velocities[0], positions[1]
         if not all_finite(theta, theta_dot, slider):
             self.counts.drop(TOPIC_JOINTS, "non-finite joint value")

@@ -2,9 +2,9 @@
 
 import pytest
 from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step, nominal_model
+from sc_model.kernel import pack
 from sc_model.mechanism import crank_dynamics
 from sc_model.params import nominal
-from sc_model.plant import pack
 from sc_plant.config import load_plant_params
 
 NOMINAL = nominal(load_plant_params())

@@ -12,13 +12,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import config as numba_config
 
 from sc_model.inverter import phase_voltages
 from sc_model.kernel import kernel
 from sc_model.mechanism import crank_dynamics, slider_friction_force, slider_kinematics
 from sc_model.motor import current_derivatives, electrical_angle, electromagnetic_torque, wrap_angle
-from sc_model.params import PARAM_FIELDS, PlantParams
+from sc_model.params import PlantParams
 from sc_model.transforms import clarke, inverse_clarke, inverse_park, park
 
 
@@ -134,27 +133,11 @@ def measure_joints(state: PlantState, p: PlantParams) -> JointMeasurement:
     )
 
 
-# The plant's parameters as a one-element structured array: what the node's compiled step takes (passing a
-# NamedTuple of 21 fields to compiled code costs ~4 us per call here, an array ~0.3 us; inside, ``packed[0]``
-# has the same fields, so every kernel reads it as it reads PlantParams).
-PACKED_DTYPE = np.dtype([(name, np.int64 if name == "pole_pairs" else np.float64) for name in PARAM_FIELDS])
-
-
-def pack(p: PlantParams) -> np.ndarray:
-    """``p`` as a one-element structured array (PACKED_DTYPE) for the kernels named ``*_of`` and :func:`step`.
-
-    Interpreted (``NUMBA_DISABLE_JIT=1``) it is a record array, whose elements have the fields as attributes.
-    """
-    packed = np.zeros(1, dtype=PACKED_DTYPE)
-    for name in PARAM_FIELDS:
-        packed[name][0] = getattr(p, name)
-    return packed.view(np.recarray) if numba_config.DISABLE_JIT else packed
-
-
 @kernel
 def step(state: PlantState, duties: tuple[float, float, float], period: float, substeps: int,
          packed: np.ndarray) -> tuple[PlantState, tuple[float, float, float], DriveMeasurement]:
-    """:func:`advance` over one period, then :func:`measure_drive` of the new state, in one compiled call."""
+    """:func:`advance` over one period, then :func:`measure_drive` of the new state, in one compiled call
+    (``packed``: the parameters as sc_model.kernel.pack gives them)."""
     p = packed[0]
     new_state, v_abc = advance(state, duties, period, substeps, p)
     return new_state, v_abc, measure_drive(new_state, p)

@@ -26,8 +26,9 @@ import time
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState, PwmCommand
+from sc_model.kernel import pack
 from sc_model.params import check_params, params_from_mapping
-from sc_model.plant import DriveMeasurement, drive_of, initial_state, joints_of, pack, step
+from sc_model.plant import DriveMeasurement, drive_of, initial_state, joints_of, step
 from sc_model.protection import (
     FAULT_COMMAND_TIMEOUT,
     FAULT_OVERCURRENT,
@@ -49,6 +50,8 @@ from sc_runtime.writer_filter import WriterFilter
 from sensor_msgs.msg import JointState
 
 from sc_plant.parameters import RUNTIME, check_parameters, parameter_specs
+
+STALL_GAP = 0.002  # [s] between two deadlines served: the process did not run (the machine stalled it)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -112,14 +115,17 @@ class PlantNode(Component):
         # at plain steps (plant -> FOC -> plant) and at position ticks (with the controller's round trip).
         self.exchange_latencies: dict[bool, list[float]] = {False: [], True: []}
         self._published_at = 0.0
-        # Real time: command latency [s], steps whose command had not come at their deadline, steps run
-        # more than a period late (the process did not run: a stall), the oldest command at a deadline [ns].
+        # Real time: command latency [s]; missed deadlines (steps done more than a period after their deadline),
+        # those of them in the recovery from a stall of the process (a gap of more than STALL_GAP between two
+        # deadlines served); steps integrated without the answer to their own sample; the oldest command at a
+        # deadline [ns].
         self._publish_wall: dict[int, float] = {}
         self.latencies: list[float] = []
         self.missed_deadlines = 0
         self.missed_in_stalls = 0
-        self.late_steps = 0
+        self.commands_late = 0
         self.max_lateness = 0.0
+        self._in_stall = False
         self.command_age_max = 0
         self._last_deadline: float | None = None  # monotonic time of the last deadline served
         self._running_since_command = 0.0  # wall time [s] the plant has run since the newest PWM command
@@ -281,17 +287,17 @@ class PlantNode(Component):
         now = time.monotonic()
         period = self.schedule.period
         if self._last_deadline is not None:
-            self._running_since_command += min(now - self._last_deadline, period)
+            gap = now - self._last_deadline
+            self._running_since_command += min(gap, period)
+            self._in_stall = (self._in_stall or gap > STALL_GAP) and lateness > period  # until caught up
         self._last_deadline = now
         stamp_ns = self.schedule.stamp_ns(self.k)
-        answered = self._latest_pwm is not None and self._latest_pwm[0] == stamp_ns
-        late = lateness > period  # behind schedule: the process was not running
-        if late:
-            self.late_steps += 1
-            self.max_lateness = max(self.max_lateness, lateness)
-        if not answered:
+        if lateness > period:
             self.missed_deadlines += 1
-            self.missed_in_stalls += late
+            self.missed_in_stalls += self._in_stall
+            self.max_lateness = max(self.max_lateness, lateness)
+        if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
+            self.commands_late += 1
         if self._latest_pwm is not None:
             self.duties = self._latest_pwm[1]
             self.command_age_max = max(self.command_age_max, stamp_ns - self._latest_pwm[0])
@@ -343,7 +349,7 @@ class PlantNode(Component):
         if not self.lockstep:
             out["missed_deadlines"] = float(self.missed_deadlines)
             out["missed_deadlines_in_stalls"] = float(self.missed_in_stalls)
-            out["late_steps"] = float(self.late_steps)
+            out["commands_late"] = float(self.commands_late)
             out["max_lateness"] = self.max_lateness
             out["command_age_max"] = seconds(self.command_age_max)
             out["achieved_rate"] = self.k / wall_time if wall_time > 0 else 0.0

@@ -112,8 +112,9 @@ def _string_sequence(strings: list[str], offset: int) -> tuple[bytes, int]:
     return bytes(out), offset
 
 
-def joint_state_encoder(names: list[str]):
-    """A function (stamp_ns, positions, velocities, efforts) -> sensor_msgs/JointState bytes for fixed names."""
+def _joint_state_layout(names: list[str]) -> tuple[bytes, struct.Struct]:
+    """(the bytes from frame_id to the last name, the struct of the three sequences) of a sensor_msgs/JointState
+    with an empty frame_id and these names."""
     n = len(names)
     names_bytes, offset = _string_sequence(names, 20)  # body offset after header (16) and the count (4)
     pieces = []
@@ -125,13 +126,42 @@ def joint_state_encoder(names: list[str]):
         pieces.append(f"{pad4}xI{pad8}x{n}d" if n else f"{pad4}xI")
     tail = _pad(offset, 4)
     body = struct.Struct("<" + "".join(pieces) + (f"{tail}x" if tail else ""))
-    prefix = names_bytes
+    return _JOINTS_PREFIX.pack(ENCAPSULATION, 0, 0, 1, b"\0", n)[12:] + names_bytes, body
+
+
+def joint_state_encoder(names: list[str]):
+    """A function (stamp_ns, positions, velocities, efforts) -> sensor_msgs/JointState bytes for fixed names."""
+    n = len(names)
+    prefix, body = _joint_state_layout(names)
+    stamp = struct.Struct("<4siI")
 
     def encode(stamp_ns: int, positions, velocities, efforts) -> bytes:
-        head = _JOINTS_PREFIX.pack(ENCAPSULATION, *_stamp(stamp_ns), 1, b"\0", n)
-        return head + prefix + body.pack(n, *positions, n, *velocities, n, *efforts)
+        return stamp.pack(ENCAPSULATION, *_stamp(stamp_ns)) + prefix + body.pack(n, *positions, n, *velocities,
+                                                                                  n, *efforts)
 
     return encode
+
+
+def joint_state_decoder(names: list[str]):
+    """A function bytes -> (stamp [ns], positions, velocities) for a JointState of exactly the layout that
+    :func:`joint_state_encoder` writes for ``names`` (one comparison and one ``struct`` call), or None for
+    any other bytes (then :func:`decode_joint_state` reads them)."""
+    n = len(names)
+    prefix, body = _joint_state_layout(names)
+    start, end = 12, 12 + len(prefix)
+    size = end + body.size
+    stamp = struct.Struct("<iI")
+
+    def decode(data: bytes) -> tuple[int, tuple[float, ...], tuple[float, ...]] | None:
+        if len(data) != size or data[start:end] != prefix or data[:2] != b"\x00\x01":
+            return None
+        values = body.unpack_from(data, end)
+        if values[0] != n or values[n + 1] != n:
+            return None
+        sec, nanosec = stamp.unpack_from(data, 4)
+        return sec * NS + nanosec, values[1:n + 1], values[n + 2:2 * n + 2]
+
+    return decode
 
 
 def encode_controller_state(stamp_ns: int, fields: ControllerStateFields) -> bytes:

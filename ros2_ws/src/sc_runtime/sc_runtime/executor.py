@@ -41,7 +41,9 @@ SERVICE_INTERVAL = 0.05
 # How often every hot subscription is taken while the loop is busy [s]: samples from other processes
 # are not announced by a publisher of ours (a take that finds nothing costs ~2-6 us here).
 SWEEP_INTERVAL = 0.001
-# How often batched subscriptions are taken while the hot ones keep the loop busy [s of wall time].
+# How often batched subscriptions are taken [s of wall time]: while the hot ones keep the loop busy, and in a
+# process with batched subscriptions only (a recorder of its own), where a wake-up per sample would cost more
+# than the takes (the hot topics keep 1 s of samples for a reader that lags).
 BATCH_INTERVAL = 0.002
 # How long a process waits at its end, at most, for its readers to acknowledge what it published, all
 # publishers together [s]. Only then may it exit: a reliable sample still in flight to a reader of another
@@ -154,6 +156,9 @@ class HotExecutor:
         for wait in self._waits:
             if wait.overdue(now):
                 self._timed_out(wait)
+        if not self._hot and self._batched:  # a recorder alone: take in batches, not at every sample's wake-up
+            time.sleep(BATCH_INTERVAL)
+            return
         timeout = WAIT_SLICE
         if self._timers:
             timeout = min(timeout, min(t.due for t in self._timers) - SPIN_MARGIN - now)

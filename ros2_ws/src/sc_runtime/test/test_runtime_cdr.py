@@ -93,3 +93,16 @@ def test_drive_state_fault_reason(reason):
     assert cdr.decode_drive_state(data) == (1_000_200_000, values, False, 1)
     assert cdr.decode_drive_fault(data) == (1, reason)
     assert cdr.decode_drive_fault(serialize_message(msg)) == (1, reason)
+
+
+def test_joint_state_decoder_reads_its_encoders_layout_and_nothing_else():
+    names = ["crank_joint", "slider_joint"]
+    decode = cdr.joint_state_decoder(names)
+    data = cdr.joint_state_encoder(names)(1_234_000_000, (4.8, 0.35), (1.0, 0.1), (0.5, 2.0))
+    assert decode(data) == (1_234_000_000, (4.8, 0.35), (1.0, 0.1)) == tuple(
+        v for i, v in enumerate(cdr.decode_joint_state(data)) if i != 1)
+    msg = deserialize_message(data, JointState)
+    msg.header.frame_id = "base"  # any other layout: None, the general decoder reads it
+    other = [serialize_message(msg), data[:-8], b"\x01\x01" + data[2:],
+             cdr.joint_state_encoder(["crank_joint", "slider_jointX"])(0, (1.0, 2.0), (3.0, 4.0), (5.0, 6.0))]
+    assert [decode(d) for d in other] == [None] * 4

@@ -25,10 +25,11 @@ from sc_controller.config import (
     nominal_params,
 )
 from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step
-from sc_controller.laws.foc import FocGains, FocMemory, foc_step
+from sc_controller.laws.foc import FocGains, FocMemory, foc_step_packed
 from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_model.kernel import pack
 from sc_model.params import PlantParams, params_from_mapping
-from sc_model.plant import drive_of, initial_state, joints_of, pack, step
+from sc_model.plant import drive_of, initial_state, joints_of, step
 from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
 from sc_model.timing import StepSchedule, seconds
 from sc_plant.config import load_cases, load_node_config
@@ -85,7 +86,7 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
     """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS."""
     sched = setup.schedule
     p = setup.plant
-    plant, nominal = pack(p), pack(setup.nominal)  # the compiled kernels' form, as the nodes pass them
+    plant, nominal, foc = pack(p), pack(setup.nominal), pack(setup.foc)  # as the nodes pass them
     state = initial_state(setup.initial_crank_angle)
     target_angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.branch_angle)
     ct_memory = None
@@ -110,9 +111,9 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
             rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, out.error,
                          out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref,
                          state.i_q, latch.code))
-        foc_out, foc_memory = foc_step(
+        foc_out, foc_memory = foc_step_packed(
             (drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed, p.dc_bus_voltage,
-            iq_ref, id_ref, t, setup.foc, foc_memory,
+            iq_ref, id_ref, t, foc, foc_memory,
         )
         if setup.actuation_delay:
             commanded, previous_duties = previous_duties, foc_out.duties  # apply the previous answer, keep this one

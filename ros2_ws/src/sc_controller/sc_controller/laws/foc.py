@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
 from sc_model.inverter import max_voltage
 from sc_model.kernel import kernel
 from sc_model.motor import magnet_flux
@@ -118,3 +119,19 @@ def foc_step(
         FocOutput(duties, i_d, i_q, v_d, v_q, saturated),
         FocMemory(integral_d, integral_q, error_d, error_q, saturated, time),
     )
+
+
+@kernel
+def foc_step_packed(
+    i_abc: tuple[float, float, float],
+    electrical_angle: float,
+    rotor_speed: float,
+    dc_bus_voltage: float,
+    iq_ref: float,
+    id_ref: float,
+    time: float,
+    gains: np.ndarray,
+    memory: FocMemory,
+) -> tuple[FocOutput, FocMemory]:
+    """:func:`foc_step` with the gains packed (sc_model.kernel.pack): what the FOC node calls at 5 kHz."""
+    return foc_step(i_abc, electrical_angle, rotor_speed, dc_bus_voltage, iq_ref, id_ref, time, gains[0], memory)
