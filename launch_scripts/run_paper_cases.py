@@ -2,8 +2,8 @@
 """Run the paper's six cases (robust and adaptive x nominal, load, load_disturbance) as recorded runs.
 
 Each case is one recorded lock-step run_system.py run (composed: the same bits as one process per
-node) into OUT/<controller>_<case>/ (a rosbag2 directory). Then ``sc_bag analyze`` of the six bags writes the report into
-OUT/report/ (metrics, the paper's four panels per run, robust-vs-adaptive overlays per case)
+node) into OUT/<controller>_<case>/ (a rosbag2 directory). Then ``sc_bag analyze`` of the six bags
+writes the report into OUT/report/ (metrics, the paper's four panels per run, robust-vs-adaptive overlays per case)
 and the summary table is printed.
 """
 
