@@ -1,4 +1,5 @@
-"""Soak: 20 lock-step runs back to back. Every run passes and equals the first bit for bit, no process is
+"""Soak: 20 lock-step runs back to back (composed, every fifth one process per node). Every run passes and
+equals the first bit for bit, no process is
 left behind, no shared-memory segment piles up, and neither a node that stays up through all of them
 (a monitor taking every /drive/state and /joint_states sample) nor any node's peak memory grows."""
 
@@ -38,7 +39,8 @@ def test_twenty_runs_back_to_back(tmp_path):
             monitor.node.create_subscription(msg_type, topic, count, LOCKSTEP_QOS, raw=True)
         for i in range(RUNS):
             out = tmp_path / f"run{i:02d}"
-            result, run = run_system(out, "--duration", DURATION, "--case", "load")
+            deployment = "processes" if i % 5 == 4 else "composed"
+            result, run = run_system(out, "--duration", DURATION, "--case", "load", "--deployment", deployment)
             assert result.returncode == 0, f"run {i}:\n{result.stdout}"
             assert _processes_in_domain(DOMAIN_ID) == [], f"run {i} left processes behind"
             finals.append(run["reports"]["position_controller_node"]["metrics"]["final_slider_position"])
@@ -49,6 +51,7 @@ def test_twenty_runs_back_to_back(tmp_path):
     assert taken["/drive/state"] >= RUNS * 2000 and taken["/joint_states"] >= RUNS * 400  # the monitor took them
     # The monitor's memory after the warm-up runs stays flat (a leak of 1 kB per sample would add ~50 MB).
     assert max(monitor_rss[4:]) - monitor_rss[4] < 8.0, monitor_rss
-    for node, values in peaks.items():  # each node's peak memory: the same in run 20 as in run 2
-        assert max(values[1:]) - min(values[1:]) < 8.0, (node, values)
+    for node, values in peaks.items():  # each node's peak memory: the same in run 20 as in run 2 (composed runs)
+        composed = [v for i, v in enumerate(values) if i % 5 != 4]
+        assert max(composed[1:]) - min(composed[1:]) < 8.0, (node, values)
     assert _shm_entries() - shm_before == set()  # every run cleaned up its shared memory

@@ -47,6 +47,7 @@ class BagWriterClient:
         self._proc = subprocess.Popen([sys.executable, "-m", "sc_bag.writer_process", str(directory), compression,
                                        str(chunk_size)], stdin=subprocess.PIPE, bufsize=0)
         self._fd = self._proc.stdin.fileno()
+        _beside(self._proc.pid)
         try:
             import fcntl
 
@@ -102,6 +103,17 @@ class BagWriterClient:
         data = memoryview(_FRAME.pack(kind, len(payload)) + payload)
         while data:
             data = data[os.write(self._fd, data):]
+
+
+def _beside(pid: int) -> None:
+    """A recorder pinned to one CPU (run_system --pin: the control loop's) gets its writer on the others."""
+    mine = os.sched_getaffinity(0)
+    others = set(range(os.cpu_count() or 1)) - mine
+    if len(mine) == 1 and others:
+        try:
+            os.sched_setaffinity(pid, others)
+        except OSError:
+            pass  # not allowed here (a cpuset): it shares the recorder's CPU
 
 
 def _read_exactly(stream, n: int) -> bytes | None:

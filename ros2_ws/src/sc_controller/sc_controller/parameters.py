@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 from sc_model.inverse_kinematics import crank_angle_for_slider
-from sc_runtime.parameters import Spec
+from sc_runtime.parameters import Spec, specs_from_file
 
 from sc_controller.config import (
     CONTROLLER_KEY,
@@ -55,21 +55,14 @@ MODEL_TEXT = "of the controller's own model of the plant (read-only; see config/
 
 
 def _specs(defaults: dict, runtime: dict, settings: dict, model_prefix: str) -> list[Spec]:
-    specs = []
-    for name, default in defaults.items():
-        if name in runtime:
-            text, low, high = runtime[name]
-            specs.append(Spec(name, float(default), text, False, low, high))
-        elif name in settings:
-            text, low, high = settings[name]
-            specs.append(Spec(name, default, text, True, low, high))
-        elif name.startswith(model_prefix):
-            specs.append(Spec(name, default, f"{name[len(model_prefix):]} {MODEL_TEXT}", True))
-        elif name == "mode":
-            specs.append(Spec(name, str(default), "the law: robust (eqn 38) or adaptive (eqn 42)", choices=MODES))
-        else:
-            raise ValueError(f"controller.yaml: {name} is not a parameter")
-    return specs
+    def other(name: str, default) -> Spec | None:
+        if name.startswith(model_prefix):
+            return Spec(name, default, f"{name[len(model_prefix):]} {MODEL_TEXT}", True)
+        if name == "mode":
+            return Spec(name, str(default), "the law: robust (eqn 38) or adaptive (eqn 42)", choices=MODES)
+        return None
+
+    return specs_from_file(defaults, runtime, settings, "controller.yaml", other)
 
 
 def controller_specs(defaults: dict | None = None) -> list[Spec]:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from sc_model.params import PARAM_FIELDS, params_from_mapping
 from sc_model.timing import StepSchedule
-from sc_runtime.parameters import Spec
+from sc_runtime.parameters import Spec, specs_from_file
 
 from sc_plant.config import load_node_config
 
@@ -55,25 +55,11 @@ SETTINGS = {
     "pwm_publisher_node": ("/drive/pwm_command is accepted from this node's writer only", None, None),
     "duration": ("stop after this much simulated time, 0 = run until shut down [s]", 0.0, None),
 }
-NOT_DECLARED_HERE = ("expected_report_subscribers",)  # declared by every component (sc_runtime.parameters)
 
 
 def parameter_specs(defaults: dict | None = None) -> list[Spec]:
     """Every parameter plant_node declares, with its default from plant.yaml (or ``defaults``)."""
-    defaults = load_node_config() if defaults is None else defaults
-    specs = []
-    for name, default in defaults.items():
-        if name in NOT_DECLARED_HERE:
-            continue
-        if name in RUNTIME:
-            text, low, high = RUNTIME[name]
-            specs.append(Spec(name, float(default), text, False, low, high))
-        elif name in SETTINGS:
-            text, low, high = SETTINGS[name]
-            specs.append(Spec(name, default, text, True, low, high))
-        else:
-            raise ValueError(f"plant.yaml: {name} is not a parameter of plant_node")
-    return specs
+    return specs_from_file(load_node_config() if defaults is None else defaults, RUNTIME, SETTINGS, "plant.yaml")
 
 
 def check_parameters(values: dict) -> None:

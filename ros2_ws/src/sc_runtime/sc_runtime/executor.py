@@ -102,7 +102,7 @@ class HotExecutor:
                 next_sweep = now + SWEEP_INTERVAL
                 self._queue_all()
             taken = take_queued()
-            if now >= next_batch:
+            if now >= next_batch and not (timers and self._queue):  # real time: not between a sample and its answer
                 next_batch = now + BATCH_INTERVAL
                 taken += take_batched()
             if timers and not self._queue and self._fire_timers():  # (after what the last step set off)

@@ -8,6 +8,7 @@ bad value before any node starts (:func:`check_value`), with the reason a node w
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
@@ -100,6 +101,31 @@ def declare(node, name: str, default, description: str, *, read_only: bool = Fal
 REPORT_SUBSCRIBERS = Spec("expected_report_subscribers", 0, "subscribers of /run_report to wait for before reporting",
                           read_only=True, low=0)
 COMMON_SPECS = (REPORT_SUBSCRIBERS, Spec("use_sim_time", False, "follow /clock (rclpy's own parameter)"))
+
+
+def specs_from_file(defaults: dict, runtime: dict, settings: dict, source: str,
+                    other: Callable[[str, object], Spec | None] | None = None) -> list[Spec]:
+    """The specs of a node's parameters in the order of its parameter file ``defaults`` (name -> value):
+    ``runtime`` and ``settings`` map a name to (description, low, high), changeable while running (doubles)
+    or read-only; ``other(name, default)`` gives the spec of any other name it knows, else None. The
+    parameters every component has (COMMON_SPECS) are left out; a name nobody knows (a typo in ``source``)
+    raises ValueError."""
+    common = {spec.name for spec in COMMON_SPECS}
+    specs = []
+    for name, default in defaults.items():
+        if name in common:
+            continue
+        if name in runtime:
+            text, low, high = runtime[name]
+            specs.append(Spec(name, float(default), text, False, low, high))
+        elif name in settings:
+            text, low, high = settings[name]
+            specs.append(Spec(name, default, text, True, low, high))
+        elif other is not None and (spec := other(name, default)) is not None:
+            specs.append(spec)
+        else:
+            raise ValueError(f"{source}: {name} is not a parameter")
+    return specs
 
 
 def specs_by_name(specs: list[Spec]) -> dict[str, Spec]:
