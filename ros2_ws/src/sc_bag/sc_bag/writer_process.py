@@ -105,8 +105,16 @@ class BagWriterClient:
             data = data[os.write(self._fd, data):]
 
 
+WRITER_NICENESS = 10  # the bag writer is background work: the control loop and the middleware's threads first
+
+
 def _beside(pid: int) -> None:
-    """A recorder pinned to one CPU (run_system --pin: the control loop's) gets its writer on the others."""
+    """The writer yields the CPU to the recorder's process (niceness +10: it has the pipe's 1 MiB of slack);
+    a recorder pinned to one CPU (run_system --pin: the control loop's) gets its writer on the others."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, 0) + WRITER_NICENESS)
+    except OSError:
+        pass
     mine = os.sched_getaffinity(0)
     others = set(range(os.cpu_count() or 1)) - mine
     if len(mine) == 1 and others:
