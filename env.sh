@@ -12,6 +12,5 @@ else
   # shellcheck disable=SC1091
   . "$_sc_top/ros2_ws/install/setup.sh"
   export RMW_IMPLEMENTATION=${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}
-  export PATH="$_sc_top/ros2_ws/install/sc_bag/lib/sc_bag:$PATH"  # sc_bag play|analyze
 fi
 unset _sc_top

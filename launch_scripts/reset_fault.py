@@ -14,8 +14,8 @@ import sys
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 1 or not argv[0].startswith("/"):
-        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
+    if len(argv) != 1 or not argv[0].startswith("/") or len(argv[0]) < 2:
+        print("reset_fault: usage: reset_fault.py /NODE  (e.g. /plant_node or /foc_node)", file=sys.stderr)
         return 2
     import rclpy
     from std_srvs.srv import Trigger
@@ -24,8 +24,9 @@ def main(argv: list[str]) -> int:
     node = rclpy.create_node("reset_fault_client")
     try:
         client = node.create_client(Trigger, f"{argv[0].rstrip('/')}/reset_fault")
-        if not client.wait_for_service(timeout_sec=10.0):
-            print(f"reset_fault: no service {client.srv_name}", file=sys.stderr)
+        if not client.wait_for_service(timeout_sec=5.0):
+            print(f"reset_fault: no service {client.srv_name} (is {argv[0]} running, in the ROS_DOMAIN_ID of this "
+                  f"shell?)", file=sys.stderr)
             return 2
         for _ in range(3):  # a server may answer before it has matched our response reader: ask again
             future = client.call_async(Trigger.Request())

@@ -9,7 +9,6 @@ and the summary table is printed.
 
 from __future__ import annotations
 
-import argparse
 import json
 import pathlib
 import sys
@@ -34,7 +33,9 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    from sc_runtime.cli import OneLineParser
+
+    parser = OneLineParser(prog="run_paper_cases", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/paper")
     parser.add_argument("--duration", type=float, default=3.0)
     args = parser.parse_args(argv)
@@ -45,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{i}/{len(cases)}] {controller} / {case}: running {args.duration:g} s ...", flush=True)
         run_args = run_system.build_parser().parse_args(
             ["--controller", controller, "--case", case, "--duration", str(args.duration),
-             "--out", str(out / f"{controller}_{case}"), "--deployment", "composed"])  # the fast deployment
+             "--out", str(out / f"{controller}_{case}"), "--deployment", "composed", "--overwrite"])
         start = time.monotonic()
         result = run_system.run(run_args)
         ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})

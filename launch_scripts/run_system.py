@@ -21,6 +21,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -44,6 +45,7 @@ DEPLOYMENTS = {"processes": ("recorder", "controller", "foc", "plant"),  # start
                "composed": ("recorder", "composed")}
 EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGUMENT, EXIT_TRIPPED = 0, 1, 2, 3
 
+START_TIMEOUT = 30.0  # [s] the plant waits for every peer of a run_system run before it fails the run
 RECORDER_NICENESS = 10  # real-time mode: the recorder yields the CPU to the control loop
 
 
@@ -182,10 +184,11 @@ def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[st
     rec = 0 if args.no_record else 1  # the recorder is one more subscriber every publisher waits for
     params: dict[str, dict[str, object]] = {
         "plant": {**load_cases()[args.case], "duration": float(args.duration), "lockstep": lockstep,
+                  "start_timeout": START_TIMEOUT, "autostart": False,  # run_system drives the transitions
                   "expected_state_subscribers": 1 + rec, "expected_joint_subscribers": 1 + rec,
                   "expected_clock_subscribers": 2 + rec,  # foc and controller use sim time
                   "expected_report_subscribers": 1 + rec},
-        "foc": {"lockstep": lockstep, "use_sim_time": True, "expected_pwm_subscribers": 1 + rec,
+        "foc": {"lockstep": lockstep, "use_sim_time": True, "expected_pwm_subscribers": 1 + rec, "autostart": False,
                 "expected_report_subscribers": 1 + rec},
         "controller": {"mode": args.controller, "lockstep": lockstep, "use_sim_time": True,
                        "expected_command_subscribers": 1 + rec, "expected_state_subscribers": rec,
@@ -210,10 +213,13 @@ def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[st
     return params
 
 
-def write_params_file(params: dict[str, dict[str, object]], path: pathlib.Path) -> pathlib.Path:
-    """The run's parameters as one ROS 2 parameter file, a section per node (what every process loads)."""
+def write_params_file(params: dict[str, dict[str, object]], path: pathlib.Path,
+                      namespace: str = "/") -> pathlib.Path:
+    """The run's parameters as one ROS 2 parameter file, a section per node by its fully qualified name
+    (what every process loads)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump({NODE_NAMES[short]: {"ros__parameters": values}
+    prefix = namespace.rstrip("/")
+    path.write_text(yaml.safe_dump({f"{prefix}/{NODE_NAMES[short]}": {"ros__parameters": values}
                                     for short, values in params.items()}, sort_keys=False))
     return path
 
@@ -231,12 +237,13 @@ def deployment_processes(args: argparse.Namespace) -> dict[str, tuple[str, ...]]
 def start_processes(processes: dict[str, tuple[str, ...]], params: dict, params_file: pathlib.Path,
                     log_dir: pathlib.Path, netns: dict[str, str] | None = None,
                     cpus: dict[str, set[int]] | None = None,
-                    batch: set[str] = frozenset()) -> dict[str, subprocess.Popen]:
+                    batch: set[str] = frozenset(), namespace: str = "/") -> dict[str, subprocess.Popen]:
     """Start ``processes`` (see :func:`deployment_processes`) in their order.
 
     ``netns`` maps a process (plant, foc, controller, composed, recorder) to the network namespace it
     runs in, ``cpus`` to the CPUs it may run on (set before the node starts any thread, so all inherit
-    it); the processes in ``batch`` run under SCHED_BATCH (see :func:`pinned_cpus`).
+    it); the processes in ``batch`` run under SCHED_BATCH (see :func:`pinned_cpus`); every node runs in
+    ``namespace``.
     """
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
@@ -244,7 +251,7 @@ def start_processes(processes: dict[str, tuple[str, ...]], params: dict, params_
         package, executable, default_nodes = PROCESSES[short]
         components = list(nodes) if nodes != default_nodes else []  # the composed process with the recorder
         argv = [str(executable_path(package, executable)), *components, "--ros-args", "--params-file",
-                str(params_file)]
+                str(params_file), *(("-r", f"__ns:={namespace}") if namespace != "/" else ())]
         if netns and short in netns:
             argv = ["ip", "netns", "exec", netns[short], *argv]  # exec's the node: the PID stays its own
         log = open(log_dir / f"{short}.log", "w")  # noqa: SIM115 - closed with the process
@@ -259,6 +266,21 @@ def start_processes(processes: dict[str, tuple[str, ...]], params: dict, params_
             # Real time: the control loop comes first; the recorder takes what CPU is left.
             os.setpriority(os.PRIO_PROCESS, procs[short].pid, RECORDER_NICENESS)
     return procs
+
+
+def bring_up_drive(node, executor, namespace: str, alive: Callable[[], bool], timeout: float = START_TIMEOUT) -> None:
+    """run_system as the drive's manager (the nodes start with autostart false): configure the FOC and the plant,
+    then activate the FOC and, last, the plant's power stage. LifecycleError when a node does not come up
+    within ``timeout`` [s] (or a process has died) or refuses a transition."""
+    from sc_runtime.lifecycle_client import LifecycleClient
+
+    prefix = namespace.rstrip("/")
+    clients = [LifecycleClient(node, f"{prefix}/{name}", executor) for name in ("foc_node", "plant_node")]
+    for client in clients:
+        client.wait(timeout, alive)
+    for transition in ("configure", "activate"):
+        for client in clients:
+            client.change(transition)
 
 
 def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 20.0, wait: bool = True) -> None:
@@ -311,6 +333,7 @@ def run(args: argparse.Namespace) -> RunResult:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sc_interfaces.msg import RunReport
+    from sc_runtime.lifecycle_client import LifecycleError
     from sc_runtime.process import use_middleware_profile
     from sc_runtime.qos import REPORT_QOS
     from sc_runtime.topics import TOPIC_RUN_REPORT
@@ -318,14 +341,16 @@ def run(args: argparse.Namespace) -> RunResult:
     use_middleware_profile()  # for run_system's own node and every process it starts
 
     out = pathlib.Path(args.out)
-    params_file = write_params_file(params, out / "params.yaml")
+    if args.overwrite:
+        clear_run(out)
+    params_file = write_params_file(params, out / "params.yaml", args.namespace)
     result = RunResult()
     interrupted = []
     previous_handlers = {sig: signal.signal(sig, lambda *_: interrupted.append(True))
                          for sig in (signal.SIGINT, signal.SIGTERM)}
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = rclpy.create_node("run_system", context=context)
+    node = rclpy.create_node("run_system", namespace=args.namespace, context=context)  # the axis's /run_report
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
 
@@ -341,11 +366,16 @@ def run(args: argparse.Namespace) -> RunResult:
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
-    procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch)
+    procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch, args.namespace)
     hosts = processes
     plant_proc = procs["composed" if args.deployment == "composed" else "plant"]
     lost: set[str] = set()  # processes that died during the run (--keep-going carries on without them)
     try:
+        try:
+            bring_up_drive(node, executor, args.namespace, lambda: all(p.poll() is None for p in procs.values()))
+        except LifecycleError as error:
+            result.failures.append(f"bringing up the drive: {error}")
+            interrupted.append(True)
         while not interrupted:
             executor.spin_once(timeout_sec=0.05)
             if "plant_node" in result.reports or plant_proc.poll() is not None:
@@ -360,7 +390,7 @@ def run(args: argparse.Namespace) -> RunResult:
             if args.timeout and time.monotonic() - start > args.timeout:
                 result.failures.append(f"the run did not end within {args.timeout:g} s")
                 break
-        if interrupted:
+        if interrupted and not result.failures:
             result.failures.append("interrupted (SIGINT/SIGTERM)")
         # The plant finished (or something failed): wait for its report, then stop the others.
         _spin_for(executor, lambda: "plant_node" in result.reports or plant_proc.poll() is not None, 5.0)
@@ -448,8 +478,10 @@ def summary(args: argparse.Namespace, result: RunResult) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command line of run_system.py."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    """The command line of run_system.py (a bad one: one line, exit code 2)."""
+    from sc_runtime.cli import OneLineParser
+
+    parser = OneLineParser(prog="run_system", description=__doc__.split("\n\n")[0])
     parser.add_argument("--controller", choices=("robust", "adaptive"), default="adaptive")
     parser.add_argument("--case", choices=("nominal", "load", "load_disturbance"), default="nominal")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds (default 3.0)")
@@ -458,9 +490,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="processes: one process per node; composed: plant, FOC and controller in one")
     parser.add_argument("--out", default="runs/latest",
                         help="run directory: the bag (metadata.yaml + .mcap), logs/, params.yaml and run.json")
+    parser.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--recorder-placement", choices=("own", "composed"), default="composed",
-                        help="composed deployment: the recorder in its own process or in the nodes' process")
+                        help="composed deployment: the recorder in its own process or in the nodes' process "
+                             "(one process per node: its own)")
     parser.add_argument("--compression", choices=("none", "lz4", "zstd"), default="zstd",
                         help="MCAP chunk compression of the recording")
     parser.add_argument("--param", action="append", default=[], metavar="NODE.NAME=VALUE",
@@ -475,14 +509,47 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--pin", action="store_true",
                         help="plant, FOC and controller on one CPU, the recorder on the others (--cpus overrides)")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
+    parser.add_argument("--namespace", default="/",
+                        help="the axis's namespace (e.g. /axis1): every node, topic and the bag move into it, "
+                             "so that several axes run side by side in one domain")
     return parser
+
+
+NAMESPACE = re.compile(r"/|(/[A-Za-z_][A-Za-z0-9_]*)+")
+RUN_FILES = ("metadata.yaml", "run.json", "params.yaml")  # what a run leaves in --out (and its .mcap, logs/)
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """What argparse cannot check, before anything starts or is written (BadArgumentError)."""
+    if not (args.duration > 0 and math.isfinite(args.duration)):
+        raise BadArgumentError(f"--duration must be a finite number > 0, got {args.duration}")
+    if not (args.timeout >= 0 and math.isfinite(args.timeout)):
+        raise BadArgumentError(f"--timeout must be a finite number >= 0, got {args.timeout}")
+    if not NAMESPACE.fullmatch(args.namespace):
+        raise BadArgumentError(f"--namespace {args.namespace!r} is not a ROS namespace (/name[/name...], "
+                               "letters, digits and _, not starting with a digit)")
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise BadArgumentError(f"--out {out} is a file, not a directory")
+    old = [p.name for p in (*(out / f for f in RUN_FILES), *out.glob("*.mcap")) if p.exists()] if out.is_dir() else []
+    if old and not args.overwrite:
+        raise BadArgumentError(f"--out {out} holds a run already ({', '.join(sorted(old))}): another --out, or "
+                               f"--overwrite")
+
+
+def clear_run(out: pathlib.Path) -> None:
+    """--overwrite: remove what an earlier run left in ``out`` (its bag, logs, params and report)."""
+    import shutil
+
+    for path in (*(out / f for f in RUN_FILES), *out.glob("*.mcap"), out / "metadata.yaml.tmp"):
+        path.unlink(missing_ok=True)
+    shutil.rmtree(out / "logs", ignore_errors=True)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if not (args.duration > 0 and math.isfinite(args.duration)):
-            raise BadArgumentError(f"--duration must be a finite number > 0, got {args.duration}")
+        check_arguments(args)
         result = run(args)
     except BadArgumentError as error:
         print(f"run_system: {error}", file=sys.stderr)

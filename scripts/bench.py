@@ -91,7 +91,7 @@ def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict
         time.sleep(1.0)  # up and discovering before the run starts
     start = time.monotonic()
     result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--duration", str(duration), "--out", str(out),
-                             *extra], capture_output=True, text=True, timeout=600)
+                             "--overwrite", *extra], capture_output=True, text=True, timeout=600)
     whole = time.monotonic() - start
     if watcher is not None:
         watcher.terminate()

@@ -37,8 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     for old in profiles.glob("*.prof"):
         old.unlink()
     env = {**os.environ, "SC_PROFILE_DIR": str(profiles)}
-    result = subprocess.run([sys.executable, str(ROOT / "launch_scripts" / "run_system.py"), "--duration",
-                             str(args.duration), "--out", str(OUT / "run"), *args.run_system_args],
+    result = subprocess.run([sys.executable, str(ROOT / "launch_scripts" / "run_system.py"), "--overwrite",
+                             "--duration", str(args.duration), "--out", str(OUT / "run"), *args.run_system_args],
                             env=env, capture_output=True, text=True, timeout=900)
     if result.returncode != 0:
         print(result.stdout, file=sys.stderr)

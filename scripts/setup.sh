@@ -60,6 +60,8 @@ if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f ros2_ws/ins
   echo "$src_hash" > "$stamps/build"
   rm -f "$stamps/kernels"
 fi
+# The one tool on PATH (in .venv/bin, which env.sh puts there): sc_bag {play,analyze}.
+ln -sf ../../ros2_ws/install/sc_bag/lib/sc_bag/sc_bag "$venv/bin/sc_bag"
 
 # 5. Compile the model's kernels once (numba caches them beside the installed sources), so that no node
 #    pays the compilation (a few seconds) at its start.

@@ -134,7 +134,7 @@ def test_a_bad_param_gives_one_line_and_exit_code_2_before_any_node_starts(tmp_p
 def test_a_node_started_by_hand_with_a_bad_value_names_itself_and_the_reason(package, executable, param, reason):
     result = subprocess.run([str(_executable(package, executable)), "--ros-args", "-p", param],
                             capture_output=True, text=True, timeout=60)
-    assert result.returncode == 1
+    assert result.returncode == 2
     lines = (result.stdout + result.stderr).strip().splitlines()
     assert reason in lines[-1] and "Traceback" not in result.stdout + result.stderr, lines
 

@@ -30,8 +30,11 @@ def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     # Zero voltage from the period after the trip to the end of the run.
     assert all(v[6:9] == (0.0, 0.0, 0.0) for (_, v, _, _), _ in samples[first + 1:])
     assert len(samples) - first > 1000
-    levels = [s.level for _, _, d in bag.decoded(["/diagnostics"]) for s in d.status if s.name.startswith("plant")]
-    assert levels == [0, 2]  # OK at start, then one ERROR: the trip
+    levels = [level for level in (s.level[0] if isinstance(s.level, bytes) else s.level
+                                  for _, _, d in bag.decoded(["/diagnostics"]) for s in d.status
+                                  if s.name.startswith("plant")) if level != 1]  # (WARN: waiting to start)
+    assert [level for i, level in enumerate(levels) if i == 0 or levels[i - 1] != level] == [0, 2]
+    # OK, then the trip's ERROR from then on (a status every second of wall time, and at once on the trip)
     assert run["reports"]["plant_node"]["metrics"]["fault"] == FAULT_OVERCURRENT
     # The reference loop models the same power stage: the distributed run equals it.
     ref = run_reference(make_setup("adaptive", "nominal", plant_overrides={"drive_current_limit": DRIVE_LIMIT},

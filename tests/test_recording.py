@@ -161,8 +161,8 @@ def test_open_loop_replay_reproduces_the_recorded_current_commands(recorded):
 
 def _kill_recorder_mid_run(out: pathlib.Path, sig: int, compression: str, group: bool = False) -> str:
     """Signal the recorder (a process of its own) mid-run; ``group``: with its bag writer (a crash of both)."""
-    run = start_run_system(out, "--duration", str(DURATION), "--compression", compression,
-                           "--deployment", "processes")
+    run = start_run_system(out, "--duration", str(2 * DURATION), "--compression", compression,
+                           "--deployment", "processes")  # (long enough to go on well after the signal)
     try:
         recorder = pid_of("recorder")
         wait_for_steps(out)

@@ -79,8 +79,12 @@ def _longest_gap(stamps: list[int]) -> tuple[int, int]:
 
 
 def _diagnostic_levels(bag: Bag, node: str) -> list[int]:
-    return [s.level[0] if isinstance(s.level, bytes) else s.level
-            for _, _, d in bag.decoded(["/diagnostics"]) for s in d.status if s.name.startswith(node)]
+    """The node's OK and ERROR /diagnostics levels in the bag (not the WARNs of waiting to start or of drops),
+    each run of equal levels once (a status comes every second)."""
+    levels = [level for level in (s.level[0] if isinstance(s.level, bytes) else s.level
+                                  for _, _, d in bag.decoded(["/diagnostics"]) for s in d.status
+                                  if s.name.startswith(node)) if level != 1]
+    return [level for i, level in enumerate(levels) if i == 0 or levels[i - 1] != level]
 
 
 # The FOC process of a real-time run here stalls for 15-40 ms now and then (the PWM stream of the bag

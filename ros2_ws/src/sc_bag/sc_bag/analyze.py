@@ -1,16 +1,20 @@
 """sc_bag analyze BAG [BAG ...] --out DIR: metrics, the paper's four panels and overlays of runs.
 
-Reads only topic data (/controller/state, /parameter_events), so a bag made by
-``ros2 bag record`` of the same topics works too. Per run: final slider error, rise time
-(10-90 %), settling time (2 % band), overshoot, IAE and ISE of the crank-angle error, peak
+Reads only topic data (/controller/state, /parameter_events, /drive/state, /diagnostics), so a
+bag made by ``ros2 bag record`` of the same topics works too. Per run: final slider error, rise
+time (10-90 %), settling time (2 % band), overshoot, IAE and ISE of the crank-angle error, peak
 and RMS iq*, the time |S| stays below 1 % of |S(0)|, final beta_hat and gamma_hat. Writes
 <run>.png (crank angle, S, slider position, iq* against time), case_<case>.png (runs of one
-case overlaid), summary.json and summary.md. Bad input: one line on stderr, exit code 2.
+case overlaid), summary.json and summary.md. Labels come from the recorded data: the controller
+from /controller/state's mode (a change during the run is shown as one), the case from the
+plant's recorded load_mass and external_force (named after the paper's case they match), else
+from the directory's name. Fault intervals (the power stage's from /drive/state, the FOC's
+watchdog from /diagnostics) are shaded on every figure and listed in summary.md; a bag cut short
+is flagged there beside its figures. Bad input: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import pathlib
@@ -18,11 +22,15 @@ import sys
 from dataclasses import dataclass, field
 
 import numpy as np
+from sc_runtime.cli import OneLineParser, fail
 
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.metrics import effort_metrics, integral_errors, step_metrics, surface_settle_time
 
 STATE_TOPIC = "/controller/state"
+DRIVE_TOPIC = "/drive/state"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+CASE_PARAMETERS = ("load_mass", "external_force")  # what makes a case: the plant's uncertainties
 FIELDS = ("crank_angle", "target_crank_angle", "sliding_surface", "slider_position", "target_position", "error",
           "iq_ref", "iq_ref_unsaturated", "beta_hat", "gamma_hat")
 CONTROLLER_PREFIXES = ("robust_", "adaptive_")
@@ -38,14 +46,40 @@ class Run:
     series: dict[str, np.ndarray]
     parameter_changes: list[tuple[float, str, str, object]] = field(default_factory=list)
     truncated: bool = False
+    faults: list[tuple[float, float | None, str, str]] = field(default_factory=list)  # (from, to, node, reason)
+    mode_changes: list[tuple[float, str]] = field(default_factory=list)  # (time [s], the new mode)
+    plant_values: dict[str, float] = field(default_factory=dict)  # the plant's recorded case parameters
 
     @property
     def case(self) -> str:
-        """The case a run belongs to: its directory name without the controller prefix."""
+        """The case of the run: named after the paper's case its recorded load and force match, or those values;
+        without them, the directory's name without the controller prefix."""
+        if set(CASE_PARAMETERS) <= set(self.plant_values):
+            for name, values in paper_cases().items():
+                if all(abs(float(values.get(p, 0.0)) - self.plant_values[p]) < 1e-12 for p in CASE_PARAMETERS):
+                    return name
+            return ", ".join(f"{p}={self.plant_values[p]:g}" for p in CASE_PARAMETERS)
         for prefix in CONTROLLER_PREFIXES:
             if self.name.startswith(prefix):
                 return self.name[len(prefix):]
         return self.name
+
+    @property
+    def controller(self) -> str:
+        """The controller's mode, with every change during the run: "robust -> adaptive at 1.200 s"."""
+        return " -> ".join([self.mode] + [f"{mode} at {t:.3f} s" for t, mode in self.mode_changes])
+
+
+def paper_cases() -> dict[str, dict]:
+    """The paper's cases (sc_plant's config/cases.yaml, when that package is installed), else none."""
+    try:
+        import yaml
+        from ament_index_python.packages import get_package_share_directory
+
+        path = pathlib.Path(get_package_share_directory("sc_plant")) / "config" / "cases.yaml"
+        return {name: dict(values) for name, values in yaml.safe_load(path.read_text()).items()}
+    except (ImportError, LookupError, OSError, ValueError):
+        return {}
 
 
 def _parameter_value(value) -> object:
@@ -54,34 +88,85 @@ def _parameter_value(value) -> object:
         value.type, None)
 
 
-def load_run(path: str | pathlib.Path, recover: bool = False) -> Run:
-    """Read the series of one bag; BagError when it cannot be read or lacks /controller/state."""
-    bag = Bag(path, recover=recover)
-    rows, modes, changes = [], [], []
-    for topic, log_time, msg in bag.decoded([STATE_TOPIC, "/parameter_events"]):
+def _level(status) -> int:
+    return status.level[0] if isinstance(status.level, bytes) else int(status.level)
+
+
+def _intervals(events: list[tuple[float, bool, str]], node: str) -> list[tuple[float, float | None, str, str]]:
+    """(time, faulted, reason) in time order -> the fault intervals (from, to or None while it lasts, node, reason)."""
+    out, start, reason = [], None, ""
+    for t, faulted, why in events:
+        if faulted and start is None:
+            start, reason = t, why
+        elif not faulted and start is not None:
+            out.append((start, t, node, reason))
+            start = None
+    if start is not None:
+        out.append((start, None, node, reason))
+    return out
+
+
+def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | None = None) -> Run:
+    """Read the series of one bag (of the axis in ``namespace``, None: the bag's only one); BagError when
+    it cannot be read or lacks /controller/state."""
+    from sc_runtime.cdr import CdrError, decode_drive_fault
+
+    bag = Bag(path, recover=recover, namespace=namespace)
+    prefix = bag.namespace.rstrip("/")  # the axis's nodes: /diagnostics and /parameter_events hold every axis's
+    plant_node = f"{prefix}/plant_node"
+    foc_status = f"{prefix}/foc_node".lstrip("/")  # a DiagnosticStatus names its node without the leading slash
+    rows, modes, changes, plant_values, diagnostics = [], [], [], {}, {}
+    for topic, log_time, msg in bag.decoded([STATE_TOPIC, "/parameter_events", DIAGNOSTICS_TOPIC]):
         if topic == STATE_TOPIC:
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             rows.append((stamp * 1e-9, *(getattr(msg, f) for f in FIELDS)))
             modes.append(msg.mode)
+        elif topic == DIAGNOSTICS_TOPIC:
+            stamp = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) * 1e-9
+            for status in msg.status:
+                if status.name.split(":")[0].strip() == foc_status:  # the FOC's watchdog (its own fault)
+                    diagnostics.setdefault(status.name.split(":")[0], []).append(
+                        (stamp, _level(status) == 2, status.message))
         else:
+            if not msg.node.startswith(f"{prefix}/") or msg.node.count("/") != prefix.count("/") + 1:
+                continue  # another axis's node
+            if msg.node == plant_node:  # the plant's declarations: the case it runs
+                plant_values.update({p.name: float(_parameter_value(p.value)) for p in msg.new_parameters
+                                     if p.name in CASE_PARAMETERS})
             for p in msg.changed_parameters:
                 changes.append((log_time * 1e-9, msg.node, p.name, _parameter_value(p.value)))
     if not rows:
         raise BagError(f"{path}: no {STATE_TOPIC} messages (the analysis needs them)")
+    drive_events = []
+    last = 0
+    for m in bag.raw([DRIVE_TOPIC]):  # the power stage's fault code in every sample: its transitions
+        try:
+            code, reason = decode_drive_fault(m.data)
+        except (CdrError, ValueError):
+            continue
+        if code != last:
+            drive_events.append((m.log_time * 1e-9, code != 0, reason))
+            last = code
     data = np.array(rows, dtype=float)
     name = pathlib.Path(path).name if pathlib.Path(path).is_dir() else pathlib.Path(path).stem
     t0 = data[0, 0]
     changes = [(t - t0, node, pname, value) for t, node, pname, value in changes]
-    return Run(name, modes[-1], data[:, 0] - t0, {f: data[:, i + 1] for i, f in enumerate(FIELDS)}, changes,
-               bag.truncated)
+    faults = _intervals([(t - t0, f, r) for t, f, r in drive_events], "plant_node: power stage")
+    for node, events in diagnostics.items():
+        faults += _intervals([(t - t0, f, r) for t, f, r in sorted(events, key=lambda e: e[0])], node)
+    mode_changes = [(float(data[i, 0] - t0), modes[i]) for i in range(1, len(modes)) if modes[i] != modes[i - 1]]
+    return Run(name, modes[0], data[:, 0] - t0, {f: data[:, i + 1] for i, f in enumerate(FIELDS)}, changes,
+               bag.truncated, sorted(faults), mode_changes, plant_values)
 
 
 def run_metrics(run: Run) -> dict[str, float | str | bool]:
     """The metrics users compare, for one run."""
     s = run.series
     target = float(s["target_position"][-1])
-    out: dict[str, float | str | bool] = {"mode": run.mode, "case": run.case, "duration": float(run.time[-1]),
-                                          "truncated": run.truncated}
+    out: dict[str, float | str | bool] = {"mode": run.controller, "case": run.case, "duration": float(run.time[-1]),
+                                          "truncated": run.truncated,
+                                          "faults": [{"from": a, "to": b, "node": node, "reason": reason}
+                                                     for a, b, node, reason in run.faults]}
     out["final_slider_position"] = float(s["slider_position"][-1])
     out["final_slider_error"] = float(s["slider_position"][-1] - target)
     out.update(step_metrics(run.time, s["slider_position"], target))
@@ -110,7 +195,7 @@ def plot_runs(runs: list[Run], path: pathlib.Path, title: str) -> None:
 
     fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     for run in runs:
-        label = f"{run.mode} ({run.name})" if len(runs) > 1 else run.mode
+        label = f"{run.controller} ({run.name})" if len(runs) > 1 else run.controller
         for ax, (key, ylabel, ref) in zip(axes, PANELS, strict=True):
             ax.plot(run.time, run.series[key], label=label)
             if ref is not None and run is runs[0]:
@@ -121,6 +206,19 @@ def plot_runs(runs: list[Run], path: pathlib.Path, title: str) -> None:
                 ax.axvline(t, color="tab:red", linewidth=0.8, alpha=0.6)
             axes[0].annotate(f"{node.strip('/')}.{name}={value}", (t, axes[0].get_ylim()[1]), fontsize=7,
                              rotation=90, va="top", ha="right", color="tab:red")
+        for t, mode in run.mode_changes:
+            for ax in axes:
+                ax.axvline(t, color="tab:purple", linewidth=1.0, linestyle=":")
+            axes[1].annotate(f"mode -> {mode}", (t, axes[1].get_ylim()[1]), fontsize=7, rotation=90, va="top",
+                             ha="right", color="tab:purple")
+        for start, end, node, _ in run.faults:  # shaded where the drive was tripped
+            for ax in axes:
+                ax.axvspan(start, run.time[-1] if end is None else end, color="tab:orange", alpha=0.25, linewidth=0)
+            axes[3].annotate(f"{node.split(':')[0]}: fault", (start, axes[3].get_ylim()[0]), fontsize=7,
+                             rotation=90, va="bottom", ha="left", color="tab:orange")
+        if run.truncated:
+            axes[0].annotate(f"the bag is cut short at {run.time[-1]:.3f} s", (0.5, 0.5), xycoords="axes fraction",
+                             ha="center", color="tab:red", fontsize=10)
     axes[0].set_title(title)
     axes[-1].set_xlabel("time [s]")
     for ax in axes:
@@ -142,10 +240,18 @@ SUMMARY_COLUMNS = (("mode", "controller", "{}"), ("case", "case", "{}"),
 
 
 def summary_markdown(metrics: dict[str, dict]) -> str:
-    """The metrics of every run as a Markdown table."""
+    """The metrics of every run as a Markdown table; then the faults of every run and the bags cut short."""
     head = "| run | " + " | ".join(c[1] for c in SUMMARY_COLUMNS) + " |"
     lines = [head, "|" + "---|" * (len(SUMMARY_COLUMNS) + 1)]
+    notes = []
     for name, m in metrics.items():
+        if m.get("truncated"):
+            notes.append(f"- **{name}: the bag is cut short** at {m['duration']:.3f} s: its figures and metrics end "
+                         f"there (final error, settling: of the last recorded sample, not of the run).")
+        for fault in m.get("faults", []):
+            until = "the end of the bag" if fault["to"] is None else f"{fault['to']:.4f} s"
+            notes.append(f"- {name}: **{fault['node']} tripped** from {fault['from']:.4f} s to {until}: "
+                         f"{fault['reason']}")
         cells = []
         for key, _, fmt, *scale in SUMMARY_COLUMNS:
             value = m[key]
@@ -154,37 +260,43 @@ def summary_markdown(metrics: dict[str, dict]) -> str:
                 cells.append("–" if math.isnan(value) else fmt.format(value))
             else:
                 cells.append(fmt.format(value))
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        flag = " (cut short)" if m.get("truncated") else ""
+        flag += f" ({len(m['faults'])} fault{'s' if len(m['faults']) > 1 else ''})" if m.get("faults") else ""
+        lines.append(f"| {name}{flag} | " + " | ".join(cells) + " |")
+    return "\n".join(lines + ([""] + notes if notes else []))
 
 
-def analyze(paths: list[str], out: pathlib.Path, recover: bool = False) -> dict[str, dict]:
+def analyze(paths: list[str], out: pathlib.Path, recover: bool = False,
+            namespace: str | None = None) -> dict[str, dict]:
     """Analyse the bags; write the figures and summaries into ``out``; return the metrics per run."""
-    runs = [load_run(p, recover) for p in paths]
+    runs = [load_run(p, recover, namespace) for p in paths]
     out.mkdir(parents=True, exist_ok=True)
     metrics = {}
     for run in runs:
         metrics[run.name] = run_metrics(run)
-        plot_runs([run], out / f"{run.name}.png", f"{run.name}: {run.mode} controller, case {run.case}")
+        plot_runs([run], out / f"{run.name}.png", f"{run.name}: {run.controller} controller, case {run.case}")
     cases: dict[str, list[Run]] = {}
     for run in runs:
         cases.setdefault(run.case, []).append(run)
     for case, members in cases.items():
         if len(members) > 1:
-            plot_runs(members, out / f"case_{case}.png", f"case {case}: " + " vs ".join(r.mode for r in members))
+            plot_runs(members, out / f"case_{case}.png", f"case {case}: " + " vs ".join(r.controller for r in members))
     (out / "summary.json").write_text(json.dumps(metrics, indent=2))
     (out / "summary.md").write_text(summary_markdown(metrics) + "\n")
     return metrics
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="sc_bag analyze", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="sc_bag analyze", description=__doc__.splitlines()[0])
     parser.add_argument("bags", nargs="+", metavar="BAG", help="bag directories or .mcap files")
     parser.add_argument("--out", required=True, help="directory for the figures and summaries")
     parser.add_argument("--recover", action="store_true", help="read cut-short files up to where they end")
+    parser.add_argument("--namespace", help="the axis to analyse in bags that hold several (e.g. /axis1)")
     args = parser.parse_args(argv)
+    if pathlib.Path(args.out).exists() and not pathlib.Path(args.out).is_dir():
+        fail("analyze", f"--out {args.out} is a file, not a directory")
     try:
-        metrics = analyze(args.bags, pathlib.Path(args.out), args.recover)
+        metrics = analyze(args.bags, pathlib.Path(args.out), args.recover, args.namespace)
     except BagError as error:
         print(f"analyze: {error}", file=sys.stderr)
         return 2

@@ -1,6 +1,9 @@
 """Read a bag (a rosbag2 directory or a bare .mcap file), strictly or up to where a cut-short file ends.
 
 Errors are :class:`BagError` with one line that says what is wrong.
+
+Topics are named as at the root namespace ("/drive/state", sc_bag.topics): the bag of an axis recorded
+in a namespace ("/axis1/drive/state") reads the same, its namespace found in the file or given.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ from typing import NamedTuple
 import yaml
 from mcap.reader import NonSeekingReader, SeekingReader
 from mcap_ros2.decoder import DecoderFactory
+
+from sc_bag.topics import NAMESPACED, in_namespace
 
 
 class BagError(Exception):
@@ -54,13 +59,22 @@ def mcap_path(path: str | pathlib.Path) -> pathlib.Path:
     return found[0]
 
 
-class Bag:
-    """A bag opened for reading. ``recover``: read a cut-short file up to its last complete record."""
+def axis_namespace(topics: Iterable[str]) -> set[str]:
+    """The namespaces of the axes whose topics are among ``topics`` (bag names)."""
+    return {topic[:-len(root)] or "/" for topic in topics for root in NAMESPACED if topic.endswith(root)}
 
-    def __init__(self, path: str | pathlib.Path, recover: bool = False) -> None:
+
+class Bag:
+    """A bag opened for reading. ``recover``: read a cut-short file up to its last complete record.
+
+    ``namespace``: the axis to read in a bag that holds several (None: the bag's only one).
+    """
+
+    def __init__(self, path: str | pathlib.Path, recover: bool = False, namespace: str | None = None) -> None:
         self.path = mcap_path(path)
         self.recover = recover
         self.truncated = False
+        summary = None
         if not recover:
             try:
                 with open(self.path, "rb") as stream:
@@ -71,6 +85,30 @@ class Bag:
             if summary is None:
                 raise BagError(f"{self.path}: the MCAP file has no summary (cut short?); "
                                "--recover reads it up to its last complete chunk")
+        found = axis_namespace(c.topic for c in summary.channels.values()) if summary else self._first_axis()
+        if namespace is None:
+            if len(found) > 1:
+                raise BagError(f"{self.path}: the bag holds the axes {', '.join(sorted(found))}: name one "
+                               "(--namespace)")
+            namespace = found.pop() if found else "/"
+        elif found and namespace not in found:
+            raise BagError(f"{self.path}: no axis in namespace {namespace} (the bag holds "
+                           f"{', '.join(sorted(found))})")
+        self.namespace = "/" + namespace.strip("/") if namespace.strip("/") else "/"
+        self._bag_name = {root: in_namespace(root, self.namespace) for root in NAMESPACED}
+        self._root_name = {bag: root for root, bag in self._bag_name.items()}
+
+    def _first_axis(self) -> set[str]:
+        """The namespace of the first axis topic in a file without a summary (a cut-short one)."""
+        with open(self.path, "rb") as stream:
+            try:
+                for _schema, channel, _message in NonSeekingReader(stream).iter_messages():
+                    found = axis_namespace([channel.topic])
+                    if found:
+                        return found
+            except Exception:  # a broken tail: what was read is all there is
+                pass
+        return set()
 
     def _reader(self, stream):
         if self.recover:
@@ -78,7 +116,7 @@ class Bag:
         return SeekingReader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
 
     def _iterate(self, topics: Iterable[str] | None, decoded: bool) -> Iterator:
-        wanted = list(topics) if topics is not None else None
+        wanted = [self._bag_name.get(t, t) for t in topics] if topics is not None else None
         with open(self.path, "rb") as stream:
             reader = self._reader(stream)
             it = (reader.iter_decoded_messages(topics=wanted, log_time_order=False) if decoded
@@ -93,12 +131,13 @@ class Bag:
     def raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """Messages in file order (the recorder writes in arrival order)."""
         for schema, channel, message in self._iterate(topics, decoded=False):
-            yield RawMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
+            yield RawMessage(self._root_name.get(channel.topic, channel.topic), schema.name if schema else "",
+                             message.log_time, message.data)
 
     def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, object]]:
         """(topic, log_time [ns], decoded message) in file order."""
         for _schema, channel, message, ros_msg in self._iterate(topics, decoded=True):
-            yield channel.topic, message.log_time, ros_msg
+            yield self._root_name.get(channel.topic, channel.topic), message.log_time, ros_msg
 
     def topic_counts(self) -> dict[str, int]:
         """Messages per topic, counted by reading the file."""

@@ -11,9 +11,11 @@ a recorded /clock is then not replayed twice. Bad input: one line on stderr, exi
 
 from __future__ import annotations
 
-import argparse
+import math
 import sys
 import time
+
+from sc_runtime.cli import OneLineParser, fail
 
 from sc_bag.bag_reader import Bag, BagError
 
@@ -26,24 +28,34 @@ def select(bag: Bag, topics: list[str] | None, start: float | None, end: float |
     if not messages:
         raise BagError(f"{bag.path}: no messages" + (f" on {', '.join(topics)}" if topics else ""))
     t0 = min(m.log_time for m in messages)
+    span = (max(m.log_time for m in messages) - t0) / NS
+    for name, value in (("--start", start), ("--end", end)):
+        if value is not None and not 0.0 <= value <= span:
+            raise BagError(f"{name} {value:g} s is outside the bag, which spans 0 to {span:.3f} s")
+    if start is not None and end is not None and end < start:
+        raise BagError(f"--end {end:g} s is before --start {start:g} s")
     lo = t0 + round(start * NS) if start is not None else None
     hi = t0 + round(end * NS) if end is not None else None
-    return [m for m in messages if (lo is None or m.log_time >= lo) and (hi is None or m.log_time <= hi)
-            and not (clock and m.topic == "/clock")]
+    chosen = [m for m in messages if (lo is None or m.log_time >= lo) and (hi is None or m.log_time <= hi)
+              and not (clock and m.topic == "/clock")]
+    if not chosen:
+        raise BagError(f"{bag.path}: no message between {start or 0.0:g} and {span if end is None else end:g} s")
+    return chosen
 
 
 def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, start: float | None = None,
          end: float | None = None, clock: bool = True, clock_rate: float = 1000.0, wait_for_subscribers: float = 0.0,
-         recover: bool = False, window: int = 50) -> int:
-    """Replay; return the number of messages published (without /clock)."""
+         recover: bool = False, window: int = 50, namespace: str | None = None) -> int:
+    """Replay (the axis in ``namespace``, on the names it was recorded under); return the number of
+    messages published (without /clock)."""
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sc_runtime.messages import to_stamp
 
-    from sc_bag.topics import message_class
+    from sc_bag.topics import in_namespace, message_class
 
-    bag = Bag(bag_path, recover=recover)
+    bag = Bag(bag_path, recover=recover, namespace=namespace)
     messages = select(bag, topics, start, end, clock)
     per_topic: dict[str, tuple[str, int]] = {}
     for m in messages:
@@ -56,8 +68,8 @@ def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, star
         for topic, (type_name, n) in per_topic.items():
             qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              history=HistoryPolicy.KEEP_LAST, depth=max(10, n))  # nothing overwritten unsent
-            publishers[topic] = node.create_publisher(message_class(type_name), topic, qos)
-        clock_pub = node.create_publisher(Clock, "/clock", 10) if clock else None
+            publishers[topic] = node.create_publisher(message_class(type_name), in_namespace(topic, bag.namespace), qos)
+        clock_pub = node.create_publisher(Clock, in_namespace("/clock", bag.namespace), 10) if clock else None
         if wait_for_subscribers > 0:
             deadline = time.monotonic() + wait_for_subscribers
             while any(p.get_subscription_count() == 0 for p in publishers.values()):
@@ -90,7 +102,7 @@ def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, star
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="sc_bag play", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="sc_bag play", description=__doc__.splitlines()[0])
     parser.add_argument("bag", metavar="BAG")
     parser.add_argument("--rate", type=float, default=1.0, help="replay speed, 0 = as fast as possible")
     parser.add_argument("--topics", nargs="+", help="replay only these topics")
@@ -102,13 +114,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="wait until every replayed topic has a subscriber")
     parser.add_argument("--recover", action="store_true", help="replay a cut-short file up to where it ends")
     parser.add_argument("--window", type=int, default=50, help="--rate 0: messages between acknowledgement waits")
+    parser.add_argument("--namespace", help="the axis to replay in a bag that holds several (e.g. /axis1)")
     args = parser.parse_args(argv)
-    if args.rate < 0:
-        print("play: --rate must be >= 0", file=sys.stderr)
-        return 2
+    for name, value, low in (("--rate", args.rate, 0.0), ("--clock-rate", args.clock_rate, 1e-9),
+                             ("--wait-for-subscribers", args.wait_for_subscribers, 0.0)):
+        if not (math.isfinite(value) and value >= low):
+            fail("play", f"{name} must be a finite number >= {low:g}, got {value}")
+    for name, value in (("--start", args.start), ("--end", args.end)):
+        if value is not None and not math.isfinite(value):
+            fail("play", f"{name} must be a finite number of seconds, got {value}")
     try:
         n = play(args.bag, args.rate, args.topics, args.start, args.end, not args.no_clock, args.clock_rate,
-                 args.wait_for_subscribers, args.recover, max(1, args.window))
+                 args.wait_for_subscribers, args.recover, max(1, args.window), args.namespace)
     except BagError as error:
         print(f"play: {error}", file=sys.stderr)
         return 2

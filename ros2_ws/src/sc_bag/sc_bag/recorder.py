@@ -14,6 +14,7 @@ composed with it), then closes the bag cleanly (waiting, at the end only, for it
 
 from __future__ import annotations
 
+import pathlib
 import resource
 import struct
 import sys
@@ -24,11 +25,10 @@ from sc_runtime.component import Component
 from sc_runtime.parameters import declare
 from sc_runtime.process import component_main
 from sc_runtime.qos import LOCKSTEP_QOS, REALTIME_RECORDER_QOS, REPORT_QOS
-from sc_runtime.topics import TOPIC_RUN_REPORT
 
-from sc_bag.bag_writer import qos_dict
+from sc_bag.bag_writer import COMPRESSION, qos_dict
 from sc_bag.msgdef import message_definition
-from sc_bag.topics import RUN_TOPICS, SIM_STAMPED, message_class
+from sc_bag.topics import RUN_REPORT, RUN_TOPICS, SIM_STAMPED, message_class, subscribed_name
 from sc_bag.writer_process import BagWriterClient
 
 _STAMP = struct.Struct("<iI")
@@ -61,13 +61,24 @@ class Recorder(Component):
         chunk_size = declare(self, "chunk_size", 1 << 18, "MCAP chunk size [bytes]: a crash loses at most one",
                              read_only=True, low=1024)
         lockstep = declare(self, "lockstep", True, "the run's mode (QoS of the loop topics)", read_only=True)
+        overwrite = declare(self, "overwrite", False, "replace a bag already in output", read_only=True)
+        if compression not in COMPRESSION:
+            raise ValueError(f"compression must be one of {', '.join(COMPRESSION)}, got {compression!r}")
+        held = [p.name for p in (pathlib.Path(output) / "metadata.yaml", *pathlib.Path(output).glob("*.mcap"))
+                if p.exists()]
+        if held and not overwrite:
+            raise ValueError(f"{output} holds a bag already ({', '.join(held)}): another output, or "
+                             f"-p overwrite:=true")
         self.writer = BagWriterClient(output, compression, chunk_size)  # the writing in a process of its own
         self.sim_time = 0
         loop_qos = LOCKSTEP_QOS if lockstep else REALTIME_RECORDER_QOS
-        qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), TOPIC_RUN_REPORT: REPORT_QOS,
+        qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), RUN_REPORT: REPORT_QOS,
                "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS}
+        self.bag_names: dict[str, str] = {}  # a root name of RUN_TOPICS -> the bag's (this namespace's) name
         for topic, type_name in RUN_TOPICS.items():
-            self.create_hot_subscription(message_class(type_name), topic,
+            subscribed = subscribed_name(topic)
+            self.bag_names[topic] = self.resolve_topic_name(subscribed)
+            self.create_hot_subscription(message_class(type_name), subscribed,
                                          lambda data, t=topic, s=topic in SIM_STAMPED: self._on_message(t, s, data),
                                          qos[topic], batched=True)
         self._draining_since: float | None = None
@@ -86,9 +97,10 @@ class Recorder(Component):
                                      _NAMES[2].get(int(q.durability), "unknown")))
         return profiles
 
-    def _on_message(self, topic: str, stamped: bool, data: bytes) -> None:
+    def _on_message(self, root_name: str, stamped: bool, data: bytes) -> None:
+        topic = self.bag_names[root_name]
         if topic not in self.writer.topics:
-            self.writer.add_topic(topic, RUN_TOPICS[topic], message_definition(RUN_TOPICS[topic]),
+            self.writer.add_topic(topic, RUN_TOPICS[root_name], message_definition(RUN_TOPICS[root_name]),
                                   self._offered_qos(topic))
         if stamped:
             log_time = cdr_stamp_ns(data)
@@ -115,6 +127,9 @@ class Recorder(Component):
         self.writer_cpu_time = usage.ru_utime + usage.ru_stime
         self.get_logger().info(f"closed the bag: {dict(self.counts.received)}")
         self.finish("ok")
+
+    def diagnostic_values(self, elapsed: float) -> dict[str, object]:
+        return {"bag": self.writer.directory, "messages written": sum(self.counts.received.values())}
 
     def metrics(self) -> dict[str, float]:
         return {"messages": float(sum(self.counts.received.values())), "writer_cpu_time": self.writer_cpu_time}

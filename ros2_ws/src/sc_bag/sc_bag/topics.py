@@ -1,4 +1,10 @@
-"""The topics of a run and their message types (what the recorder subscribes to)."""
+"""The topics of a run and their message types (what the recorder subscribes to).
+
+Names here are as a bag of an axis at the root namespace holds them ("/drive/state"): the names the
+readers use. The recorder subscribes to the loop's topics by their relative names (sc_runtime.topics),
+so that a namespaced recorder records its own axis; sc_bag.bag_reader maps a namespaced bag's names
+("/axis1/drive/state") back to these.
+"""
 
 from __future__ import annotations
 
@@ -16,22 +22,35 @@ from sc_runtime.topics import (
 )
 
 # Topics whose messages carry the simulated time of their sample in their first field.
-SIM_STAMPED = {
+SIM_STAMPED = {f"/{topic}": type_name for topic, type_name in {
     TOPIC_CLOCK: "rosgraph_msgs/msg/Clock",
     TOPIC_DRIVE_STATE: "sc_interfaces/msg/DriveState",
     TOPIC_PWM: "sc_interfaces/msg/PwmCommand",
     TOPIC_JOINTS: "sensor_msgs/msg/JointState",
     TOPIC_CURRENT_COMMAND: "sc_interfaces/msg/CurrentCommand",
     TOPIC_CONTROLLER_STATE: "sc_interfaces/msg/ControllerState",
-}
+}.items()}
 # Topics stamped by a node's own clock (or not at all): logged at the latest simulated time seen.
 OTHER = {
-    TOPIC_RUN_REPORT: "sc_interfaces/msg/RunReport",
+    f"/{TOPIC_RUN_REPORT}": "sc_interfaces/msg/RunReport",  # RUN_REPORT
     "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
     "/rosout": "rcl_interfaces/msg/Log",
     TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
 RUN_TOPICS = {**SIM_STAMPED, **OTHER}
+# The topics that move with the axis's namespace (the rest are the ROS graph's own).
+RUN_REPORT = f"/{TOPIC_RUN_REPORT}"
+NAMESPACED = frozenset({*SIM_STAMPED, RUN_REPORT})
+
+
+def subscribed_name(topic: str) -> str:
+    """The name the recorder subscribes to: relative for an axis's topic, else absolute."""
+    return topic[1:] if topic in NAMESPACED else topic
+
+
+def in_namespace(topic: str, namespace: str) -> str:
+    """A root name of RUN_TOPICS as the bag of the axis in ``namespace`` holds it."""
+    return f"{namespace.rstrip('/')}{topic}" if topic in NAMESPACED else topic
 
 
 def message_class(type_name: str):

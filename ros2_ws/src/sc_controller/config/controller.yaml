@@ -3,7 +3,7 @@
 # the motor model the current loop is designed on. Their defaults are the paper's nominal plant
 # (the values of sc_plant's plant.yaml with no load and F_E = 0, a test holds them equal): in the
 # paper's cases the uncertainty is what the plant has and the model lacks.
-position_controller_node:
+/**/position_controller_node:  # in any namespace (-r __ns:=/axis1)
   ros__parameters:
     mode: adaptive              # robust (eqn 38) | adaptive (eqn 42)
     lambda_e: 10.0              # lambda_e [1/s], paper eqn 58
@@ -15,6 +15,7 @@ position_controller_node:
     branch_angle: 4.712         # a crank angle on the half-turn the motion stays in (eqn 83's branch) until
                                 # the first sample; then the measured angle's [rad]
     lockstep: true              # answer every /joint_states sample (false: real time, newest sample only)
+    use_sim_time: true          # its clock follows the plant's /clock (rclpy's parameter)
     expected_command_subscribers: 1   # subscribers of /drive/current_command to wait for (FOC [+ recorder])
     expected_state_subscribers: 0     # subscribers of /controller/state to wait for ([recorder])
     nominal:                    # the nominal model theta'' = f_n + G_n u + W_n (eqns 22-23), paper eqns 11, 56-57
@@ -37,18 +38,20 @@ position_controller_node:
       d_inductance: 6.0e-3      # Ld [H]
       q_inductance: 6.0e-3      # Lq [H]
       dc_bus_voltage: 311.0     # Vdc [V]
-foc_node:
+/**/foc_node:
   ros__parameters:
     current_bandwidth: 500.0    # closed-loop current bandwidth [Hz]; PI by pole-zero cancellation
     kp: 0.0                     # PI proportional gain [V/A]; 0 = from current_bandwidth
     ki: 0.0                     # PI integral gain [V/(A s)]; 0 = from current_bandwidth
     voltage_limit: 179.0        # |v_dq| limit [V] (the inverter's Vdc/sqrt(3) = 179.6 V also applies)
     lockstep: true              # wait for the current command at position ticks (false: real time)
+    use_sim_time: true          # its clock follows the plant's /clock (rclpy's parameter)
     command_timeout: 10.0       # lock-step: wall-clock seconds to wait for a current command [s]
     command_watchdog: 0.05      # real time: no new current command for this long [s] -> iq* ramps to 0 (latched)
     ramp_rate: 2000.0           # [A/s] of that ramp to zero (5 A in 2.5 ms)
     expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])
     command_publisher_node: position_controller_node  # /drive/current_command is accepted from this node only
+    autostart: true             # configure and activate at start (false: run_system or lifecycle.py drives it)
     motor:                      # the motor model of the PI design and the decoupling feed-forward
       stator_resistance: 1.5    # Rs [ohm]
       d_inductance: 6.0e-3      # Ld [H]

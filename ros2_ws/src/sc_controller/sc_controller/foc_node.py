@@ -3,7 +3,8 @@
     parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V] (run time);
                 lockstep, command_timeout, command_watchdog [s], ramp_rate [A/s], its motor model
                 motor.* (read-only; sc_controller.parameters)
-    services    ~/reset_fault (std_srvs/Trigger): clear a latched command-timeout fault
+    services    ~/reset_fault (std_srvs/Trigger): clear a latched command-timeout fault; the lifecycle
+                services (a managed node, sc_runtime.managed)
     subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand) from
                 command_publisher_node's writer only
     publishes   /drive/pwm_command (sc_interfaces/PwmCommand) answering every DriveState,
@@ -11,6 +12,13 @@
 In real time, when current commands stop for longer than command_watchdog, iq* ramps to zero
 at ramp_rate and stays there (a latched fault) until ~/reset_fault succeeds with commands back.
 In lock-step, a DriveState with position_tick waits for the current command of the same stamp.
+A sample (or the current command answering it) stamped 0 after others is a new run (a restarted
+plant): the loop starts again from rest
+(PI memory, command in force, stamps); a latched fault stays latched until reset. A current command
+sent before this node started is an earlier run's and is dropped (WriterFilter.stale).
+Lifecycle: unconfigured, it takes no sample; configured but not active (inactive, or unconfigured again
+after a cleanup), it answers every sample at once with zero voltage (all phases at mid-bus), its PI at
+rest; active, it runs the current loop. shutdown ends its run.
 """
 
 from __future__ import annotations
@@ -18,15 +26,16 @@ from __future__ import annotations
 import math
 import struct
 import sys
+import time
 
 from rcl_interfaces.msg import SetParametersResult
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_model.kernel import pack
-from sc_model.protection import FAULT_COMMAND_TIMEOUT, command_overdue, ramp_to_zero
+from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, command_overdue, ramp_to_zero
 from sc_model.timing import seconds
 from sc_runtime.cdr import CdrError, DriveSample, decode_current_command, decode_drive_state, encode_pwm
-from sc_runtime.component import Component
 from sc_runtime.faults import FaultChannel
+from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite
 from sc_runtime.parameters import declare_all
 from sc_runtime.process import component_main
@@ -41,7 +50,7 @@ from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
 
 
-class FocNode(Component):
+class FocNode(ManagedComponent):
     """Answers every DriveState sample with PWM duty cycles."""
 
     NODE_NAME = "foc_node"
@@ -72,20 +81,57 @@ class FocNode(Component):
         self.command_wait = self.create_wait(float(values["command_timeout"]), self._awaited)
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
+        for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
+            foc_step_packed((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, self.gains_packed, memory)
+        self.runs = 0  # runs started (a restarted plant starts another)
+        self._start_run()
+        self.command_waits, self.longest_wait = 0, 0.0  # lock-step waits for a current command, the longest [s]
+        self.configured = False  # configured once: samples are taken (and answered)
+        self.controlling = False  # active: the current loop runs (else zero voltage)
+        if values["autostart"]:
+            self.autostart()
+
+    # -- lifecycle (sc_runtime.managed) ---------------------------------------------------------
+    def configure(self) -> str | None:
+        self.configured = True
+        return None
+
+    def activate(self) -> str | None:
+        self.memory = FocMemory()  # the PI from rest
+        self.controlling = True
+        return None
+
+    def deactivate(self) -> None:
+        """Zero voltage from the next sample on (and for the one waiting for its command, now)."""
+        self.controlling = False
+        if self.waiting is not None:
+            stamp, sample = self.waiting
+            self.waiting = None
+            self.command_wait.disarm()
+            self._answer(stamp, sample)
+
+    def cleanup(self) -> None:
+        self.configured = False  # (the runtime has started it: it answers with zero voltage until configured)
+        self._start_run()
+
+    def _start_run(self) -> None:
+        """The loop from rest, for a run that starts at stamp 0."""
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.memory = FocMemory()
-        for memory in (self.memory, self.memory._replace(time=0.0)):  # load the compiled law (both versions) now
-            foc_step_packed((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, self.gains_packed, memory)
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
         self.waiting: tuple[int, DriveSample] | None = None  # lock-step: the sample waiting for its command
         self.last_stamp: int | None = None
         self.last_stamp_applied: int | None = None
+        self.command_wait.disarm()
+        self.runs += 1
 
     def not_ready(self) -> str | None:
-        """Its PWM commands are not sent before the plant (and the recorder) are matched."""
+        """Configured, and its PWM commands are not sent before the plant (and the recorder) are matched."""
+        if not self.configured:
+            return f"configuration (lifecycle state {self.lifecycle_state})"
         if self.pwm_pub.get_subscription_count() < self.expected_pwm_subscribers:
-            return (f"{self.expected_pwm_subscribers} subscriber(s) of {TOPIC_PWM} "
+            return (f"{self.expected_pwm_subscribers} subscriber(s) of {self.pwm_pub.topic_name} "
                     f"(have {self.pwm_pub.get_subscription_count()})")
         return None
 
@@ -105,7 +151,7 @@ class FocNode(Component):
         return SetParametersResult(successful=True)
 
     def _awaited(self) -> str:
-        return (f"{TOPIC_CURRENT_COMMAND} from {self.command_publisher_node} with stamp "
+        return (f"{self.resolve_topic_name(TOPIC_CURRENT_COMMAND)} from {self.command_publisher_node} with stamp "
                 f"{seconds(self.waiting[0]) if self.waiting else 0.0:.6f} s")
 
     def _on_command(self, data: bytes) -> None:
@@ -121,14 +167,18 @@ class FocNode(Component):
             self.counts.drop(TOPIC_CURRENT_COMMAND, f"current reference beyond {MAX_CURRENT_REFERENCE} A")
             return
         if self.command_stamp is not None and stamp <= self.command_stamp:
-            self.counts.drop(TOPIC_CURRENT_COMMAND, "stamp not newer than the command in force")
-            return
+            if stamp != 0:
+                self.counts.drop(TOPIC_CURRENT_COMMAND, "stamp not newer than the command in force")
+                return
+            self._start_run()  # the answer to a new run's first sample, here before that sample
+
         self.counts.received[TOPIC_CURRENT_COMMAND] += 1
         self.command = (iq_ref, id_ref)
         self.command_stamp = stamp
         if self.waiting is not None and self.waiting[0] == stamp:
             stamp, sample = self.waiting
             self.waiting = None
+            self.longest_wait = max(self.longest_wait, time.monotonic() - self.command_wait.since)
             self.command_wait.disarm()
             self._answer(stamp, sample)
 
@@ -142,20 +192,28 @@ class FocNode(Component):
             self.counts.drop(TOPIC_DRIVE_STATE, "non-finite value or no DC bus")
             return
         if self.last_stamp is not None and stamp <= self.last_stamp:
-            self.counts.drop(TOPIC_DRIVE_STATE, "stamp not newer than the last sample")
-            return
+            if stamp != 0:
+                self.counts.drop(TOPIC_DRIVE_STATE, "stamp not newer than the last sample")
+                return
+            self._start_run()  # the first sample of a new run (a restarted plant)
         self.counts.received[TOPIC_DRIVE_STATE] += 1
         self.last_stamp = stamp
         if power_stage_fault:
             self.memory = FocMemory()  # the power stage is off: hold the PI at zero (no wind-up for the restart)
-        if self.lockstep and position_tick and self.command_stamp != stamp:
+        if self.lockstep and position_tick and self.command_stamp != stamp and self.controlling:
             self.waiting = (stamp, sample)
             self.command_wait.arm()
+            self.command_waits += 1
             return
         self._answer(stamp, sample)
 
     def _answer(self, stamp: int, sample: DriveSample) -> None:
         """PWM duties for the drive's ``sample`` taken at ``stamp`` [ns]."""
+        if not self.controlling:  # not active: zero voltage, the PI at rest
+            self.memory = FocMemory()
+            self.pwm_pub.publish(encode_pwm(stamp, *SAFE_DUTIES))
+            self.counts.published[TOPIC_PWM] += 1
+            return
         iq_ref, id_ref = self.command
         if not self.lockstep:
             iq_ref = self._watchdog(stamp)
@@ -190,6 +248,18 @@ class FocNode(Component):
 
     def fault_lines(self) -> list[str]:
         return self.fault.report_lines()
+
+    def diagnostic_state(self) -> tuple[bytes, str]:
+        return self.fault.diagnostic_state() or super().diagnostic_state()
+
+    def diagnostic_values(self, elapsed: float) -> dict[str, object]:
+        values = {**self.fault.diagnostic_values(), "iq* applied [A]": self.applied_iq if not self.lockstep
+                  else self.command[0], "current bandwidth [Hz]": self.values["current_bandwidth"],
+                  "runs started": self.runs}
+        if self.lockstep:
+            values["lock-step: waits for a current command"] = self.command_waits
+            values["lock-step: longest wait [ms]"] = self.longest_wait * 1e3
+        return values
 
     def metrics(self) -> dict[str, float]:
         return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history))}

@@ -50,6 +50,7 @@ FOC_SETTINGS = {
     "ramp_rate": ("ramp of iq* to zero after a command timeout [A/s]", 1e-3, None),
     "expected_pwm_subscribers": ("subscribers of /drive/pwm_command to wait for", 0, None),
     "command_publisher_node": ("the node whose current commands are accepted", None, None),
+    "autostart": ("configure and activate at start (false: the lifecycle transitions are driven)", None, None),
 }
 MODEL_TEXT = "of the controller's own model of the plant (read-only; see config/controller.yaml)"
 

@@ -6,7 +6,9 @@
     subscribes  /joint_states (sensor_msgs/JointState: crank_joint, slider_joint)
     publishes   /drive/current_command (sc_interfaces/CurrentCommand), /controller/state
                 (sc_interfaces/ControllerState), both stamped with the JointState answered
-Every sample is answered at once (lock-step and real time alike).
+Every sample is answered at once (lock-step and real time alike). A sample stamped 0 after others is
+a new run (a restarted plant): the law starts again from its initial state (beta_hat, gamma_hat, the
+branch of branch_angle), with the parameters in force.
 """
 
 from __future__ import annotations
@@ -66,12 +68,20 @@ class PositionControllerNode(Component):
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
+        computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
+                             self.nominal_packed, None)  # the compiled model loaded now, not at a sample
+        self.runs = 0  # runs started (a restarted plant starts another)
+        self._start_run()
+
+    def _start_run(self) -> None:
+        """The law from its initial state (beta_hat, gamma_hat, the branch), for a run that starts at stamp 0."""
+        self.branch_angle = float(self.get_parameter("branch_angle").value)
+        self.target_angle = crank_angle_for_slider(self.values["target_position"], self.nominal, self.branch_angle)
         self.memory = None
-        _, memory = computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
-                                         self.nominal_packed, None)  # the compiled model loaded now, not at a sample
         self.last_stamp: int | None = None
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
+        self.runs += 1
 
     def not_ready(self) -> str | None:
         """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
@@ -119,8 +129,10 @@ class PositionControllerNode(Component):
             self.counts.drop(TOPIC_JOINTS, "non-finite joint value")
             return
         if self.last_stamp is not None and stamp <= self.last_stamp:
-            self.counts.drop(TOPIC_JOINTS, "stamp not newer than the last sample")
-            return
+            if stamp != 0:
+                self.counts.drop(TOPIC_JOINTS, "stamp not newer than the last sample")
+                return
+            self._start_run()  # the first sample of a new run (a restarted plant)
         self.counts.received[TOPIC_JOINTS] += 1
         self.last_stamp = stamp
         self.branch_angle = theta
@@ -143,6 +155,15 @@ class PositionControllerNode(Component):
 
     def metrics(self) -> dict[str, float]:
         return dict(self.final)
+
+    def diagnostic_values(self, elapsed: float) -> dict[str, object]:
+        final = self.final
+        return {"mode": self.gains.mode, "runs started": self.runs,
+                "target position [m]": self.values["target_position"],
+                "slider error [mm]": final.get("final_slider_error", 0.0) * 1e3,
+                "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),
+                "peak iq* [A]": self.peak_iq_ref, "beta_hat": final.get("final_beta_hat", 0.0),
+                "gamma_hat [A]": final.get("final_gamma_hat", 0.0)}
 
 
 main = component_main(PositionControllerNode)

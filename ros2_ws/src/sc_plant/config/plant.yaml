@@ -2,7 +2,7 @@
 # This file is the single source of the physical values: the plant node loads it, and the
 # controllers' nominal model loads the same file (with load_mass = external_force = 0).
 # Provenance (see README "Parameters"): paper eqns 11, 56, 57; "assumed" where illegible.
-plant_node:
+/**/plant_node:  # in any namespace (-r __ns:=/axis1)
   ros__parameters:
     # Mechanism, paper eqns 56-57.
     crank_mass: 3.64            # m1, rotating disc [kg]
@@ -39,7 +39,7 @@ plant_node:
     actuation_delay: false      # lock-step: true applies the duties answering sample k over [t_k+1, t_k+2), as a
                                 # digital drive's one-sample delay (the plant integrates while the FOC computes)
     step_timeout: 10.0          # lock-step: wall-clock seconds to wait for a command before failing [s]
-    start_timeout: 30.0         # seconds to wait for every peer to be matched before the first step [s]
+    start_timeout: 0.0          # wall-clock seconds to wait for every peer before the first step, 0 = no limit [s]
     expected_state_subscribers: 1   # subscribers of /drive/state to wait for before step 0 (FOC [+ recorder])
     expected_joint_subscribers: 1   # subscribers of /joint_states to wait for (controller [+ recorder])
     expected_clock_subscribers: 0   # subscribers of /clock to wait for ([recorder])
@@ -48,4 +48,5 @@ plant_node:
     drive_current_limit: 12.0   # over-current trip: peak phase current [A] (controller's iq* limit: 8 A)
     pwm_watchdog: 0.0004        # real time: trip when PWM commands stop for longer than this [s] (2 periods)
     pwm_publisher_node: foc_node  # /drive/pwm_command is accepted from this node's writer only
+    autostart: true             # configure and activate at start (false: run_system or lifecycle.py drives it)
     duration: 0.0               # stop after this much simulated time, 0 = run until shut down [s]

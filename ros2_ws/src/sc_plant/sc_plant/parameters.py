@@ -46,7 +46,7 @@ SETTINGS = {
     "lockstep": ("true: wait for every command (deterministic); false: real time", None, None),
     "actuation_delay": ("lock-step: apply the duties answering sample k over [t_k+1, t_k+2)", None, None),
     "step_timeout": ("lock-step: wall-clock wait for a PWM command before failing [s]", 1e-3, None),
-    "start_timeout": ("wall-clock wait for every subscriber before the first step [s]", 1e-3, None),
+    "start_timeout": ("wall-clock wait for every subscriber before the first step, 0 = no limit [s]", 0.0, None),
     "expected_state_subscribers": ("subscribers of /drive/state to wait for before step 0", 0, None),
     "expected_joint_subscribers": ("subscribers of /joint_states to wait for before step 0", 0, None),
     "expected_clock_subscribers": ("subscribers of /clock to wait for before step 0", 0, None),
@@ -54,6 +54,7 @@ SETTINGS = {
     "pwm_watchdog": ("real time: trip when PWM commands stop for longer than this [s]", 1e-6, None),
     "pwm_publisher_node": ("/drive/pwm_command is accepted from this node's writer only", None, None),
     "duration": ("stop after this much simulated time, 0 = run until shut down [s]", 0.0, None),
+    "autostart": ("configure and activate at start (false: the lifecycle transitions are driven)", None, None),
 }
 
 

@@ -7,13 +7,20 @@ The time master of the lock-step protocol (``sc_runtime.lockstep``).
     publishes   /drive/state (sc_interfaces/DriveState) every step, /joint_states
                 (sensor_msgs/JointState) at position ticks, /clock at clock ticks,
                 /diagnostics when the power stage trips or is reset, /run_report at the end
-    services    ~/reset_fault (std_srvs/Trigger): clear a trip once its cause is gone
+    services    ~/reset_fault (std_srvs/Trigger): clear a trip once its cause is gone; the lifecycle
+                services (a managed node, sc_runtime.managed)
 Lock-step: each PWM command answering the sample waited for advances the plant one period.
 Real time: a paced timer of the runtime advances it at every period's wall-clock deadline with
 the newest command (behind schedule, after a stall of its process, it catches up step by step).
 The power stage trips (a latched fault, zero voltage: sc_model.protection) when a phase current
 exceeds drive_current_limit, and in real time when PWM commands stop for longer than pwm_watchdog
 while the plant runs.
+Lifecycle (as a ros2_control hardware component): the run starts at the first activation. Inactive,
+the power stage is disabled: in lock-step the simulation holds (no sample is published; an answer
+that comes meanwhile is applied at the next activation), in real time it runs on with zero phase
+voltage (the mechanism coasts; the PWM watchdog does not count). cleanup forgets the run: the next
+activation starts a new one from t = 0 (the FOC and the controller start theirs at its stamp 0).
+shutdown ends the run.
 """
 
 from __future__ import annotations
@@ -39,8 +46,8 @@ from sc_model.protection import (
 )
 from sc_model.timing import StepSchedule, seconds
 from sc_runtime.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
-from sc_runtime.component import Component
 from sc_runtime.faults import FaultChannel
+from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite, to_stamp
 from sc_runtime.parameters import declare_all
 from sc_runtime.process import component_main
@@ -59,7 +66,7 @@ def _percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
-class PlantNode(Component):
+class PlantNode(ManagedComponent):
     """Integrates the plant over each current-loop period with the duty cycles it was sent."""
 
     NODE_NAME = "plant_node"
@@ -83,7 +90,8 @@ class PlantNode(Component):
         self.pwm_watchdog = float(values["pwm_watchdog"])  # [s] of the plant's running
         self.drive_current_limit = float(values["drive_current_limit"])
         self.pwm_publisher_node = str(values["pwm_publisher_node"])
-        self.state = initial_state(values["initial_crank_angle"])
+        self.initial_crank_angle = float(values["initial_crank_angle"])
+        self.state = initial_state(self.initial_crank_angle)
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -109,6 +117,8 @@ class PlantNode(Component):
         self.k = 0
         self.duties = SAFE_DUTIES  # zero voltage until the first command
         self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
+        self.run_begun = False  # sample 0 of the run published (at the first activation after a configure)
+        self._held_answer: tuple[float, float, float] | None = None  # lock-step, inactive: the answer come meanwhile
         self._currents = (0.0, 0.0, 0.0)  # (i_a, i_b, i_c) of the last sample [A]
         self.wall_start = self.wall_end = None
         # Lock-step: wall time from publishing /drive/state(t_k) to taking /drive/pwm_command(t_k) [s],
@@ -127,8 +137,13 @@ class PlantNode(Component):
         self.max_lateness = 0.0
         self._in_stall = False
         self.command_age_max = 0
+        self.peak_current = 0.0  # the largest phase current of the run [A]
+        self._diagnosed = (0, 0)  # (steps, exchanges) at the last /diagnostics
         self._last_deadline: float | None = None  # monotonic time of the last deadline served
         self._running_since_command = 0.0  # wall time [s] the plant has run since the newest PWM command
+        self.power_enabled = False  # the lifecycle state is active
+        if values["autostart"]:
+            self.autostart()
 
     # -- parameters ---------------------------------------------------------------------------
     def _on_set_parameters(self, parameters) -> SetParametersResult:
@@ -159,17 +174,65 @@ class PlantNode(Component):
 
     # -- start ----------------------------------------------------------------------------------
     def not_ready(self) -> str | None:
-        """Every subscriber matched (the recorder's too: nothing of the run is lost) and the FOC's writer known.
-        (The run report waits for its own listeners when it is sent.)"""
-        for pub in (self.state_pub, self.joint_pub, self.clock_pub):
-            if pub.get_subscription_count() < self.expected[pub.topic_name]:
-                return (f"{self.expected[pub.topic_name]} subscriber(s) of {pub.topic_name} "
+        """Active, every subscriber matched (the recorder's too: nothing of the run is lost) and the FOC's writer
+        known. (The run report waits for its own listeners when it is sent.)"""
+        if not self.power_enabled:
+            return f"activation (lifecycle state {self.lifecycle_state})"
+        for topic, pub in ((TOPIC_DRIVE_STATE, self.state_pub), (TOPIC_JOINTS, self.joint_pub),
+                           (TOPIC_CLOCK, self.clock_pub)):
+            if pub.get_subscription_count() < self.expected[topic]:
+                return (f"{self.expected[topic]} subscriber(s) of {pub.topic_name} "
                         f"(have {pub.get_subscription_count()})")
         if not self.pwm_writers.known_writer():
-            return f"a publisher of {TOPIC_PWM} ({self.pwm_publisher_node})"
+            return f"a publisher of {self.resolve_topic_name(TOPIC_PWM)} ({self.pwm_publisher_node})"
         return None
 
+    # -- lifecycle (sc_runtime.managed) ---------------------------------------------------------
+    def activate(self) -> str | None:
+        """The power stage enabled: the run starts (or, after a cleanup, a new one), or goes on."""
+        self.power_enabled = True
+        if not self.started:
+            return None  # the runtime starts the run once every peer is there (not_ready)
+        if not self.run_begun:
+            self._begin_run()
+        elif self.lockstep:
+            held, self._held_answer = self._held_answer, None
+            if held is not None:
+                self._step_lockstep(held)
+            else:
+                self.pwm_wait.arm()
+        else:
+            self._running_since_command = 0.0  # the watchdog counts from now
+        return None
+
+    def deactivate(self) -> None:
+        """The power stage disabled: lock-step holds, real time runs on with zero voltage."""
+        self.power_enabled = False
+        if self.lockstep:
+            self.pwm_wait.disarm()
+
+    def cleanup(self) -> None:
+        """Forget the run: the mechanism back at rest, t = 0 at the next activation."""
+        if self.lockstep:
+            self.pwm_wait.disarm()
+        else:
+            self.pacer.stop()
+        self.state = initial_state(self.initial_crank_angle)
+        self.k = 0
+        self.duties = SAFE_DUTIES
+        self._latest_pwm = self._held_answer = None
+        self._publish_wall.clear()
+        self._running_since_command = 0.0
+        self._last_deadline = None
+        self.run_begun = False
+        self.pwm_writers.not_before = time.time_ns()  # a command of the forgotten run is never applied
+
     def on_start(self) -> None:
+        self._begin_run()
+
+    def _begin_run(self) -> None:
+        """Publish sample 0 and wait for its answer (lock-step) or start the deadlines (real time)."""
+        self.run_begun = True
         self.get_logger().info(
             f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
             + (f" for {self.duration:g} s" if self.last_step else ""))
@@ -183,7 +246,8 @@ class PlantNode(Component):
 
     def _awaited(self) -> str:
         stamp = self.schedule.stamp_ns(self.k)
-        return f"{TOPIC_PWM} from {self.pwm_publisher_node} with stamp {seconds(stamp):.6f} s (step {self.k})"
+        return (f"{self.resolve_topic_name(TOPIC_PWM)} from {self.pwm_publisher_node} with stamp "
+                f"{seconds(stamp):.6f} s (step {self.k})")
 
     # -- the step -------------------------------------------------------------------------------
     def _publish_sample(self, v_abc: tuple[float, float, float], m: DriveMeasurement) -> None:
@@ -201,6 +265,9 @@ class PlantNode(Component):
                 (j.crank_torque, j.slider_force)))
             self.counts.published[TOPIC_JOINTS] += 1
         self._currents = (m.i_a, m.i_b, m.i_c)
+        peak = peak_phase_current(self._currents)
+        if peak > self.peak_current:
+            self.peak_current = peak
         if overcurrent(self._currents, self.drive_current_limit):
             self.fault.trip(FAULT_OVERCURRENT,
                             f"phase current {peak_phase_current(self._currents):.3f} A beyond the drive's limit "
@@ -245,10 +312,13 @@ class PlantNode(Component):
             return
         expected = self.schedule.stamp_ns(self.k)
         if self.lockstep:
-            if stamp != expected:
+            if stamp != expected or not self.run_begun:
                 self.counts.drop(TOPIC_PWM, "stamp is not the step waited for")
                 return
             self.counts.received[TOPIC_PWM] += 1
+            if not self.power_enabled:  # inactive: applied at the next activation
+                self._held_answer = duties
+                return
             self.exchange_latencies[self.schedule.is_position_tick(self.k)].append(
                 time.perf_counter() - self._published_at)
             self._step_lockstep(duties)
@@ -298,7 +368,10 @@ class PlantNode(Component):
             self.max_lateness = max(self.max_lateness, lateness)
         if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
             self.commands_late += 1
-        if self._latest_pwm is not None:
+        if not self.power_enabled:  # the power stage disabled: zero voltage, no watchdog
+            self.duties = SAFE_DUTIES
+            self._running_since_command = 0.0
+        elif self._latest_pwm is not None:
             self.duties = self._latest_pwm[1]
             self.command_age_max = max(self.command_age_max, stamp_ns - self._latest_pwm[0])
             if self._running_since_command > self.pwm_watchdog:
@@ -334,6 +407,23 @@ class PlantNode(Component):
 
     def fault_lines(self) -> list[str]:
         return self.fault.report_lines()
+
+    def diagnostic_state(self) -> tuple[bytes, str]:
+        return self.fault.diagnostic_state() or super().diagnostic_state()
+
+    def diagnostic_values(self, elapsed: float) -> dict[str, object]:
+        steps, exchanges = self.k - self._diagnosed[0], self.exchange_latencies[False][self._diagnosed[1]:]
+        self._diagnosed = (self.k, len(self.exchange_latencies[False]))
+        values = {**self.fault.diagnostic_values(), "simulated time [s]": seconds(self.schedule.stamp_ns(self.k)),
+                  "step rate [1/s]": steps / elapsed, "real-time factor": steps * self.schedule.period / elapsed,
+                  "peak phase current [A]": self.peak_current, "drive current limit [A]": self.drive_current_limit,
+                  "load mass [kg]": self.params.load_mass, "external force [N]": self.params.external_force}
+        if self.lockstep:
+            values["lock-step: longest wait for a PWM command [ms]"] = max(exchanges, default=0.0) * 1e3
+        else:
+            values["missed deadlines"] = self.missed_deadlines
+            values["commands late"] = self.commands_late
+        return values
 
     def metrics(self) -> dict[str, float]:
         """End-of-run figures for the report."""

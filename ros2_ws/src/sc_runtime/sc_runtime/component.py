@@ -24,6 +24,7 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
 
+from sc_runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from sc_runtime.lockstep import Wait
 from sc_runtime.reports import Counts, RunReporter
 from sc_runtime.writer_filter import GidTaker, WriterFilter
@@ -50,8 +51,9 @@ class HotSubscription:
     """A raw subscription the runtime takes and hands, message by message, to ``callback(bytes)``.
 
     With ``writers`` (a WriterFilter) each message is taken with its writer's GID: one from another
-    node's writer is dropped and counted; one from a writer the graph has not attributed yet is held,
-    in order, and looked up again until the filter's attribution timeout.
+    node's writer is dropped and counted, as is one sent before the node was created (an earlier run's,
+    WriterFilter.stale); one from a writer the graph has not attributed yet is held, in order, and looked
+    up again until the filter's attribution timeout.
     """
 
     __slots__ = ("subscription", "callback", "writers", "batched", "queued", "_taker", "_handle", "_type",
@@ -89,6 +91,8 @@ class HotSubscription:
             if taken is None:
                 return n
             n += 1
+            if taken[2] < self.writers.not_before and self.writers.stale(taken[2]):
+                continue
             if self._held:  # behind a held message: keep the order
                 self._held.append((taken[0], taken[1], time.monotonic()))
                 continue
@@ -173,6 +177,10 @@ class PacedTimer:
         """Step 0 happened at monotonic time ``origin``; the first call is due one period later."""
         self.origin, self.n = origin, 1
 
+    def stop(self) -> None:
+        """No more calls until the next :meth:`start`."""
+        self.origin = None
+
     @property
     def due(self) -> float:
         """Monotonic time step n is due (inf before the start)."""
@@ -191,10 +199,14 @@ class Component(Node):
     """An rclpy node driven by :class:`~sc_runtime.executor.HotExecutor` (see the module docstring).
 
     ``start_timeout`` [s]: how long :meth:`not_ready` may keep the node from starting before its
-    run fails with what it waited for.
+    run fails with what it waited for (0: as long as it takes, so that nodes started by hand come up in
+    any order and at any pace).
     """
 
     def __init__(self, node_name: str, **kwargs) -> None:
+        # rclpy's sim-time clock subscribes to /clock; the time master publishes its namespace's "clock": in a
+        # namespace (-r __ns:=/axis1) the node follows /axis1/clock, at the root /clock as usual.
+        kwargs.setdefault("cli_args", ["--ros-args", "-r", "/clock:=clock"])
         super().__init__(node_name, **kwargs)
         self.counts = Counts()
         self.hot_subscriptions: list[HotSubscription] = []
@@ -202,9 +214,11 @@ class Component(Node):
         self.waits: list[Wait] = []
         self.paced_timers: list[PacedTimer] = []
         self.status: str | None = None  # None while running, then "ok" or the error that ended the run
-        self.start_timeout = 30.0
+        self.start_timeout = 0.0
         self.hot_group = HotCallbackGroup()
         self.reporter = RunReporter(self)
+        self.diagnostics = Diagnostics(self)
+        self.started = False  # set by the runtime when the node is ready and has started
         self.finished_hook: Callable[[Component], None] | None = None  # set by the runtime
         self.cpu_at_first_message: float | None = None  # process CPU time [s], set by the runtime
 
@@ -266,6 +280,22 @@ class Component(Node):
     def fault_lines(self) -> list[str]:
         """Every trip of the run, for the report."""
         return []
+
+    def run_state(self) -> str:
+        """waiting to start, running or finished."""
+        return "finished" if self.finished else "running" if self.started else "waiting to start"
+
+    def diagnostic_state(self) -> tuple[bytes, str]:
+        """(level, message) of the node's /diagnostics status (nodes with a fault add it)."""
+        if self.finished:
+            return (OK, "finished") if self.status == "ok" else (ERROR, self.status)
+        if not self.started:
+            return WARN, f"waiting for {self.not_ready() or 'the start'}"
+        return OK, "running"
+
+    def diagnostic_values(self, elapsed: float) -> dict[str, object]:
+        """The node's own key-values for /diagnostics; ``elapsed`` [s] since the last publication."""
+        return {}
 
     # -- the end of the run ------------------------------------------------------------------------
     def finish(self, status: str) -> None:

@@ -32,10 +32,12 @@ def flatten(values: dict, prefix: str = "") -> dict:
 
 
 def load_node_parameters(path: str | pathlib.Path, node_name: str) -> dict:
-    """The ``ros__parameters`` of ``node_name`` in a ROS 2 parameter file, with flat (dotted) names."""
+    """The ``ros__parameters`` of ``node_name`` in a ROS 2 parameter file, with flat (dotted) names
+    (its section keyed ``node_name`` or ``/**/node_name``, the node in any namespace)."""
     with open(path) as stream:
         data = yaml.safe_load(stream)
     try:
-        return flatten(dict(data[node_name]["ros__parameters"]))
+        key = node_name if node_name in data else f"/**/{node_name}"
+        return flatten(dict(data[key]["ros__parameters"]))
     except (KeyError, TypeError):
         raise ValueError(f"{path}: no ros__parameters for {node_name}") from None

@@ -11,7 +11,8 @@ One loop, in this order, until every component has finished and reported (or a s
     pace       real time: call each paced timer whose wall-clock deadline has come
     serve      every SERVICE_INTERVAL of wall time: rclpy's executor for everything that is
                not hot (parameter services, ~/reset_fault, /clock for use_sim_time), the start
-               gates of components not started yet, overdue lock-step waits, pending reports
+               gates of components not started yet, overdue lock-step waits, /diagnostics (every
+               second), pending reports
     wait       nothing taken: check the lock-step waits, then block on one wait set of every
                hot subscription until a message arrives, the next deadline, or WAIT_SLICE
 
@@ -189,7 +190,7 @@ class HotExecutor:
             waiting_for = component.not_ready()
             if waiting_for is None:
                 self._start(component)
-            elif now - self._created > component.start_timeout:
+            elif 0.0 < component.start_timeout < now - self._created:
                 self._not_started.remove(component)
                 error = (f"{component.get_name()}: timed out after {component.start_timeout:g} s waiting for "
                          f"{waiting_for}")
@@ -200,6 +201,7 @@ class HotExecutor:
                 self._timed_out(wait)
         done = True
         for component in self.components:
+            component.diagnostics.publish_if_due(now)
             done &= component.finished and component.reporter.try_send()
         return done
 
@@ -210,7 +212,9 @@ class HotExecutor:
         self._waits.extend(component.waits)
         self._timers.extend(component.paced_timers)
         self._rebuild()
+        component.started = True
         component.on_start()
+        component.diagnostics.publish()
 
     def _on_finished(self, component: Component) -> None:
         """A component's run is over: stop taking its topics, send its report soon."""
@@ -222,6 +226,7 @@ class HotExecutor:
         self._timers[:] = [t for t in self._timers if t not in component.paced_timers]
         self._rebuild()
         self._serve_now = True
+        component.diagnostics.publish()
 
     def _timed_out(self, wait) -> None:
         owner = next(c for c in self.components if wait in c.waits)

@@ -1,7 +1,7 @@
 """The ``main()`` of every node executable and of the component container: one pattern, written once.
 
     init rclpy (our own SIGINT/SIGTERM handling: a node finishes its step, reports and closes)
-    create the components  (a refused start-up value: one line naming the node and the reason, exit 1)
+    create the components  (a refused start-up value: one line naming the node and the reason, exit 2)
     HotExecutor(components).spin(stop)
     wait for the reports to be acknowledged, destroy the nodes, shut down; exit 0 if every run was ok
 
@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
 
+from sc_runtime.cli import EXIT_BAD_ARGUMENT
 from sc_runtime.component import Component
 from sc_runtime.executor import HotExecutor
 
@@ -83,7 +84,7 @@ def run_components(factories: Sequence[Callable[[], Component]], args: Sequence[
             for component in components:
                 component.destroy_node()
             rclpy.try_shutdown()
-            return 1
+            return EXIT_BAD_ARGUMENT
     runtime = HotExecutor(components)
     directory = os.environ.get(PROFILE_DIR_ENV)
     if directory:

@@ -64,11 +64,13 @@ class RunReporter:
         if stamp is not None:
             msg.header.stamp = stamp
         msg.node = self.node.get_name()
+        name = self.node.resolve_topic_name  # the counts are kept by the topics' relative names
         msg.topics = sorted(counts.published)
         msg.published = [counts.published[t] for t in msg.topics]
         msg.input_topics = sorted(set(counts.received) | set(counts.dropped))
         msg.received = [counts.received[t] for t in msg.input_topics]
         msg.dropped = [counts.dropped[t] for t in msg.input_topics]
+        msg.topics, msg.input_topics = [name(t) for t in msg.topics], [name(t) for t in msg.input_topics]
         msg.status = status
         msg.faults = list(faults or [])
         metrics = dict(metrics)
@@ -82,6 +84,7 @@ class RunReporter:
         self.message = msg
         self._deadline = time.monotonic() + self.match_timeout
         self._drop_reasons = Counter(counts.drop_reasons)
+        self.namespace = self.node.get_namespace()
 
     def try_send(self) -> bool:
         """Publish the prepared report once ``expected`` subscribers are matched (or the match timeout has
@@ -93,7 +96,8 @@ class RunReporter:
         self.publisher.publish(self.message)
         self.sent = True
         for reason, n in self._drop_reasons.items():
-            self.node.get_logger().warning(f"dropped {n} message(s) on {reason}")
+            topic, _, why = reason.partition(": ")
+            self.node.get_logger().warning(f"dropped {n} message(s) on {self.node.resolve_topic_name(topic)}: {why}")
         return True
 
     def wait_acked(self, timeout: float = 1.0) -> None:

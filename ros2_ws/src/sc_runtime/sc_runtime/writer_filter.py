@@ -7,11 +7,18 @@ through ctypes on the rclpy subscription's own handle and returns the bytes with
 GID. :class:`WriterFilter` matches that GID against the writers the ROS graph lists for the
 expected node name (ROS node names are not authenticated: this stops a wrong or broken
 publisher, not an attacker who names its node like the real one; that needs SROS2).
+
+A command sent before the filtering node was created belongs to an earlier run: a restarted plant
+matches the FOC's writer and gets its transient-local history, the previous run's duties, whose stamps
+a new run repeats. The writer's source timestamp (wall clock, in the same rmw_message_info_t) tells
+them apart: :meth:`WriterFilter.stale` (the clocks of two hosts must agree to better than a node's
+start-up, about a second).
 """
 
 from __future__ import annotations
 
 import ctypes
+import time
 
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
@@ -80,15 +87,16 @@ class GidTaker:
         with subscription.handle:
             self._subscription_pointer = ctypes.c_void_p(subscription.handle.pointer)
 
-    def take(self) -> tuple[bytes, bytes] | None:
-        """(CDR bytes, writer GID) of the next message, or None when there is none."""
+    def take(self) -> tuple[bytes, bytes, int] | None:
+        """(CDR bytes, writer GID, source timestamp [ns, wall clock]) of the next message, or None."""
         ret = _take(self._subscription_pointer, self._buffer_ref, self._info_ref, None)
         if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
             return None
         if ret != RCL_RET_OK:
             raise RuntimeError(f"rcl_take_serialized_message on {self._subscription.topic_name} returned {ret}")
         buffer = self._buffer
-        return ctypes.string_at(buffer.buffer, buffer.buffer_length), ctypes.string_at(self._gid_address, GID_SIZE)
+        return (ctypes.string_at(buffer.buffer, buffer.buffer_length), ctypes.string_at(self._gid_address, GID_SIZE),
+                self._info.source_timestamp)
 
     def close(self) -> None:
         """Free the take buffer."""
@@ -116,16 +124,31 @@ class WriterFilter:
     def __init__(self, node, topic: str, node_name: str, counts, attribution_timeout: float = 0.5) -> None:
         self._node = node
         self.topic = topic
-        self.node_name = node_name.lstrip("/")
+        # The expected node: absolute (/axis1/foc_node), or relative to this node's namespace (foc_node).
+        namespace, _, name = (node_name if node_name.startswith("/") else
+                              f"{node.get_namespace().rstrip('/')}/{node_name}").rpartition("/")
+        self.node_name, self.node_namespace = name, namespace or "/"
         self._counts = counts  # reports.Counts: where a rejected message is counted
         self._reason = f"from a writer that is not {self.node_name}'s"
         self.attribution_timeout = attribution_timeout
         self._trusted: set[bytes] = set()
         self._foreign: set[bytes] = set()
+        self.not_before = time.time_ns()  # [ns, wall clock]: what was sent earlier is of an earlier run
 
-    def _writers(self) -> dict[bytes, str]:
-        return {bytes(info.endpoint_gid[:GID_SIZE]): info.node_name
-                for info in self._node.get_publishers_info_by_topic(self.topic)}
+    def stale(self, source_timestamp: int) -> bool:
+        """True for a message sent before this filter (its node) was created: counted and dropped."""
+        if source_timestamp >= self.not_before:
+            return False
+        self._counts.drop(self.topic, "sent before this node started (an earlier run's)")
+        return True
+
+    def _writers(self) -> dict[bytes, tuple[str, str]]:
+        """GID -> (namespace, name) of the writer's node, as the ROS graph lists it."""
+        return {bytes(info.endpoint_gid[:GID_SIZE]): (info.node_namespace, info.node_name)
+                for info in self._node.get_publishers_info_by_topic(self._node.resolve_topic_name(self.topic))}
+
+    def _expected(self, node: tuple[str, str] | None) -> bool:
+        return node == (self.node_namespace, self.node_name)
 
     def accepts(self, gid: bytes) -> bool | None:
         """True if ``gid`` is a writer of the expected node, False if of another, None if not attributed yet."""
@@ -133,11 +156,11 @@ class WriterFilter:
             return True
         if gid in self._foreign:
             return False
-        name = self._writers().get(gid)
-        if name == self.node_name:
+        node = self._writers().get(gid)
+        if self._expected(node):
             self._trusted.add(gid)
             return True
-        if name is not None and not name.startswith(UNKNOWN_NODE_NAME):
+        if node is not None and not node[1].startswith(UNKNOWN_NODE_NAME):
             self._foreign.add(gid)
             return False
         return None
@@ -148,7 +171,7 @@ class WriterFilter:
 
     def known_writer(self) -> bool:
         """True when the graph lists a writer of the expected node on the topic (then remembered)."""
-        for gid, name in self._writers().items():
-            if name == self.node_name:
+        for gid, node in self._writers().items():
+            if self._expected(node):
                 self._trusted.add(gid)
         return bool(self._trusted)

@@ -10,7 +10,7 @@ The distributed run must reproduce this loop to round-off.
 
 from __future__ import annotations
 
-import argparse
+import math
 import time as wall
 from typing import NamedTuple
 
@@ -33,6 +33,7 @@ from sc_model.plant import drive_of, initial_state, joints_of, step
 from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
 from sc_model.timing import StepSchedule, seconds
 from sc_plant.config import load_cases, load_node_config
+from sc_runtime.cli import OneLineParser, fail
 
 TRACE_FIELDS = (
     "time", "crank_angle", "crank_speed", "slider_position", "error", "sliding_surface",
@@ -126,11 +127,13 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: run one scenario without ROS and print its end state."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="reference_loop", description=__doc__.splitlines()[0])
     parser.add_argument("--controller", choices=("robust", "adaptive"), default="adaptive")
     parser.add_argument("--case", choices=tuple(load_cases()), default="nominal")
     parser.add_argument("--duration", type=float, default=3.0)
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        fail("reference_loop", f"--duration must be a finite number > 0, got {args.duration}")
     setup = make_setup(args.controller, args.case)
     start = wall.perf_counter()
     trace = run_reference(setup, args.duration)

@@ -1,0 +1,78 @@
+"""A component's live status on /diagnostics, in the form diagnostic_aggregator and Foxglove read.
+
+One DiagnosticStatus per node (name = the node's fully qualified name, hardware_id
+``slider_crank_drive``), published every PERIOD of wall time by the runtime and at once on a
+change (a trip, a reset, the start, the end): its level (OK, WARN while it waits to start or when
+it dropped messages in the last period, ERROR while a fault is latched or when its run failed),
+a message, and key-values: the state, each input topic's messages received and dropped and its
+rate over the last period, and the node's own figures (fault code and reason, loop rate, peak
+current, lock-step waits, ...).
+"""
+
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from sc_runtime.qos import DIAGNOSTICS_QOS
+from sc_runtime.topics import TOPIC_DIAGNOSTICS
+
+PERIOD = 1.0  # [s] of wall time between two publications
+HARDWARE_ID = "slider_crank_drive"
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+def _text(value) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+class Diagnostics:
+    """The publisher of one component's status (see the module docstring)."""
+
+    def __init__(self, component) -> None:
+        self.component = component
+        self.publisher = component.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.published = 0
+        self._due = 0.0
+        self._last_time = time.monotonic()
+        self._last_received: dict[str, int] = {}
+        self._last_dropped: dict[str, int] = {}
+
+    def publish_if_due(self, now: float) -> None:
+        """Publish when PERIOD has passed since the last publication (the runtime calls this)."""
+        if now >= self._due:
+            self.publish(now)
+
+    def publish(self, now: float | None = None) -> None:
+        """Publish the component's status now (and the next one PERIOD later)."""
+        now = time.monotonic() if now is None else now
+        self._due = now + PERIOD
+        component, counts = self.component, self.component.counts
+        elapsed = max(now - self._last_time, 1e-9)
+        level, message = component.diagnostic_state()
+        values: dict[str, object] = {"state": component.run_state()}
+        dropped_lately = False
+        for topic in sorted(set(counts.received) | set(counts.dropped)):
+            received, dropped = counts.received[topic], counts.dropped[topic]
+            name = component.resolve_topic_name(topic)  # /drive/pwm_command, /axis1/drive/pwm_command
+            values[f"{name} received"] = received
+            values[f"{name} dropped"] = dropped
+            values[f"{name} rate [1/s]"] = (received - self._last_received.get(topic, 0)) / elapsed
+            dropped_lately |= dropped > self._last_dropped.get(topic, 0)
+            self._last_received[topic], self._last_dropped[topic] = received, dropped
+        values.update(component.diagnostic_values(elapsed))
+        if hasattr(component, "lifecycle_values"):  # a managed component (sc_runtime.managed)
+            values.update(component.lifecycle_values())
+        if dropped_lately and level == OK:
+            level, message = WARN, f"{message}; dropped messages in the last {elapsed:.1f} s"
+        self._last_time = now
+        status = DiagnosticStatus(level=level, name=component.get_fully_qualified_name().lstrip("/"),
+                                  message=message, hardware_id=HARDWARE_ID,
+                                  values=[KeyValue(key=k, value=_text(v)) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        stamp = component.report_stamp()
+        if stamp is not None:
+            array.header.stamp = stamp
+        self.publisher.publish(array)
+        self.published += 1

@@ -1,0 +1,94 @@
+"""Running it the ROS way: live /diagnostics of every node, and summaries that tell the truth (trips, cut bags,
+labels from what was recorded)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+import time
+
+from conftest import Probe, run_system
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sc_bag.analyze import analyze, load_run
+from sc_bag.bag_reader import Bag
+
+NODES = ("plant_node", "foc_node", "position_controller_node", "recorder")
+
+
+def _statuses(bag: Bag) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for _, _, array in bag.decoded(["/diagnostics"]):
+        for status in array.status:
+            out.setdefault(status.name, []).append(status)
+    return out
+
+
+def test_every_node_publishes_its_diagnostics_every_second_with_its_figures(tmp_path):
+    result, run = run_system(tmp_path, "--deployment", "composed", "--mode", "realtime", "--duration", "3.0",
+                             "--controller", "robust")
+    assert result.returncode == 0, result.stdout
+    statuses = _statuses(Bag(tmp_path))
+    assert set(NODES) <= set(statuses), statuses.keys()
+    wall = run["reports"]["plant_node"]["metrics"]["wall_time"]
+    for node in NODES:
+        assert len(statuses[node]) >= int(wall), (node, len(statuses[node]), wall)  # >= 1 Hz of wall time
+        values = {kv.key: kv.value for kv in statuses[node][-1].values}
+        assert values["state"] in ("running", "finished") and statuses[node][-1].hardware_id == "slider_crank_drive"
+        if node != "recorder":
+            assert any(key.endswith(" received") for key in values) and any(key.endswith(" dropped") for key in values)
+    plant = {kv.key: kv.value for kv in statuses["plant_node"][-2].values}
+    for key in ("fault", "fault reason", "step rate [1/s]", "peak phase current [A]", "missed deadlines",
+                "/drive/pwm_command rate [1/s]"):
+        assert key in plant, plant
+    assert float(plant["step rate [1/s]"]) > 4000.0 and float(plant["peak phase current [A]"]) > 1.0
+    foc = {kv.key: kv.value for kv in statuses["foc_node"][-2].values}
+    assert foc["fault"] == "0" and "current bandwidth [Hz]" in foc
+    controller = {kv.key: kv.value for kv in statuses["position_controller_node"][-2].values}
+    assert controller["mode"] == "robust" and "sliding surface S [1/s]" in controller
+
+
+def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut_bag(tmp_path):
+    run_dir = tmp_path / "my_experiment"  # a name that says nothing of the case or the controller
+    result, _ = run_system(run_dir, "--deployment", "composed", "--case", "load", "--controller", "robust",
+                           "--duration", "1.0", "--param", "plant.drive_current_limit=4.0",
+                           "--param", "controller.current_limit=20.0")
+    assert result.returncode == 3 and "TRIPPED: plant_node at " in result.stdout, result.stdout
+    run = load_run(run_dir)
+    assert run.case == "load" and run.controller == "robust"  # from /parameter_events and /controller/state
+    assert len(run.faults) == 1 and run.faults[0][2] == "plant_node: power stage" and run.faults[0][1] is None
+    assert "beyond the drive's limit 4 A" in run.faults[0][3]
+    metrics = analyze([str(run_dir)], tmp_path / "report")
+    summary = (tmp_path / "report" / "summary.md").read_text()
+    assert "my_experiment (1 fault)" in summary and "plant_node: power stage tripped** from" in summary
+    assert json.loads((tmp_path / "report" / "summary.json").read_text())["my_experiment"]["faults"]
+    cut = tmp_path / "cut_run"
+    shutil.copytree(run_dir, cut, ignore=shutil.ignore_patterns("logs"))
+    mcap = next(cut.glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    metrics = analyze([str(cut)], tmp_path / "cut_report", recover=True)
+    assert metrics["cut_run"]["truncated"] and metrics["cut_run"]["duration"] < 0.9
+    assert "**cut_run: the bag is cut short**" in (tmp_path / "cut_report" / "summary.md").read_text()
+
+
+def test_a_mode_change_during_a_run_is_shown_as_one(tmp_path):
+    answers = []
+
+    def switch() -> None:  # another process's parameter client, 1 s of wall time into a real-time run
+        with Probe("mode_switcher") as probe:
+            client = AsyncParameterClient(probe.node, "position_controller_node")
+            assert client.wait_for_services(timeout_sec=30)
+            time.sleep(1.0)
+            answers.append(probe.call(client.set_parameters([Parameter("mode", value="adaptive")])).results[0])
+
+    thread = threading.Thread(target=switch)
+    thread.start()
+    result, _ = run_system(tmp_path, "--deployment", "composed", "--controller", "robust", "--duration", "6.0",
+                           "--mode", "realtime")
+    thread.join(timeout=60)
+    assert result.returncode == 0, result.stdout
+    assert answers and answers[0].successful
+    run = load_run(tmp_path)
+    assert run.mode == "robust" and [mode for _, mode in run.mode_changes] == ["adaptive"]
+    assert run.controller.startswith("robust -> adaptive at ")
