@@ -1,5 +1,7 @@
 """Robust and adaptive computed torque: the law's terms (the paper's claims on the reference loop: sc_system)."""
 
+import math
+
 import pytest
 from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step, nominal_model
 from sc_model.kernel import pack
@@ -48,3 +50,28 @@ def test_command_is_saturated_at_the_current_limit():
     out, _ = computed_torque_step(4.712, 0.0, 0.0, 5.760, GAINS._replace(current_limit=2.0), PACKED, None)
     assert out.iq_ref_unsaturated == pytest.approx(5.24, abs=1e-9)
     assert out.iq_ref == 2.0
+
+
+def test_robust_law_with_a_trajectory_cancels_the_nominal_model():
+    # e = theta - theta_d, S = de/dt + lambda_e e, theta_ddot_ref = theta_ddot_d - lambda_e de/dt (eqns 29-31):
+    # on the nominal model the robust law gives dS/dt = -G_n K S while tracking too.
+    theta, theta_dot, desired, desired_speed, desired_acceleration = 5.0, 1.3, 5.2, 0.9, -3.0
+    gains = GAINS._replace(current_limit=1e9)
+    out, _ = computed_torque_step(theta, theta_dot, 0.0, desired, gains, PACKED, None, desired_speed,
+                                  desired_acceleration)
+    assert out.sliding_surface == pytest.approx((theta_dot - desired_speed) + gains.lambda_e * (theta - desired))
+    m = nominal_model(theta, theta_dot, PACKED)
+    theta_ddot = m.f_n + m.g_n * out.iq_ref + m.w_n
+    s_dot = (theta_ddot - desired_acceleration) + gains.lambda_e * (theta_dot - desired_speed)
+    assert s_dot == pytest.approx(-m.g_n * gains.k_gain * out.sliding_surface, rel=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["robust", "adaptive"])
+def test_a_step_with_zero_desired_speed_and_acceleration_is_the_step_law_to_the_bit(mode):
+    gains = GAINS._replace(mode=mode)
+    memory_a = memory_b = None
+    for k, (theta, theta_dot) in enumerate([(4.712, 0.0), (4.72, -0.0), (4.8, 2.5), (5.0, 3.1)]):
+        a, memory_a = computed_torque_step(theta, theta_dot, k * 1e-3, 5.760, gains, PACKED, memory_a)
+        b, memory_b = computed_torque_step(theta, theta_dot, k * 1e-3, 5.760, gains, PACKED, memory_b, 0.0, 0.0)
+        assert a == b and memory_a == memory_b
+        assert [math.copysign(1.0, x) for x in a] == [math.copysign(1.0, y) for y in b]  # -0.0 stays -0.0

@@ -1,7 +1,7 @@
 """Robust and adaptive computed-torque position control of the crank (paper sections 3 and 4).
 
     e = theta - theta_d,  S = de/dt + lambda_e e                      (eqns 29-30)
-    theta_ddot_ref = theta_ddot_d - lambda_e de/dt  (step command: theta_dot_d = theta_ddot_d = 0)
+    theta_ddot_ref = theta_ddot_d - lambda_e de/dt                   (eqn 31; a step: theta_dot_d = theta_ddot_d = 0)
     nominal model theta'' = f_n + G_n u + W_n, u = iq*               (eqns 22-23)
     alpha = 1/G_n, beta = -1/G_n, gamma = -W_n/G_n                    (eqns 35-37)
     robust:   u = alpha theta_ddot_ref + beta f_n + gamma - K S       (eqn 38)
@@ -84,8 +84,14 @@ def computed_torque_step(
     gains: ComputedTorqueGains,
     nominal: np.ndarray,
     memory: ControllerMemory | None,
+    target_crank_speed: float = 0.0,
+    target_crank_acceleration: float = 0.0,
 ) -> tuple[ControlOutput, ControllerMemory]:
     """One position-loop sample: crank angle [rad] and speed [rad/s] at ``time`` [s] -> iq* [A].
+
+    The desired trajectory at ``time``: theta_d = ``target_crank_angle`` [rad], theta_dot_d
+    [rad/s] and theta_ddot_d [rad/s^2] (sc_model.trajectory; both 0 for a step, which is then the
+    step law to the bit).
 
     ``nominal``: the nominal model's parameters, packed (sc_model.plant.pack). ``memory`` is None at the
     first sample (and is reset when the mode changes): the adaptive estimates then start from the
@@ -93,9 +99,11 @@ def computed_torque_step(
     few lines of arithmetic cost less than passing the gains and memory to compiled code.
     """
     error = theta - target_crank_angle
-    error_rate = theta_dot  # step command: theta_dot_d = 0
-    sliding_surface = error_rate + gains.lambda_e * error
-    theta_ddot_ref = -gains.lambda_e * error_rate
+    error_rate = theta_dot - target_crank_speed
+    sliding_surface = error_rate + gains.lambda_e * error  # eqn 30
+    theta_ddot_ref = -gains.lambda_e * error_rate  # eqn 31 (as a step's to the bit: no + 0.0 that turns -0.0 to 0.0)
+    if target_crank_acceleration:
+        theta_ddot_ref = target_crank_acceleration - gains.lambda_e * error_rate
     model = nominal_model(theta, theta_dot, nominal)
     alpha = 1.0 / model.g_n
     beta, gamma = -alpha, -alpha * model.w_n

@@ -1,0 +1,138 @@
+"""Every command-line tool answers a bad argument with one line on stderr and exit code 2, and never a
+traceback; only ``sc_bag`` of the project's tools is on PATH."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+from ament_index_python.packages import get_package_prefix
+from conftest import ROOT, RUN_SYSTEM
+from rclpy.serialization import serialize_message
+from sc_bag.bag_writer import BagWriter, qos_dict
+from sc_bag.msgdef import message_definition
+from sc_interfaces.msg import ControllerState
+from sc_runtime.messages import to_stamp
+
+PYTHON = sys.executable
+LAUNCH = ROOT / "launch_scripts"
+
+
+def _lib(package: str, name: str) -> str:
+    return str(pathlib.Path(get_package_prefix(package)) / "lib" / package / name)
+
+
+@pytest.fixture(scope="module")
+def places(tmp_path_factory):
+    """A 3 s bag, a file, a directory that is not a bag, a cut bag, a run directory that holds a bag."""
+    root = tmp_path_factory.mktemp("tools")
+    bag = root / "bag"
+    writer = BagWriter(bag, "zstd")
+    writer.add_topic("/controller/state", "sc_interfaces/msg/ControllerState",
+                     message_definition("sc_interfaces/msg/ControllerState"),
+                     [qos_dict("keep_last", 10, "reliable", "volatile")])
+    for k in range(3001):
+        msg = ControllerState(mode="robust")
+        msg.header.stamp = to_stamp(k * 1_000_000)
+        writer.write("/controller/state", k * 1_000_000, serialize_message(msg))
+    writer.close()
+    (root / "file.txt").write_text("not a bag\n")
+    (root / "empty").mkdir()
+    cut = root / "cut"
+    shutil.copytree(bag, cut)
+    mcap = next(cut.glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    return {"bag": str(bag), "file": str(root / "file.txt"), "empty": str(root / "empty"), "cut": str(cut),
+            "out": str(root / "out")}
+
+
+RUN = [PYTHON, str(RUN_SYSTEM)]
+SC_BAG = [_lib("sc_bag", "sc_bag")]
+PARAM_SET = [PYTHON, str(LAUNCH / "param_set.py")]
+RESET_FAULT = [PYTHON, str(LAUNCH / "reset_fault.py")]
+LIFECYCLE = [PYTHON, str(LAUNCH / "lifecycle.py")]
+RECORDER = [_lib("sc_bag", "recorder"), "--ros-args"]
+REFERENCE = [_lib("sc_system", "reference_loop")]
+
+# (command, what the one line must say); {name} is a place of the fixture.
+CASES = [
+    (RUN + ["--duration", "-1"], "--duration must be a finite number > 0"),
+    (RUN + ["--duration", "nan"], "--duration must be a finite number > 0"),
+    (RUN + ["--duration", "abc"], "invalid float value"),
+    (RUN + ["--controller", "fuzzy"], "invalid choice"),
+    (RUN + ["--mode", "sometimes"], "invalid choice"),
+    (RUN + ["--deployment", "cloud"], "invalid choice"),
+    (RUN + ["--compression", "rar"], "invalid choice"),
+    (RUN + ["--timeout", "-5"], "--timeout must be a finite number >= 0"),
+    (RUN + ["--out", "{file}"], "is a file, not a directory"),
+    (RUN + ["--out", "{bag}"], "holds a run already (bag_0.mcap, metadata.yaml): another --out, or --overwrite"),
+    (RUN + ["--netns", "plant"], "is not NODE=NAMESPACE"),
+    (RUN + ["--cpus", "plant=99"], "not available"),
+    (RUN + ["--param", "plant.load_mass=-3"], "load_mass must be >= 0"),
+    (RUN + ["--frobnicate"], "unrecognized arguments"),
+    (SC_BAG, "usage: sc_bag "),
+    (SC_BAG + ["replay", "{bag}"], "usage: sc_bag "),
+    (SC_BAG + ["play"], "the following arguments are required: BAG"),
+    (SC_BAG + ["play", "{empty}"], "not a bag"),
+    (SC_BAG + ["play", "{file}"], "not a bag"),
+    (SC_BAG + ["play", "{bag}", "--start", "5", "--end", "6"], "--start 5 s is outside the bag, which spans 0 to 3"),
+    (SC_BAG + ["play", "{bag}", "--start", "2", "--end", "1"], "--end 1 s is before --start 2 s"),
+    (SC_BAG + ["play", "{bag}", "--start", "-1"], "--start -1 s is outside the bag"),
+    (SC_BAG + ["play", "{bag}", "--end", "nan"], "--end must be a finite number of seconds"),
+    (SC_BAG + ["play", "{bag}", "--rate", "-1"], "--rate must be a finite number >= 0"),
+    (SC_BAG + ["play", "{bag}", "--topics", "/nowhere"], "no messages on /nowhere"),
+    (SC_BAG + ["play", "{cut}"], "truncated or corrupt"),
+    (SC_BAG + ["analyze", "{bag}"], "the following arguments are required: --out"),
+    (SC_BAG + ["analyze", "{empty}", "--out", "{out}"], "not a bag"),
+    (SC_BAG + ["analyze", "{cut}", "--out", "{out}"], "truncated or corrupt"),
+    (SC_BAG + ["analyze", "{bag}", "--out", "{file}"], "is a file, not a directory"),
+    (PARAM_SET, "usage: param_set.py /NODE NAME [VALUE]"),
+    (PARAM_SET + ["plant_node", "load_mass", "1.0"], "usage: param_set.py /NODE NAME [VALUE]"),
+    (PARAM_SET + ["/no_such_node", "k_gain", "0.8"], "node /no_such_node not found"),
+    (PARAM_SET + ["/no_such_node", "k_gain", "[1, 2]"], "is not a bool, integer, double or string value"),
+    (RESET_FAULT, "usage: reset_fault.py /NODE"),
+    (RESET_FAULT + ["/no_such_node"], "no service /no_such_node/reset_fault"),
+    (LIFECYCLE, "the following arguments are required"),
+    (LIFECYCLE + ["set", "/plant_node", "explode"], "invalid choice: 'explode'"),
+    (LIFECYCLE + ["set", "plant_node", "configure"], "'plant_node' is not a node's fully qualified name"),
+    (LIFECYCLE + ["get", "/no_such_node"], "no service /no_such_node/change_state"),
+    (RUN + ["--namespace", "axis1"], "--namespace 'axis1' is not a ROS namespace"),
+    (RUN + ["--namespace", "/1axis"], "--namespace '/1axis' is not a ROS namespace"),
+    (SC_BAG + ["analyze", "{bag}", "--out", "{out}", "--namespace", "/axis9"], "no axis in namespace /axis9"),
+    (RECORDER + ["-p", "compression:=rar", "-p", "output:={out}"], "compression must be one of"),
+    (RECORDER + ["-p", "output:={bag}"], "holds a bag already"),
+    (RECORDER + ["-p", "chunk_size:=10", "-p", "output:={out}"], "chunk_size must be >= 1024"),
+    (REFERENCE + ["--duration", "0"], "--duration must be a finite number > 0"),
+    (REFERENCE + ["--case", "heavy"], "invalid choice"),
+]
+
+
+def _case_id(command: list[str]) -> str:
+    tool = command[1] if command[0] == PYTHON else command[0]
+    return " ".join([pathlib.Path(tool).name, *command[2 if command[0] == PYTHON else 1:]])
+
+
+@pytest.mark.parametrize(("command", "reason"), CASES, ids=[_case_id(command) for command, _ in CASES])
+def test_a_bad_argument_gives_one_line_and_exit_code_2(places, command, reason):
+    argv = [arg.format(**places) for arg in command]
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, (argv, result.stdout, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and reason.format(**places) in lines[0], (argv, result.stderr)
+    assert "Traceback" not in result.stdout + result.stderr
+    assert not pathlib.Path(places["out"]).exists() or command[0] != RUN[0]  # nothing written
+
+
+def test_only_sc_bag_of_the_project_tools_is_on_path():
+    env_path = subprocess.run(["bash", "-c", f"source {ROOT / 'env.sh'} >/dev/null && echo $PATH"],
+                              capture_output=True, text=True, timeout=60).stdout.strip()
+    found = {name: shutil.which(name, path=env_path) for name in ("sc_bag", "play", "analyze", "recorder")}
+    assert found["sc_bag"] is not None and os.access(found["sc_bag"], os.X_OK)
+    lib = str(pathlib.Path(get_package_prefix("sc_bag")) / "lib")
+    assert [name for name, path in found.items() if path and name != "sc_bag" and path.startswith(lib)] == []
+    assert [name for name in ("play", "analyze", "recorder")
+            if found[name] and str(ROOT) in os.path.realpath(found[name])] == []
