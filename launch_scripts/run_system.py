@@ -201,6 +201,9 @@ def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[st
     for text in args.param:
         node, name, value = parse_param(text, tables)
         params[node][name] = value
+    # One value for the run: the controller keeps its current limit below the power stage's trip of this run.
+    params["controller"].setdefault("drive_current_limit", params["plant"].get(
+        "drive_current_limit", tables["plant"][0]["drive_current_limit"].default))
     for node, (specs, check) in tables.items():  # the whole setting of each node, as the node will check it
         values = {name: spec.default for name, spec in specs.items()}
         values.update(params[node])

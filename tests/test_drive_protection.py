@@ -15,7 +15,8 @@ DRIVE_LIMIT = 4.0  # [A], below the 5.2 A the controller asks for at the start (
 
 def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     result, run = run_system(tmp_path, "--duration", "1.0", "--param", f"plant.drive_current_limit={DRIVE_LIMIT}",
-                             "--param", "controller.current_limit=20.0")
+                             "--param", "controller.current_limit=20.0",
+                             "--param", "controller.drive_current_limit=25.0")  # a controller told a wrong trip
     assert result.returncode == 3, result.stdout  # the run went through, but the drive tripped: it says so
     assert "TRIPPED: plant_node at " in result.stdout and f"beyond the drive's limit {DRIVE_LIMIT:g} A" in result.stdout
     bag = Bag(tmp_path)
@@ -42,3 +43,23 @@ def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     assert list(ref["fault"]).count(FAULT_OVERCURRENT) > 0
     final = run["reports"]["position_controller_node"]["metrics"]["final_slider_position"]
     assert final == pytest.approx(ref["slider_position"][-1], abs=1e-12)
+
+
+def test_in_real_time_the_adaptation_holds_while_the_drive_is_tripped(tmp_path):
+    """The controller learns of the trip from /diagnostics (at once on the trip, not from a 5 kHz topic) and its
+    estimates stop integrating: no wind-up while the drive applies nothing (they moved freely before)."""
+    result, _ = run_system(tmp_path, "--duration", "2.0", "--mode", "realtime", "--deployment", "composed",
+                           "--param", f"plant.drive_current_limit={DRIVE_LIMIT}",
+                           "--param", "controller.current_limit=20.0", "--param", "controller.drive_current_limit=25.0")
+    assert result.returncode == 3 and "TRIPPED: plant_node at " in result.stdout, result.stdout
+    bag = Bag(tmp_path)
+    trip = next(m.log_time for m in bag.raw(["/drive/state"]) if decode_drive_fault(m.data)[0] == FAULT_OVERCURRENT)
+    states = [(log_time, msg.beta_hat, msg.gamma_hat) for _, log_time, msg in bag.decoded(["/controller/state"])]
+    late = {(b, g) for t, b, g in states if t > trip + 500_000_000}  # 0.5 s after the trip: the news has come
+    assert len(late) == 1, sorted(late)[:5]  # held from then on
+    # Lock-step does not listen (its samples alone decide a run): there the estimates wind up, as they did in real
+    # time before (the reference loop of the same setting).
+    ref = run_reference(make_setup("adaptive", "nominal", plant_overrides={"drive_current_limit": DRIVE_LIMIT},
+                                   controller_overrides={"current_limit": 20.0}), 2.0)
+    assert len({(b, g) for t, b, g in zip(ref["time"], ref["beta_hat"], ref["gamma_hat"], strict=True)
+                if t > trip * 1e-9 + 0.5}) > 100

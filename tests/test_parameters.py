@@ -35,6 +35,8 @@ BAD_VALUES = [
     ("plant_node", "external_force", "5 N"),  # wrong type
     ("position_controller_node", "target_position", math.nan),
     ("position_controller_node", "current_limit", 0.0),
+    ("position_controller_node", "current_limit", 20.0),  # above the drive's over-current trip (12 A)
+    ("position_controller_node", "mode_switch_fade", -0.1),
     ("position_controller_node", "mode", 3),  # wrong type
     ("foc_node", "voltage_limit", -1.0),
     ("foc_node", "ki", math.inf),

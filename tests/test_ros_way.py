@@ -53,7 +53,8 @@ def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut
     run_dir = tmp_path / "my_experiment"  # a name that says nothing of the case or the controller
     result, _ = run_system(run_dir, "--deployment", "composed", "--case", "load", "--controller", "robust",
                            "--duration", "1.0", "--param", "plant.drive_current_limit=4.0",
-                           "--param", "controller.current_limit=20.0")
+                           "--param", "controller.current_limit=20.0",
+                           "--param", "controller.drive_current_limit=25.0")  # a controller told a wrong trip
     assert result.returncode == 3 and "TRIPPED: plant_node at " in result.stdout, result.stdout
     run = load_run(run_dir)
     assert run.case == "load" and run.controller == "robust"  # from /parameter_events and /controller/state

@@ -73,6 +73,8 @@ CASES = [
     (RUN + ["--netns", "plant"], "is not NODE=NAMESPACE"),
     (RUN + ["--cpus", "plant=99"], "not available"),
     (RUN + ["--param", "plant.load_mass=-3"], "load_mass must be >= 0"),
+    (RUN + ["--param", "controller.current_limit=15.0"], "below the drive's over-current trip"),
+    (RUN + ["--param", "plant.drive_current_limit=6.0"], "current_limit must be below"),
     (RUN + ["--frobnicate"], "unrecognized arguments"),
     (SC_BAG, "usage: sc_bag "),
     (SC_BAG + ["replay", "{bag}"], "usage: sc_bag "),

@@ -7,6 +7,7 @@
   <maintainer email="maintainers@slider-crank.example.org">slider-crank maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sc_interfaces</exec_depend>
   <exec_depend>sc_model</exec_depend>

@@ -11,7 +11,9 @@
     eta_beta: 1.0               # eta_beta, paper eqns 48-49 (unit gains)
     eta_gamma: 1.0              # eta_gamma
     target_position: 0.4425     # slider target X* [m]: theta* = 5.760 rad, the paper's 0.1 m stroke
-    current_limit: 8.0          # |iq*| limit [A] (assumed: about twice the 3.9 A rating)
+    current_limit: 8.0          # |iq*| limit [A] (assumed: about twice the 3.9 A rating), below drive_current_limit
+    mode_switch_fade: 0.1       # [s] a change of mode fades in over this time: no step in iq* (bumpless)
+    drive_current_limit: 12.0   # the power stage's over-current trip [A] (sc_plant plant.yaml): read-only
     branch_angle: 4.712         # a crank angle on the half-turn the motion stays in (eqn 83's branch) until
                                 # the first sample; then the measured angle's [rad]
     lockstep: true              # answer every /joint_states sample (false: real time, newest sample only)

@@ -44,6 +44,7 @@ def computed_torque_gains(values: dict) -> ComputedTorqueGains:
     return ComputedTorqueGains(
         str(values["mode"]), float(values["lambda_e"]), float(values["k_gain"]),
         float(values["eta_beta"]), float(values["eta_gamma"]), float(values["current_limit"]),
+        float(values["mode_switch_fade"]),
     )
 
 

@@ -28,9 +28,11 @@ CONTROLLER_RUNTIME = {
     "eta_beta": ("adaptation gain of beta_hat, eqn 48", 0.0, 1e6),
     "eta_gamma": ("adaptation gain of gamma_hat, eqn 49", 0.0, 1e6),
     "target_position": ("slider target X* [m]", -10.0, 10.0),
-    "current_limit": ("|iq*| limit of the drive [A]", 1e-3, 100.0),
+    "current_limit": ("|iq*| limit of the drive [A], below drive_current_limit", 1e-3, 100.0),
+    "mode_switch_fade": ("a change of mode fades in over this time: no step in iq* [s]", 0.0, 10.0),
 }
 CONTROLLER_SETTINGS = {
+    "drive_current_limit": ("the power stage's over-current trip [A]: current_limit stays below it", 1e-3, None),
     "branch_angle": ("a crank angle on the half-turn of the motion (eqn 83's branch) until the first sample [rad]",
                      None, None),
     "lockstep": ("answer every sample (false: real time, newest sample only)", None, None),
@@ -88,6 +90,9 @@ def check_controller(values: dict) -> None:
         raise ValueError(f"lambda_e must be > 0 (S must be a stable surface), got {values['lambda_e']}")
     if values["current_limit"] <= 0.0:
         raise ValueError(f"current_limit must be > 0, got {values['current_limit']}")
+    if values["current_limit"] >= values["drive_current_limit"]:
+        raise ValueError(f"current_limit must be below the drive's over-current trip drive_current_limit "
+                         f"{values['drive_current_limit']:g} A, got {values['current_limit']}")
     crank_angle_for_slider(values["target_position"], nominal_params(values), values["branch_angle"])  # reachable?
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import struct
 import sys
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.inverse_kinematics import crank_angle_for_slider
@@ -33,8 +34,8 @@ from sc_runtime.component import Component
 from sc_runtime.messages import all_finite
 from sc_runtime.parameters import declare_all
 from sc_runtime.process import component_main
-from sc_runtime.qos import loop_qos
-from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_JOINTS
+from sc_runtime.qos import DIAGNOSTICS_QOS, loop_qos
+from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_JOINTS
 from sensor_msgs.msg import JointState
 
 from sc_controller.config import computed_torque_gains, nominal_params
@@ -63,10 +64,20 @@ class PositionControllerNode(Component):
         self.expected_state_subscribers = int(values["expected_state_subscribers"])
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        qos = loop_qos(bool(values["lockstep"]))
+        self.drive_current_limit = float(values["drive_current_limit"])
+        self.lockstep = bool(values["lockstep"])
+        qos = loop_qos(self.lockstep)
         self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
+        # Real time: the drive's latched faults, from its nodes' /diagnostics (1 Hz and at once on a change, not
+        # a 5 kHz topic): while one is latched the drive does not apply iq*, and the estimates hold. (Lock-step
+        # keeps to its samples alone, so that a run is the same whatever the timing of /diagnostics.)
+        self.drive_faults: set[str] = set()
+        if not self.lockstep:
+            prefix = self.get_namespace().rstrip("/")
+            self._drive_nodes = {f"{prefix}/{name}".lstrip("/") for name in ("plant_node", "foc_node")}
+            self.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
         computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
                              self.nominal_packed, None)  # the compiled model loaded now, not at a sample
@@ -82,6 +93,13 @@ class PositionControllerNode(Component):
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
         self.runs += 1
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
+        for status in msg.status:
+            if status.name in self._drive_nodes:
+                fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
+                (self.drive_faults.add if fault != "0" else self.drive_faults.discard)(status.name)
 
     def not_ready(self) -> str | None:
         """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
@@ -102,7 +120,7 @@ class PositionControllerNode(Component):
             values[param.name] = param.value
         try:
             check_controller({**values, **{f"nominal.{k}": v for k, v in self.nominal._asdict().items()},
-                              "branch_angle": self.branch_angle})
+                              "branch_angle": self.branch_angle, "drive_current_limit": self.drive_current_limit})
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         # Applied together, before the next sample.
@@ -137,7 +155,8 @@ class PositionControllerNode(Component):
         self.last_stamp = stamp
         self.branch_angle = theta
         out, self.memory = computed_torque_step(
-            theta, theta_dot, seconds(stamp), self.target_angle, self.gains, self.nominal_packed, self.memory)
+            theta, theta_dot, seconds(stamp), self.target_angle, self.gains, self.nominal_packed, self.memory,
+            drive_applying=not self.drive_faults)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
         g, target = self.gains, self.values["target_position"]
@@ -159,6 +178,7 @@ class PositionControllerNode(Component):
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
         final = self.final
         return {"mode": self.gains.mode, "runs started": self.runs,
+                "adaptation held (drive faults)": ", ".join(sorted(self.drive_faults)) or "no",
                 "target position [m]": self.values["target_position"],
                 "slider error [mm]": final.get("final_slider_error", 0.0) * 1e3,
                 "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),

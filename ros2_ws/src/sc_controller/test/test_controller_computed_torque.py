@@ -75,3 +75,46 @@ def test_a_step_with_zero_desired_speed_and_acceleration_is_the_step_law_to_the_
         b, memory_b = computed_torque_step(theta, theta_dot, k * 1e-3, 5.760, gains, PACKED, memory_b, 0.0, 0.0)
         assert a == b and memory_a == memory_b
         assert [math.copysign(1.0, x) for x in a] == [math.copysign(1.0, y) for y in b]  # -0.0 stays -0.0
+
+
+ADAPTIVE = GAINS._replace(mode="adaptive")
+SAMPLES = [(4.712 + 0.01 * k, 1.0 + 0.1 * k) for k in range(20)]  # a motion, one sample per ms
+
+
+def _run(gains, samples=SAMPLES, applying=lambda k: True, memory=None, start=0):
+    outs = []
+    for k, (theta, theta_dot) in enumerate(samples, start):
+        out, memory = computed_torque_step(theta, theta_dot, k * 1e-3, 5.760, gains, PACKED, memory,
+                                           drive_applying=applying(k))
+        outs.append(out)
+    return outs, memory
+
+
+def test_the_estimates_hold_while_the_command_saturates():
+    free, _ = _run(ADAPTIVE._replace(current_limit=1e9))
+    held, _ = _run(ADAPTIVE._replace(current_limit=0.2))  # |u| > 0.2 A at every sample: never applied in full
+    assert all(o.iq_ref_unsaturated > 0.2 for o in held) and all(o.iq_ref == 0.2 for o in held)
+    assert len({(o.beta_hat, o.gamma_hat) for o in held}) == 1  # the first sample's (nominal) values, held
+    assert len({(o.beta_hat, o.gamma_hat) for o in free}) == len(free)  # unsaturated: they move every sample
+
+
+def test_the_estimates_hold_while_the_drive_does_not_apply_the_command():
+    outs, _ = _run(ADAPTIVE._replace(current_limit=1e9), applying=lambda k: not 5 <= k < 12)
+    moving = [(a.beta_hat, a.gamma_hat) != (b.beta_hat, b.gamma_hat) for a, b in zip(outs, outs[1:], strict=False)]
+    # Sample k integrates the interval after sample k - 1: held for k - 1 in 5..11, i.e. k in 6..12.
+    assert [k + 1 for k, m in enumerate(moving) if not m] == list(range(6, 13))
+
+
+@pytest.mark.parametrize(("before", "after"), [("adaptive", "robust"), ("robust", "adaptive")])
+def test_a_change_of_mode_gives_no_step_and_fades_into_the_new_law(before, after):
+    gains = GAINS._replace(mode=before, current_limit=1e9, mode_switch_fade=0.005)
+    first, memory = _run(gains, SAMPLES[:10])
+    switched, _ = _run(gains._replace(mode=after), SAMPLES[10:], memory=memory, start=10)
+    continued, _ = _run(gains, SAMPLES[10:], memory=memory, start=10)  # what the old law would have said
+    fresh, _ = _run(gains._replace(mode=after), SAMPLES[10:], start=10)  # the new law with no history
+    assert switched[0].iq_ref == pytest.approx(continued[0].iq_ref, abs=1e-12)  # bumpless at the switch
+    step = max(abs(b.iq_ref - a.iq_ref) for a, b in zip(first, first[1:], strict=False))
+    assert all(abs(b.iq_ref - a.iq_ref) <= 2 * step for a, b in zip(switched, switched[1:], strict=False))
+    if after == "robust":  # 5 ms later the fade is over: the robust law itself
+        assert switched[6].iq_ref == fresh[6].iq_ref
+        assert abs(continued[0].iq_ref - fresh[0].iq_ref) > 1e-3  # (there was a step to avoid)

@@ -11,6 +11,12 @@
 The nominal model is the plant's own :func:`crank_dynamics` with the nominal parameters (compiled).
 The estimates advance on the sample stamps (forward Euler over the last interval, using the
 previous sample's S and f_n), so the law needs no rate parameter.
+
+Two things the paper leaves out, neither active in its (unsaturated, single-mode) runs:
+  anti-windup   the estimates hold over an interval whose command was saturated (|u| > current_limit)
+                or that the drive did not apply (``drive_applying`` false: a tripped power stage)
+  bumpless      at a change of mode, what the old law and the new one differ by at that sample is
+                added to the new one and fades out linearly over ``mode_switch_fade`` [s]: no step in iq*
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ class ComputedTorqueGains(NamedTuple):
     eta_beta: float  # adaptation gain of beta_hat, eqn 48
     eta_gamma: float  # adaptation gain of gamma_hat, eqn 49
     current_limit: float  # |iq*| limit of the drive [A]
+    mode_switch_fade: float = 0.1  # [s] over which a change of mode fades in
 
 
 class NominalModel(NamedTuple):
@@ -62,6 +69,9 @@ class ControllerMemory(NamedTuple):
     sliding_surface: float  # S at the previous sample [rad/s]
     f_n: float  # f_n at the previous sample [rad/s^2]
     time: float  # previous sample time [s]
+    integrate: bool = True  # the previous sample's command was applied unsaturated: the estimates advance
+    switch_offset: float = 0.0  # old law's u - new law's u at the last change of mode [A]
+    switch_time: float = 0.0  # when that change happened [s]
 
 
 class ControlOutput(NamedTuple):
@@ -86,16 +96,17 @@ def computed_torque_step(
     memory: ControllerMemory | None,
     target_crank_speed: float = 0.0,
     target_crank_acceleration: float = 0.0,
+    drive_applying: bool = True,
 ) -> tuple[ControlOutput, ControllerMemory]:
     """One position-loop sample: crank angle [rad] and speed [rad/s] at ``time`` [s] -> iq* [A].
 
     The desired trajectory at ``time``: theta_d = ``target_crank_angle`` [rad], theta_dot_d
     [rad/s] and theta_ddot_d [rad/s^2] (sc_model.trajectory; both 0 for a step, which is then the
-    step law to the bit).
+    step law to the bit). ``drive_applying``: false while the drive is known not to apply the command.
 
     ``nominal``: the nominal model's parameters, packed (sc_model.plant.pack). ``memory`` is None at the
-    first sample (and is reset when the mode changes): the adaptive estimates then start from the
-    nominal beta and gamma at the present state. Plain Python around the compiled nominal model: its
+    first sample: the adaptive estimates then start from the nominal beta and gamma at the present
+    state, as they do when the mode changes to adaptive. Plain Python around the compiled nominal model: its
     few lines of arithmetic cost less than passing the gains and memory to compiled code.
     """
     error = theta - target_crank_angle
@@ -108,15 +119,35 @@ def computed_torque_step(
     alpha = 1.0 / model.g_n
     beta, gamma = -alpha, -alpha * model.w_n
     beta_hat, gamma_hat = beta, gamma
+    switch_offset, switch_time = 0.0, time
     if memory is not None:
-        if gains.mode == "adaptive" and memory.mode == "adaptive":
-            dt = time - memory.time
-            sign_alpha = math.copysign(1.0, alpha)
-            beta_hat = memory.beta_hat - dt * gains.eta_beta * sign_alpha * memory.sliding_surface * memory.f_n
-            gamma_hat = memory.gamma_hat - dt * gains.eta_gamma * sign_alpha * memory.sliding_surface
+        switch_offset, switch_time = memory.switch_offset, memory.switch_time
+        old_beta, old_gamma = beta, gamma  # the estimates the previous sample's law has now
+        if memory.mode == "adaptive":
+            old_beta, old_gamma = memory.beta_hat, memory.gamma_hat  # held (anti-windup) unless:
+            if memory.integrate:  # eqns 48-49
+                dt = time - memory.time
+                sign_alpha = math.copysign(1.0, alpha)
+                old_beta = memory.beta_hat - dt * gains.eta_beta * sign_alpha * memory.sliding_surface * memory.f_n
+                old_gamma = memory.gamma_hat - dt * gains.eta_gamma * sign_alpha * memory.sliding_surface
+            if gains.mode == "adaptive":
+                beta_hat, gamma_hat = old_beta, old_gamma
+        if memory.mode != gains.mode:  # bumpless: the old law's u minus the new one's, to fade out from now
+            switch_offset = ((old_beta - beta_hat) * model.f_n + (old_gamma - gamma_hat)
+                             + switch_offset * _fade(time - switch_time, gains.mode_switch_fade))
+            switch_time = time
     u = alpha * theta_ddot_ref + beta_hat * model.f_n + gamma_hat - gains.k_gain * sliding_surface
+    if switch_offset:
+        u += switch_offset * _fade(time - switch_time, gains.mode_switch_fade)
     iq_ref = min(gains.current_limit, max(-gains.current_limit, u))
+    integrate = drive_applying and abs(u) <= gains.current_limit
     return (
         ControlOutput(error, error_rate, sliding_surface, beta_hat, gamma_hat, u, iq_ref),
-        ControllerMemory(gains.mode, beta_hat, gamma_hat, sliding_surface, model.f_n, time),
+        ControllerMemory(gains.mode, beta_hat, gamma_hat, sliding_surface, model.f_n, time, integrate,
+                         switch_offset, switch_time),
     )
+
+
+def _fade(elapsed: float, duration: float) -> float:
+    """1 at a change of mode, falling linearly to 0 after ``duration`` [s] (0: at once)."""
+    return 0.0 if elapsed >= duration else 1.0 - elapsed / duration
