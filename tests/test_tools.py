@@ -55,6 +55,7 @@ SC_BAG = [_lib("sc_bag", "sc_bag")]
 PARAM_SET = [PYTHON, str(LAUNCH / "param_set.py")]
 RESET_FAULT = [PYTHON, str(LAUNCH / "reset_fault.py")]
 LIFECYCLE = [PYTHON, str(LAUNCH / "lifecycle.py")]
+MOVE_SLIDER = [PYTHON, str(LAUNCH / "move_slider.py")]
 RECORDER = [_lib("sc_bag", "recorder"), "--ros-args"]
 REFERENCE = [_lib("sc_system", "reference_loop")]
 
@@ -98,6 +99,12 @@ CASES = [
     (PARAM_SET + ["/no_such_node", "k_gain", "[1, 2]"], "is not a bool, integer, double or string value"),
     (RESET_FAULT, "usage: reset_fault.py /NODE"),
     (RESET_FAULT + ["/no_such_node"], "no service /no_such_node/reset_fault"),
+    (MOVE_SLIDER, "the following arguments are required: target"),
+    (MOVE_SLIDER + ["nan"], "--target must be a finite number"),
+    (MOVE_SLIDER + ["0.4", "--profile", "spiral"], "invalid choice: 'spiral'"),
+    (MOVE_SLIDER + ["0.4", "--cycles", "-2"], "--cycles must be >= 0"),
+    (MOVE_SLIDER + ["0.4", "--node", "position_controller_node"], "is not a node's fully qualified name"),
+    (MOVE_SLIDER + ["0.4", "--wait", "1", "--node", "/nobody"], "no action server /nobody/move_slider"),
     (LIFECYCLE, "the following arguments are required"),
     (LIFECYCLE + ["set", "/plant_node", "explode"], "invalid choice: 'explode'"),
     (LIFECYCLE + ["set", "plant_node", "configure"], "'plant_node' is not a node's fully qualified name"),

@@ -4,6 +4,7 @@ project(sc_interfaces)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriveState.msg"
@@ -11,7 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CurrentCommand.msg"
   "msg/ControllerState.msg"
   "msg/RunReport.msg"
-  DEPENDENCIES std_msgs
+  "action/MoveSlider.action"
+  DEPENDENCIES std_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -6,6 +6,9 @@
     subscribes  /joint_states (sensor_msgs/JointState: crank_joint, slider_joint)
     publishes   /drive/current_command (sc_interfaces/CurrentCommand), /controller/state
                 (sc_interfaces/ControllerState), both stamped with the JointState answered
+    actions     ~/move_slider (sc_interfaces/MoveSlider): a point-to-point move or a reciprocation,
+                tracked with the law's desired trajectory (sc_controller.motion); feedback every
+                FEEDBACK_EVERY samples; a new goal preempts the running one, a cancel decelerates and holds
 Every sample is answered at once (lock-step and real time alike). A sample stamped 0 after others is
 a new run (a restarted plant): the law starts again from its initial state (beta_hat, gamma_hat, the
 branch of branch_angle), with the parameters in force.
@@ -18,6 +21,9 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.action import ActionServer, CancelResponse
+from rclpy.task import Future
+from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
@@ -31,7 +37,7 @@ from sc_runtime.cdr import (
     joint_state_decoder,
 )
 from sc_runtime.component import Component
-from sc_runtime.messages import all_finite
+from sc_runtime.messages import all_finite, to_stamp
 from sc_runtime.parameters import declare_all
 from sc_runtime.process import component_main
 from sc_runtime.qos import DIAGNOSTICS_QOS, loop_qos
@@ -40,9 +46,11 @@ from sensor_msgs.msg import JointState
 
 from sc_controller.config import computed_torque_gains, nominal_params
 from sc_controller.laws.computed_torque import computed_torque_step
+from sc_controller.motion import Motion, MotionResult, plan, predicted_peak_current
 from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
 JOINT_NAMES = ["crank_joint", "slider_joint"]
+FEEDBACK_EVERY = 10  # position samples between two MoveSlider feedbacks (100 Hz of simulated time at 1 kHz)
 
 
 class PositionControllerNode(Component):
@@ -81,18 +89,31 @@ class PositionControllerNode(Component):
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
         computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
                              self.nominal_packed, None)  # the compiled model loaded now, not at a sample
+        self.hold_position = float(self.values["target_position"])  # [m] where the slider is held between motions
+        self.motion: Motion | None = None
+        self._goal = None  # the goal handle of the motion
+        self._motion_done: Future | None = None  # completed with the MotionResult when the motion ends
+        self._refused: dict[bytes, str] = {}  # goals refused at acceptance: why (their execution aborts with it)
+        self._samples = 0
+        self._last_position: tuple[float, float] | None = None  # (time [s], slider [m]) of the last sample
+        self.move_server = ActionServer(self, MoveSlider, "~/move_slider", execute_callback=self._execute,
+                                        handle_accepted_callback=self._on_accepted,
+                                        cancel_callback=self._on_cancel)
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
 
     def _start_run(self) -> None:
         """The law from its initial state (beta_hat, gamma_hat, the branch), for a run that starts at stamp 0."""
         self.branch_angle = float(self.get_parameter("branch_angle").value)
-        self.target_angle = crank_angle_for_slider(self.values["target_position"], self.nominal, self.branch_angle)
+        self.hold_position = float(self.values["target_position"])
+        self.target_angle = crank_angle_for_slider(self.hold_position, self.nominal, self.branch_angle)
         self.memory = None
         self.last_stamp: int | None = None
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
         self.runs += 1
+        if self.motion is not None:
+            self._end_motion(self.motion.abort(self.motion.desired.position, "aborted: the run started again"))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
@@ -100,6 +121,75 @@ class PositionControllerNode(Component):
             if status.name in self._drive_nodes:
                 fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
                 (self.drive_faults.add if fault != "0" else self.drive_faults.discard)(status.name)
+
+    # -- ~/move_slider (sc_controller.motion) ----------------------------------------------------
+    def _on_accepted(self, goal_handle) -> None:
+        """Plan the goal's motion from where the slider is (refused: its execution aborts with the reason);
+        a running motion is preempted."""
+        goal = goal_handle.request
+        key = bytes(goal_handle.goal_id.uuid)
+        now, position = self._last_position or (0.0, self.hold_position)
+        try:
+            trajectory = plan(goal.profile, position, goal.target_position, goal.duration, goal.cycles,
+                              max(goal.start_time, now), self.nominal)
+            peak = predicted_peak_current(trajectory, self.nominal, self.nominal_packed, self.gains, self.branch_angle)
+            if peak > self.gains.current_limit:
+                raise ValueError(f"the nominal model predicts a peak current of {peak:.2f} A along this motion, "
+                                 f"beyond current_limit {self.gains.current_limit:g} A (a longer duration)")
+        except ValueError as error:
+            self._refused[key] = f"refused: {error}"
+            goal_handle.execute()
+            return
+        if self.motion is not None:
+            self._end_motion(self.motion.abort(self.motion.desired.position, "preempted"))
+        self.motion = Motion(trajectory, goal.tolerance, self.nominal, self.branch_angle)
+        self._goal, self._motion_done = goal_handle, Future()
+        goal_handle.execute()
+
+    async def _execute(self, goal_handle):
+        """Wait (not blocking: rclpy's task) until the motion ends, and say how."""
+        refused = self._refused.pop(bytes(goal_handle.goal_id.uuid), None)
+        if refused is not None:
+            goal_handle.abort()
+            return MoveSlider.Result(message=refused)
+        done = self._motion_done
+        result: MotionResult = await done
+        if result.succeeded and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif result.succeeded:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return MoveSlider.Result(final_error=result.final_error, rms_tracking_error=result.rms_tracking_error,
+                                 max_tracking_error=result.max_tracking_error, peak_current=result.peak_current,
+                                 message=result.message)
+
+    def _on_cancel(self, goal_handle) -> CancelResponse:
+        """The running motion decelerates to rest and holds there (its result: cancelled)."""
+        if goal_handle is not self._goal or self.motion is None or self._last_position is None:
+            return CancelResponse.REJECT
+        self.motion.cancel(self._last_position[0])
+        return CancelResponse.ACCEPT
+
+    def _track(self, motion: Motion, stamp: int, time_s: float, slider: float, out) -> None:
+        self._samples += 1
+        if self._samples % FEEDBACK_EVERY == 0 and self._goal is not None:
+            error = slider - motion.desired.position
+            self._goal.publish_feedback(MoveSlider.Feedback(
+                stamp=to_stamp(stamp), desired_position=motion.desired.position, position=slider, error=error,
+                sliding_surface=out.sliding_surface, progress=motion.progress(time_s)))
+        result = motion.observe(time_s, slider, out.iq_ref)
+        if result is not None:
+            self._end_motion(result)
+
+    def _end_motion(self, result: MotionResult) -> None:
+        """Hold where the motion ended; its goal gets the result."""
+        motion, done = self.motion, self._motion_done
+        self.hold_position = motion.target_position if result.succeeded else motion.desired.position
+        self.target_angle = crank_angle_for_slider(self.hold_position, self.nominal, self.branch_angle)
+        self.motion, self._goal, self._motion_done = None, None, None
+        if done is not None:
+            done.set_result(result)
 
     def not_ready(self) -> str | None:
         """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
@@ -124,9 +214,12 @@ class PositionControllerNode(Component):
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         # Applied together, before the next sample.
+        changed_target = values["target_position"] != self.values["target_position"]
         self.values = values
         self.gains = computed_torque_gains(values)
-        self.target_angle = crank_angle_for_slider(values["target_position"], self.nominal, self.branch_angle)
+        if changed_target:
+            self.hold_position = float(values["target_position"])  # a step to it (after a running motion)
+        self.target_angle = crank_angle_for_slider(self.hold_position, self.nominal, self.branch_angle)
         return SetParametersResult(successful=True)
 
     def _on_joints(self, data: bytes) -> None:
@@ -154,14 +247,24 @@ class PositionControllerNode(Component):
         self.counts.received[TOPIC_JOINTS] += 1
         self.last_stamp = stamp
         self.branch_angle = theta
+        time_s = seconds(stamp)
+        motion = self.motion
+        if motion is None:
+            target, target_angle, target_speed, target_acceleration = self.hold_position, self.target_angle, 0.0, 0.0
+        else:
+            target_angle, target_speed, target_acceleration = motion.setpoint(time_s)
+            target = motion.desired.position
         out, self.memory = computed_torque_step(
-            theta, theta_dot, seconds(stamp), self.target_angle, self.gains, self.nominal_packed, self.memory,
-            drive_applying=not self.drive_faults)
+            theta, theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
+            target_speed, target_acceleration, drive_applying=not self.drive_faults)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
-        g, target = self.gains, self.values["target_position"]
+        self._last_position = (time_s, slider)
+        if motion is not None:
+            self._track(motion, stamp, time_s, slider, out)
+        g = self.gains
         self.state_pub.publish(encode_controller_state(stamp, ControllerStateFields(
-            g.mode, target, self.target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface,
+            g.mode, target, target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface,
             out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref, g.lambda_e, g.k_gain, g.eta_beta,
             g.eta_gamma, g.current_limit)))
         self.counts.published[TOPIC_CONTROLLER_STATE] += 1
@@ -179,7 +282,8 @@ class PositionControllerNode(Component):
         final = self.final
         return {"mode": self.gains.mode, "runs started": self.runs,
                 "adaptation held (drive faults)": ", ".join(sorted(self.drive_faults)) or "no",
-                "target position [m]": self.values["target_position"],
+                "target position [m]": self.hold_position if self.motion is None else self.motion.desired.position,
+                "motion": "none" if self.motion is None else type(self.motion.motion).__name__,
                 "slider error [mm]": final.get("final_slider_error", 0.0) * 1e3,
                 "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),
                 "peak iq* [A]": self.peak_iq_ref, "beta_hat": final.get("final_beta_hat", 0.0),

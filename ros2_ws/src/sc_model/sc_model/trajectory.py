@@ -79,6 +79,37 @@ class PointToPoint(NamedTuple):
                               span * d2s / (self.duration * self.duration))
 
 
+class Stop(NamedTuple):
+    """From (position, velocity, acceleration) at ``start`` to rest at ``stop_position`` in ``duration`` [s]: the
+    quintic with those six boundary values (a cancelled motion's deceleration)."""
+
+    start_position: float
+    start_velocity: float
+    start_acceleration: float
+    stop_position: float
+    duration: float
+    start: float = 0.0
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+    def at(self, time: float) -> SliderSetpoint:
+        tau = min(max(time - self.start, 0.0), self.duration)
+        if tau >= self.duration:
+            return SliderSetpoint(self.stop_position, 0.0, 0.0)
+        T, x0, v0, a0 = self.duration, self.start_position, self.start_velocity, self.start_acceleration
+        h = self.stop_position - x0
+        # x = x0 + v0 t + a0 t^2 / 2 + c3 t^3 + c4 t^4 + c5 t^5 with x(T) = x1, v(T) = a(T) = 0
+        c3 = (20.0 * h - 12.0 * v0 * T - 3.0 * a0 * T * T) / (2.0 * T**3)
+        c4 = (-30.0 * h + 16.0 * v0 * T + 3.0 * a0 * T * T) / (2.0 * T**4)
+        c5 = (12.0 * h - 6.0 * v0 * T - a0 * T * T) / (2.0 * T**5)
+        t = tau
+        return SliderSetpoint(x0 + t * (v0 + t * (0.5 * a0 + t * (c3 + t * (c4 + t * c5)))),
+                              v0 + t * (a0 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5))),
+                              a0 + t * (6.0 * c3 + t * (12.0 * c4 + t * 20.0 * c5)))
+
+
 class Reciprocation(NamedTuple):
     """X0 -> X_far -> X0 [m] once per ``period`` [s] (two minimum-jerk strokes), ``cycles`` times from ``start``."""
 

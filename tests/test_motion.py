@@ -1,0 +1,69 @@
+"""Motion commands on the distributed system: MoveSlider goals sent to position_controller_node's ~/move_slider with
+launch_scripts/move_slider.py (the stand-in for `ros2 action send_goal`), as a user would, during a lock-step run.
+
+A 0.1 m minimum-jerk move in 0.5 s and a 1 Hz reciprocation over the same stroke track within a tenth of a
+millimetre and a fifth of one, drawing far less current than the paper's step; bad goals are refused with the
+reason; a cancel decelerates and holds; a new goal preempts the running one."""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import ROOT, start_run_system, stop
+
+MOVE_SLIDER = ROOT / "launch_scripts" / "move_slider.py"
+RESULT = re.compile(r"result: (?P<message>.*); final error (?P<final>\S+) mm, tracking RMS (?P<rms>\S+) mm, "
+                    r"max (?P<max>\S+) mm, peak \|iq\*\| (?P<peak>\S+) A")
+
+
+def move(*args: str) -> tuple[int, dict[str, str], str]:
+    """Run move_slider.py to its end: (exit code, the result's fields, its output)."""
+    done = subprocess.run([sys.executable, str(MOVE_SLIDER), *args, "--quiet", "--wait", "30"], capture_output=True,
+                          text=True, timeout=120)
+    found = RESULT.search(done.stdout)
+    return done.returncode, (found.groupdict() if found else {}), done.stdout + done.stderr
+
+
+def test_moves_reciprocations_refusals_cancel_and_preemption(tmp_path):
+    run = start_run_system(tmp_path, "--deployment", "composed", "--controller", "robust", "--duration", "120",
+                           "--param", "controller.target_position=0.3431")  # held at the start until a goal
+    clients: list[subprocess.Popen] = []
+    try:
+        # The paper's stroke as a minimum-jerk move: 0.343 -> 0.4425 m in 0.5 s.
+        code, result, output = move("0.4425", "--duration", "0.5", "--start-time", "3.0")
+        assert code == 0 and result["message"] == "arrived", output
+        assert float(result["rms"]) <= 0.1 and abs(float(result["final"])) <= 0.5, output
+        assert float(result["peak"]) < 0.6 * 5.4, output  # the step asks 5.4 A for the same stroke
+        # Back and forth over it at 1 Hz, 4 cycles.
+        code, result, output = move("0.343", "--profile", "reciprocate", "--duration", "1.0", "--cycles", "4")
+        assert code == 0 and result["message"] == "arrived" and float(result["rms"]) <= 0.2, output
+        # Refused, with the reason (the goal aborts at once; the slider stays where it is).
+        for args, reason in ((["0.6"], "outside the stroke"), (["0.40", "--duration", "-1"], "duration must be >= 0"),
+                             (["0.40", "--profile", "reciprocate"], "needs a period"),
+                             (["0.343", "--duration", "0.02"], "predicts a peak current")):
+            code, result, output = move(*args)
+            assert code == 1 and result["message"].startswith("refused: ") and reason in result["message"], output
+        # Until cancelled: Ctrl-C of the client decelerates the slider and holds it.
+        endless = subprocess.Popen([sys.executable, str(MOVE_SLIDER), "0.40", "--profile", "reciprocate",
+                                    "--duration", "1.0", "--quiet", "--wait", "30"], stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+        clients.append(endless)
+        time.sleep(4.0)
+        endless.send_signal(signal.SIGINT)
+        output = endless.communicate(timeout=60)[0]
+        assert endless.returncode == 0 and "result: cancelled: held at " in output, output
+        # A new goal preempts the running one.
+        slow = subprocess.Popen([sys.executable, str(MOVE_SLIDER), "0.43", "--duration", "20", "--quiet", "--wait",
+                                 "30"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        clients.append(slow)
+        time.sleep(3.0)
+        code, result, output = move("0.39", "--duration", "0.5")
+        assert code == 0 and result["message"] == "arrived", output
+        slow_output = slow.communicate(timeout=60)[0]
+        assert slow.returncode == 1 and "result: preempted" in slow_output, slow_output
+    finally:
+        stop(*clients, run)
