@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import signal
 import sys
+import time
 
 from sc_runtime.cli import OneLineParser, fail
 
@@ -75,8 +76,17 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         result_future = handle.get_result_async()
         cancelling = False
+        gone_since = None
         while not result_future.done():
             rclpy.spin_once(node, timeout_sec=0.05)
+            if client.server_is_ready():
+                gone_since = None
+            elif gone_since is None:
+                gone_since = time.monotonic()
+            elif time.monotonic() - gone_since > 3.0:
+                print("move_slider: the action server went away before the goal ended (the run is over?)",
+                      file=sys.stderr)
+                return 1
             if interrupted and not cancelling:
                 cancelling = True
                 handle.cancel_goal_async()
