@@ -7,6 +7,7 @@ reason; a cancel decelerates and holds; a new goal preempts the running one."""
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import subprocess
@@ -67,3 +68,38 @@ def test_moves_reciprocations_refusals_cancel_and_preemption(tmp_path):
         assert slow.returncode == 1 and "result: preempted" in slow_output, slow_output
     finally:
         stop(*clients, run)
+
+
+def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedback_at_100_hz(tmp_path):
+    """Goals from another process's plain ActionClient: values the command-line client would stop before sending
+    are refused by the server with the reason; a move's feedback comes every 10 ms of simulated time."""
+    from conftest import Probe
+    from rclpy.action import ActionClient
+    from sc_interfaces.action import MoveSlider
+
+    run = start_run_system(tmp_path, "--deployment", "composed", "--controller", "robust", "--duration", "120",
+                           "--param", "controller.target_position=0.3431")
+    try:
+        with Probe("motion_probe") as probe:
+            client = ActionClient(probe.node, MoveSlider, "/position_controller_node/move_slider")
+            assert client.wait_for_server(timeout_sec=60.0)
+
+            def send(feedback=None, **fields):
+                handle = probe.call(client.send_goal_async(MoveSlider.Goal(**fields), feedback_callback=feedback))
+                assert handle.accepted
+                return probe.call(handle.get_result_async(), timeout=60.0).result
+
+            for fields, reason in (({"target_position": float("nan")}, "target_position must be finite"),
+                                   ({"target_position": 0.40, "duration": float("inf")}, "duration must be finite"),
+                                   ({"target_position": 0.40, "profile": "spiral"}, "unknown profile 'spiral'"),
+                                   ({"target_position": 0.40, "start_time": -math.inf}, "start_time must be finite")):
+                result = send(**fields)
+                assert result.message.startswith("refused: ") and reason in result.message, (fields, result.message)
+            stamps = []
+            result = send(lambda m: stamps.append(m.feedback.stamp.sec + m.feedback.stamp.nanosec * 1e-9),
+                          target_position=0.40, duration=0.5)
+            assert result.message == "arrived", result.message
+            gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+            assert len(stamps) >= 50 and max(gaps) <= 0.0100001, (len(stamps), max(gaps))  # every 10 ms of sim time
+    finally:
+        stop(run)

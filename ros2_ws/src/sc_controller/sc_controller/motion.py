@@ -5,7 +5,8 @@ did, and publishes what it says: feedback, and at the end the result. A motion i
 starts (:func:`plan`, ValueError with the reason) when a value is not finite, the target is outside the
 stroke (sc_model.trajectory), the duration is negative, the profile unknown, or the peak current the
 nominal model predicts along the planned trajectory (the law's feed-forward with no error) exceeds the
-current limit. Once the profile has ended the slider must be within the tolerance in SETTLE_TIME.
+current limit. Once the profile has ended the slider must be within the tolerance in SETTLE_TIME
+(STEP_SETTLE_TIME after a step).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from sc_model.trajectory import (
 PROFILES = ("point_to_point", "reciprocate")
 DEFAULT_TOLERANCE = 0.5e-3  # [m]
 SETTLE_TIME = 0.5  # [s] after the profile's end, to come within the tolerance
+STEP_SETTLE_TIME = 2.0  # [s] after a step (duration 0): the law's own response, S -> 0 then e ~ exp(-lambda_e t)
 STOP_TIME = 0.2  # [s] a cancelled motion takes to come to rest
 FOREVER = 10**9  # reciprocation cycles "until cancelled"
 
@@ -129,8 +131,10 @@ class Motion:
         if abs(final) <= self.tolerance:
             how = f"cancelled: held at {self.target_position:.4f} m" if self.cancelled else "arrived"
             return self._result(True, final, how)
-        if time - self.motion.end >= SETTLE_TIME:
-            return self._result(False, final, f"not settled within {SETTLE_TIME:g} s of the profile's end: "
+        settle = STEP_SETTLE_TIME if isinstance(self.motion, PointToPoint) and self.motion.duration <= 0.0 \
+            else SETTLE_TIME
+        if time - self.motion.end >= settle:
+            return self._result(False, final, f"not settled within {settle:g} s of the profile's end: "
                                               f"error {final * 1e3:+.3f} mm > {self.tolerance * 1e3:g} mm")
         return None
 

@@ -131,7 +131,8 @@ class PositionControllerNode(Component):
         now, position = self._last_position or (0.0, self.hold_position)
         try:
             trajectory = plan(goal.profile, position, goal.target_position, goal.duration, goal.cycles,
-                              max(goal.start_time, now), self.nominal)
+                              goal.start_time, self.nominal)
+            trajectory = trajectory._replace(start=max(trajectory.start, now))  # not in the past
             peak = predicted_peak_current(trajectory, self.nominal, self.nominal_packed, self.gains, self.branch_angle)
             if peak > self.gains.current_limit:
                 raise ValueError(f"the nominal model predicts a peak current of {peak:.2f} A along this motion, "
