@@ -15,7 +15,7 @@ In lock-step, a DriveState with position_tick waits for the current command of t
 A sample (or the current command answering it) stamped 0 after others is a new run (a restarted
 plant): the loop starts again from rest
 (PI memory, command in force, stamps); a latched fault stays latched until reset. A current command
-sent before this node started is an earlier run's and is dropped (WriterFilter.stale).
+sent before this node started is an earlier run's and is dropped (WriterFilter.not_before).
 Lifecycle: unconfigured, it takes no sample; configured but not active (inactive, or unconfigured again
 after a cleanup), it answers every sample at once with zero voltage (all phases at mid-bus), its PI at
 rest; active, it runs the current loop. shutdown ends its run.

@@ -15,7 +15,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from sc_model.inverse_kinematics import slider_stroke
 from sc_model.trajectory import (
+    STROKE_MARGIN,
     CrankSetpoint,
     PointToPoint,
     Reciprocation,
@@ -24,6 +26,8 @@ from sc_model.trajectory import (
     check_target,
     crank_setpoint,
 )
+
+from sc_controller.laws.computed_torque import nominal_model
 
 PROFILES = ("point_to_point", "reciprocate")
 DEFAULT_TOLERANCE = 0.5e-3  # [m]
@@ -69,8 +73,6 @@ def predicted_peak_current(motion, model, packed, gains, branch_angle: float, sa
     """Peak |iq*| of the law's feed-forward along the planned crank trajectory (no error: S = 0) [A].
 
     A step has no trajectory to follow: its peak is the first sample's K lambda_e |e(0)|."""
-    from sc_controller.laws.computed_torque import nominal_model
-
     if isinstance(motion, PointToPoint) and motion.duration <= 0.0:
         start = crank_setpoint(SliderSetpoint(motion.start_position, 0.0, 0.0), model, branch_angle)
         end = crank_setpoint(SliderSetpoint(motion.target_position, 0.0, 0.0), model, branch_angle)
@@ -151,9 +153,6 @@ class Motion:
         return self._result(False, position - self.desired.position, reason)
 
     def _stroke(self) -> tuple[float, float]:
-        from sc_model.inverse_kinematics import slider_stroke
-        from sc_model.trajectory import STROKE_MARGIN
-
         lo, hi = slider_stroke(self.model)
         return lo + STROKE_MARGIN, hi - STROKE_MARGIN
 

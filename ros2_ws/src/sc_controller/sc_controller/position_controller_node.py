@@ -113,7 +113,7 @@ class PositionControllerNode(Component):
         self.peak_iq_ref = 0.0
         self.runs += 1
         if self.motion is not None:
-            self._end_motion(self.motion.abort(self.motion.desired.position, "aborted: the run started again"))
+            self._end_motion(self.motion.abort(self._measured_slider(), "aborted: the run started again"))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
@@ -142,7 +142,7 @@ class PositionControllerNode(Component):
             goal_handle.execute()
             return
         if self.motion is not None:
-            self._end_motion(self.motion.abort(self.motion.desired.position, "preempted"))
+            self._end_motion(self.motion.abort(self._measured_slider(), "preempted"))
         self.motion = Motion(trajectory, goal.tolerance, self.nominal, self.branch_angle)
         self._goal, self._motion_done = goal_handle, Future()
         goal_handle.execute()
@@ -182,6 +182,10 @@ class PositionControllerNode(Component):
         result = motion.observe(time_s, slider, out.iq_ref)
         if result is not None:
             self._end_motion(result)
+
+    def _measured_slider(self) -> float:
+        """The slider's position at the last sample [m] (the motion's desired one before any sample)."""
+        return self._last_position[1] if self._last_position is not None else self.motion.desired.position
 
     def _end_motion(self, result: MotionResult) -> None:
         """Hold where the motion ended; its goal gets the result."""

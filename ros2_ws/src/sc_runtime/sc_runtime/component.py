@@ -52,7 +52,7 @@ class HotSubscription:
 
     With ``writers`` (a WriterFilter) each message is taken with its writer's GID: one from another
     node's writer is dropped and counted, as is one sent before the node was created (an earlier run's,
-    WriterFilter.stale); one from a writer the graph has not attributed yet is held, in order, and looked
+    WriterFilter.not_before); one from a writer the graph has not attributed yet is held, in order, and looked
     up again until the filter's attribution timeout.
     """
 
@@ -91,7 +91,8 @@ class HotSubscription:
             if taken is None:
                 return n
             n += 1
-            if taken[2] < self.writers.not_before and self.writers.stale(taken[2]):
+            if taken[2] < self.writers.not_before:  # sent before the node started: an earlier run's
+                self.writers.drop_stale()
                 continue
             if self._held:  # behind a held message: keep the order
                 self._held.append((taken[0], taken[1], time.monotonic()))

@@ -11,7 +11,7 @@ publisher, not an attacker who names its node like the real one; that needs SROS
 A command sent before the filtering node was created belongs to an earlier run: a restarted plant
 matches the FOC's writer and gets its transient-local history, the previous run's duties, whose stamps
 a new run repeats. The writer's source timestamp (wall clock, in the same rmw_message_info_t) tells
-them apart: :meth:`WriterFilter.stale` (the clocks of two hosts must agree to better than a node's
+them apart: ``source timestamp < WriterFilter.not_before`` (the clocks of two hosts must agree to better than a node's
 start-up, about a second).
 """
 
@@ -135,12 +135,9 @@ class WriterFilter:
         self._foreign: set[bytes] = set()
         self.not_before = time.time_ns()  # [ns, wall clock]: what was sent earlier is of an earlier run
 
-    def stale(self, source_timestamp: int) -> bool:
-        """True for a message sent before this filter (its node) was created: counted and dropped."""
-        if source_timestamp >= self.not_before:
-            return False
+    def drop_stale(self) -> None:
+        """Count a message sent before ``not_before`` (this node's start): an earlier run's, dropped."""
         self._counts.drop(self.topic, "sent before this node started (an earlier run's)")
-        return True
 
     def _writers(self) -> dict[bytes, tuple[str, str]]:
         """GID -> (namespace, name) of the writer's node, as the ROS graph lists it."""
