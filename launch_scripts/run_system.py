@@ -158,6 +158,7 @@ class RunResult:
     exit_codes: dict[str, int | None] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
     wall_time: float = 0.0
+    goals: list[dict] = field(default_factory=list)  # --goals: each goal and its result (goal_outcomes)
 
     @property
     def ok(self) -> bool:
@@ -204,6 +205,8 @@ def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[st
     # One value for the run: the controller keeps its current limit below the power stage's trip of this run.
     params["controller"].setdefault("drive_current_limit", params["plant"].get(
         "drive_current_limit", tables["plant"][0]["drive_current_limit"].default))
+    if args.goals and not any(text.startswith("controller.target_position=") for text in args.param):
+        params["controller"]["target_position"] = initial_slider_position(params["plant"], tables["plant"][0])
     for node, (specs, check) in tables.items():  # the whole setting of each node, as the node will check it
         values = {name: spec.default for name, spec in specs.items()}
         values.update(params[node])
@@ -214,6 +217,87 @@ def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[st
             raise BadArgumentError(f"{NODE_NAMES[node]}: {error}" + (f" (with {' '.join(given)})" if given else "")) \
                 from None
     return params
+
+
+def initial_slider_position(plant: dict[str, object], specs: dict) -> float:
+    """--goals: the slider's position at the plant's initial crank angle [m] (it holds there until a goal)."""
+    from sc_model.mechanism import slider_position
+    from sc_model.params import params_from_mapping
+
+    values = {**{name: spec.default for name, spec in specs.items()}, **plant}
+    try:
+        return slider_position(float(values["initial_crank_angle"]), params_from_mapping(values))
+    except (ValueError, TypeError, KeyError):
+        return math.nan  # a bad plant setting: the plant's own check (before the controller's) says what is wrong
+
+
+def scripted_goals(args: argparse.Namespace, params: dict, tables: dict) -> list:
+    """--goals FILE: its goals (sc_controller.goals.load_goals), checked against the controller's nominal model."""
+    if not args.goals:
+        return []
+    from sc_controller.config import nominal_params
+    from sc_controller.goals import load_goals
+
+    values = {**{name: spec.default for name, spec in tables["controller"][0].items()}, **params["controller"]}
+    try:
+        return load_goals(args.goals, nominal_params(values))
+    except ValueError as error:
+        raise BadArgumentError(f"--goals {error}") from None
+
+
+class GoalError(Exception):
+    """The scripted goals could not be sent (the controller's action server did not come)."""
+
+
+def send_goals(node, executor, namespace: str, goals: list, recording: bool, alive: Callable[[], bool],
+               timeout: float = START_TIMEOUT) -> list[dict]:
+    """--goals: send every goal to the controller's ~/move_slider before the run starts (each begins at its
+    start_time, so the run is deterministic); once the recorder hears the action's topics. Returns per goal a
+    record whose "future" completes with its result."""
+    from rclpy.action import ActionClient
+    from sc_interfaces.action import MoveSlider
+    from sc_runtime.topics import TOPIC_MOVE_SLIDER
+
+    name = f"{namespace.rstrip('/')}/{TOPIC_MOVE_SLIDER}"
+    client = ActionClient(node, MoveSlider, name)
+    listeners = 2 if recording else 1  # this client, and the recorder
+
+    def ready() -> bool:
+        return client.server_is_ready() and all(node.count_subscribers(f"{name}/_action/{topic}") >= listeners
+                                                for topic in ("feedback", "status"))
+
+    _spin_for(executor, lambda: ready() or not alive(), timeout)
+    if not ready():
+        raise GoalError(f"the action server {name} (or the recorder's subscription to it) did not come within "
+                        f"{timeout:g} s")
+    sent = [client.send_goal_async(MoveSlider.Goal(**goal._asdict())) for goal in goals]
+    _spin_for(executor, lambda: all(f.done() for f in sent) or not alive(), timeout)
+    records = []
+    for goal, future in zip(goals, sent, strict=True):
+        if not future.done() or not future.result().accepted:
+            raise GoalError(f"the goal {goal} was not accepted")
+        records.append({"goal": goal._asdict(), "future": future.result().get_result_async()})
+    return records
+
+
+GOAL_STATUS = {4: "succeeded", 5: "canceled", 6: "aborted"}
+
+
+def goal_outcomes(records: list[dict]) -> list[dict]:
+    """The goals with their results (status, message, errors [m], peak current [A]) for run.json."""
+    outcomes = []
+    for record in records:
+        future, entry = record["future"], {"goal": record["goal"]}
+        if future.done():
+            response = future.result()
+            r = response.result
+            entry.update(status=GOAL_STATUS.get(response.status, str(response.status)), message=r.message,
+                         final_error=r.final_error, rms_tracking_error=r.rms_tracking_error,
+                         max_tracking_error=r.max_tracking_error, peak_current=r.peak_current)
+        else:
+            entry.update(status="unfinished", message="still running or waiting when the run ended")
+        outcomes.append(entry)
+    return outcomes
 
 
 def write_params_file(params: dict[str, dict[str, object]], path: pathlib.Path,
@@ -271,19 +355,24 @@ def start_processes(processes: dict[str, tuple[str, ...]], params: dict, params_
     return procs
 
 
-def bring_up_drive(node, executor, namespace: str, alive: Callable[[], bool], timeout: float = START_TIMEOUT) -> None:
+def bring_up_drive(node, executor, namespace: str, alive: Callable[[], bool], timeout: float = START_TIMEOUT,
+                   before_activate: Callable[[], None] | None = None) -> None:
     """run_system as the drive's manager (the nodes start with autostart false): configure the FOC and the plant,
-    then activate the FOC and, last, the plant's power stage. LifecycleError when a node does not come up
-    within ``timeout`` [s] (or a process has died) or refuses a transition."""
+    (``before_activate``, e.g. send the scripted goals), then activate the FOC and, last, the plant's power
+    stage. LifecycleError when a node does not come up within ``timeout`` [s] (or a process has died) or
+    refuses a transition."""
     from sc_runtime.lifecycle_client import LifecycleClient
 
     prefix = namespace.rstrip("/")
     clients = [LifecycleClient(node, f"{prefix}/{name}", executor) for name in ("foc_node", "plant_node")]
     for client in clients:
         client.wait(timeout, alive)
-    for transition in ("configure", "activate"):
-        for client in clients:
-            client.change(transition)
+    for client in clients:
+        client.change("configure")
+    if before_activate is not None:
+        before_activate()
+    for client in clients:
+        client.change("activate")
 
 
 def stop_processes(procs: dict[str, subprocess.Popen], timeout: float = 20.0, wait: bool = True) -> None:
@@ -328,6 +417,7 @@ def run(args: argparse.Namespace) -> RunResult:
     """Run one scenario; return the reports of every node (BadArgumentError before anything starts)."""
     tables = node_parameter_tables()
     params = node_parameters(args, tables)
+    goals = scripted_goals(args, params, tables)
     netns, cpus, batch = _placement(args)
     processes = deployment_processes(args)
     for short in processes:
@@ -373,10 +463,18 @@ def run(args: argparse.Namespace) -> RunResult:
     hosts = processes
     plant_proc = procs["composed" if args.deployment == "composed" else "plant"]
     lost: set[str] = set()  # processes that died during the run (--keep-going carries on without them)
+    records: list[dict] = []
+
+    def alive() -> bool:
+        return all(p.poll() is None for p in procs.values())
+
+    def send() -> None:
+        records.extend(send_goals(node, executor, args.namespace, goals, not args.no_record, alive))
+
     try:
         try:
-            bring_up_drive(node, executor, args.namespace, lambda: all(p.poll() is None for p in procs.values()))
-        except LifecycleError as error:
+            bring_up_drive(node, executor, args.namespace, alive, before_activate=send if goals else None)
+        except (LifecycleError, GoalError) as error:
             result.failures.append(f"bringing up the drive: {error}")
             interrupted.append(True)
         while not interrupted:
@@ -395,8 +493,11 @@ def run(args: argparse.Namespace) -> RunResult:
                 break
         if interrupted and not result.failures:
             result.failures.append("interrupted (SIGINT/SIGTERM)")
-        # The plant finished (or something failed): wait for its report, then stop the others.
+        # The plant finished (or something failed): wait for its report (and the goals' last results), then stop
+        # the others.
         _spin_for(executor, lambda: "plant_node" in result.reports or plant_proc.poll() is not None, 5.0)
+        _spin_for(executor, lambda: all(r["future"].done() for r in records), 1.0 if records else 0.0)
+        result.goals = goal_outcomes(records)
         chain = {s: p for s, p in procs.items() if s != "recorder"}
         stop_processes({s: p for s, p in chain.items() if p is not plant_proc}, wait=False)
         stop_processes(chain)  # (a recorder composed with the nodes takes their reports before it closes)
@@ -427,7 +528,8 @@ def run(args: argparse.Namespace) -> RunResult:
                 result.failures.append(f"{name} exited with code {proc.returncode}")
     (out / "run.json").write_text(json.dumps(
         {"args": vars(args), "parameters": params, "reports": result.reports, "exit_codes": result.exit_codes,
-         "failures": result.failures, "trips": result.trips, "wall_time": result.wall_time}, indent=2, default=str))
+         "failures": result.failures, "trips": result.trips, "wall_time": result.wall_time,
+         "goals": result.goals}, indent=2, default=str))
     return result
 
 
@@ -465,6 +567,14 @@ def summary(args: argparse.Namespace, result: RunResult) -> str:
                          f"commands late "
                          f"{100 * plant['commands_late'] / steps:.1f} %, latency p50 "
                          f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
+    for number, outcome in enumerate(result.goals, 1):
+        g = outcome["goal"]
+        what = f"{g['profile'] or 'point_to_point'} to {g['target_position']:.4f} m at {g['start_time']:g} s"
+        line = f"  goal {number}  {what}: {outcome['status']}, {outcome['message']}"
+        if "rms_tracking_error" in outcome and not outcome["message"].startswith("refused"):
+            line += (f" (tracking RMS {outcome['rms_tracking_error'] * 1e3:.3f} mm, max "
+                     f"{outcome['max_tracking_error'] * 1e3:.3f} mm, peak |iq*| {outcome['peak_current']:.2f} A)")
+        lines.append(line)
     dropped = {f"{n}:{t}": c for n, r in result.reports.items() for t, c in r["dropped"].items() if c}
     if dropped:
         lines.append(f"  dropped messages       {dropped}")
@@ -512,6 +622,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--pin", action="store_true",
                         help="plant, FOC and controller on one CPU, the recorder on the others (--cpus overrides)")
     parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
+    parser.add_argument("--goals", metavar="FILE.yaml",
+                        help="scripted MoveSlider goals (a list: time [s], then the goal's fields; example: "
+                             "share/sc_controller/config/goals_example.yaml); the slider holds at its initial "
+                             "position until the first (no file: the paper's step)")
     parser.add_argument("--namespace", default="/",
                         help="the axis's namespace (e.g. /axis1): every node, topic and the bag move into it, "
                              "so that several axes run side by side in one domain")

@@ -110,10 +110,11 @@ def pid_of(executable: str, timeout: float = 30.0) -> int:
     raise AssertionError(f"{executable} did not start")
 
 
-def wait_for_steps(out: pathlib.Path, timeout: float = 60.0) -> None:
-    """Wait until the plant of the run in ``out`` logged that it is stepping."""
+def wait_for_steps(out: pathlib.Path, timeout: float = 60.0, process: str = "plant") -> None:
+    """Wait until the plant of the run in ``out`` logged that it is stepping (in the log of ``process``: plant, or
+    composed)."""
     deadline = time.monotonic() + timeout
-    log = out / "logs" / "plant.log"
+    log = out / "logs" / f"{process}.log"
     while not (log.exists() and "stepping" in log.read_text()):
         assert time.monotonic() < deadline, "the plant did not start stepping"
         time.sleep(0.05)

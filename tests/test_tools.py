@@ -46,8 +46,26 @@ def places(tmp_path_factory):
     shutil.copytree(bag, cut)
     mcap = next(cut.glob("*.mcap"))
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
-    return {"bag": str(bag), "file": str(root / "file.txt"), "empty": str(root / "empty"), "cut": str(cut),
-            "out": str(root / "out")}
+    places = {"bag": str(bag), "file": str(root / "file.txt"), "empty": str(root / "empty"), "cut": str(cut),
+              "out": str(root / "out")}
+    for name, text in BAD_GOALS.items():
+        (root / f"{name}.yaml").write_text(text)
+        places[name] = str(root / f"{name}.yaml")
+    return places
+
+
+BAD_GOALS = {  # scripted goal files (run_system.py --goals, reference_loop --goals), each wrong in one way
+    "goals_not_a_list": "time: 0.5\ntarget_position: 0.40\n",
+    "goals_empty": "[]\n",
+    "goals_unknown_key": "- {time: 0.5, target_position: 0.40, speed: 2.0}\n",
+    "goals_no_time": "- {target_position: 0.40}\n",
+    "goals_bad_type": "- {time: 0.5, target_position: fast}\n",
+    "goals_negative_time": "- {time: -1.0, target_position: 0.40}\n",
+    "goals_outside_stroke": "- {time: 0.5, target_position: 0.60}\n",
+    "goals_profile": "- {time: 0.5, target_position: 0.40, profile: spiral}\n",
+    "goals_no_period": "- {time: 0.5, target_position: 0.40, profile: reciprocate}\n",
+    "goals_not_yaml": "- {time: 0.5, target_position: [\n",
+}
 
 
 RUN = [PYTHON, str(RUN_SYSTEM)]
@@ -116,6 +134,18 @@ CASES = [
     (RECORDER + ["-p", "output:={bag}"], "holds a bag already"),
     (RECORDER + ["-p", "chunk_size:=10", "-p", "output:={out}"], "chunk_size must be >= 1024"),
     (REFERENCE + ["--duration", "0"], "--duration must be a finite number > 0"),
+    (RUN + ["--out", "{out}", "--goals", "{empty}/none.yaml"], "none.yaml: cannot read it"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_not_a_list}"], "a list of goals expected"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_empty}"], "a list of goals expected"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_unknown_key}"], "goal 1: unknown key 'speed'"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_no_time}"], "goal 1: time missing"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_bad_type}"], "goal 1: target_position must be a number"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_negative_time}"], "goal 1: time must be a finite number >= 0"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_outside_stroke}"], "goal 1: slider position 0.6 m is outside"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_profile}"], "goal 1: unknown profile 'spiral'"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_no_period}"], "goal 1: a reciprocation needs a period"),
+    (RUN + ["--out", "{out}", "--goals", "{goals_not_yaml}"], "not YAML"),
+    (REFERENCE + ["--goals", "{goals_unknown_key}"], "goal 1: unknown key 'speed'"),
     (REFERENCE + ["--case", "heavy"], "invalid choice"),
 ]
 

@@ -10,7 +10,9 @@ from /controller/state's mode (a change during the run is shown as one), the cas
 plant's recorded load_mass and external_force (named after the paper's case they match), else
 from the directory's name. Fault intervals (the power stage's from /drive/state, the FOC's
 watchdog from /diagnostics) are shaded on every figure and listed in summary.md; a bag cut short
-is flagged there beside its figures. Bad input: one line on stderr, exit code 2.
+is flagged there beside its figures. A run with MoveSlider goals (sc_bag.goals): the desired and measured
+X, the tracking error in a fifth panel, each goal's start and end marked, per-goal metrics in
+summary.json ("goals") and summary.md. Bad input: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from sc_runtime.cli import OneLineParser, fail
 
 from sc_bag.bag_reader import Bag, BagError
+from sc_bag.goals import GoalSpan, goal_metrics, goals_markdown, read_goals
 from sc_bag.metrics import effort_metrics, integral_errors, step_metrics, surface_settle_time
 
 STATE_TOPIC = "/controller/state"
@@ -49,6 +52,7 @@ class Run:
     faults: list[tuple[float, float | None, str, str]] = field(default_factory=list)  # (from, to, node, reason)
     mode_changes: list[tuple[float, str]] = field(default_factory=list)  # (time [s], the new mode)
     plant_values: dict[str, float] = field(default_factory=dict)  # the plant's recorded case parameters
+    goals: list[GoalSpan] = field(default_factory=list)  # the MoveSlider goals that moved the slider
 
     @property
     def case(self) -> str:
@@ -155,8 +159,9 @@ def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | N
     for node, events in diagnostics.items():
         faults += _intervals([(t - t0, f, r) for t, f, r in sorted(events, key=lambda e: e[0])], node)
     mode_changes = [(float(data[i, 0] - t0), modes[i]) for i in range(1, len(modes)) if modes[i] != modes[i - 1]]
+    goals = read_goals(bag, t0)
     return Run(name, modes[0], data[:, 0] - t0, {f: data[:, i + 1] for i, f in enumerate(FIELDS)}, changes,
-               bag.truncated, sorted(faults), mode_changes, plant_values)
+               bag.truncated, sorted(faults), mode_changes, plant_values, goals)
 
 
 def run_metrics(run: Run) -> dict[str, float | str | bool]:
@@ -177,6 +182,7 @@ def run_metrics(run: Run) -> dict[str, float | str | bool]:
     out["final_beta_hat"] = float(s["beta_hat"][-1])
     out["final_gamma_hat"] = float(s["gamma_hat"][-1])
     out["parameter_changes"] = len(run.parameter_changes)
+    out["goals"] = [goal_metrics(goal, run.time, s) for goal in run.goals]
     return out
 
 
@@ -193,14 +199,24 @@ def plot_runs(runs: list[Run], path: pathlib.Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    tracking = any(run.goals for run in runs)  # a fifth panel: the tracking error X - X_d
+    fig, axes = plt.subplots(5 if tracking else 4, 1, figsize=(8, 12 if tracking else 10), sharex=True)
     for run in runs:
         label = f"{run.controller} ({run.name})" if len(runs) > 1 else run.controller
-        for ax, (key, ylabel, ref) in zip(axes, PANELS, strict=True):
+        for ax, (key, ylabel, ref) in zip(axes, PANELS, strict=False):
             ax.plot(run.time, run.series[key], label=label)
             if ref is not None and run is runs[0]:
-                ax.plot(run.time, run.series[ref], "k--", linewidth=0.8, label="command")
+                ax.plot(run.time, run.series[ref], "k--", linewidth=0.8, label="desired" if run.goals else "command")
             ax.set_ylabel(ylabel)
+        if tracking:
+            axes[4].plot(run.time, (run.series["slider_position"] - run.series["target_position"]) * 1e3, label=label)
+            axes[4].set_ylabel("tracking error X - X_d [mm]")
+        for number, goal in enumerate(run.goals, 1):  # each goal from its first to its last sample
+            for ax in axes:
+                ax.axvline(goal.start, color="tab:green", linewidth=0.8, linestyle="--")
+                ax.axvline(goal.end, color="tab:gray", linewidth=0.8, linestyle="--")
+            axes[2].annotate(f"goal {number} ({goal.status})", (goal.start, axes[2].get_ylim()[1]), fontsize=7,
+                             rotation=90, va="top", ha="right", color="tab:green")
         for t, node, name, value in run.parameter_changes:
             for ax in axes:
                 ax.axvline(t, color="tab:red", linewidth=0.8, alpha=0.6)
@@ -263,6 +279,8 @@ def summary_markdown(metrics: dict[str, dict]) -> str:
         flag = " (cut short)" if m.get("truncated") else ""
         flag += f" ({len(m['faults'])} fault{'s' if len(m['faults']) > 1 else ''})" if m.get("faults") else ""
         lines.append(f"| {name}{flag} | " + " | ".join(cells) + " |")
+    for name, m in metrics.items():
+        notes += goals_markdown(name, m.get("goals", []))
     return "\n".join(lines + ([""] + notes if notes else []))
 
 

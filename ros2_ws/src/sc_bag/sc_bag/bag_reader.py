@@ -112,15 +112,14 @@ class Bag:
 
     def _reader(self, stream):
         if self.recover:
-            return NonSeekingReader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
-        return SeekingReader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            return NonSeekingReader(stream, validate_crcs=True)
+        return SeekingReader(stream, validate_crcs=True)
 
-    def _iterate(self, topics: Iterable[str] | None, decoded: bool) -> Iterator:
+    def _iterate(self, topics: Iterable[str] | None) -> Iterator:
         wanted = [self._bag_name.get(t, t) for t in topics] if topics is not None else None
         with open(self.path, "rb") as stream:
             reader = self._reader(stream)
-            it = (reader.iter_decoded_messages(topics=wanted, log_time_order=False) if decoded
-                  else reader.iter_messages(topics=wanted, log_time_order=False))
+            it = reader.iter_messages(topics=wanted, log_time_order=False)
             try:
                 yield from it
             except Exception as error:  # the mcap readers raise several types on a broken tail
@@ -130,14 +129,21 @@ class Bag:
 
     def raw(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """Messages in file order (the recorder writes in arrival order)."""
-        for schema, channel, message in self._iterate(topics, decoded=False):
+        for schema, channel, message in self._iterate(topics):
             yield RawMessage(self._root_name.get(channel.topic, channel.topic), schema.name if schema else "",
                              message.log_time, message.data)
 
     def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, object]]:
-        """(topic, log_time [ns], decoded message) in file order."""
-        for _schema, channel, message, ros_msg in self._iterate(topics, decoded=True):
-            yield self._root_name.get(channel.topic, channel.topic), message.log_time, ros_msg
+        """(topic, log_time [ns], decoded message) in file order.
+
+        Messages by the mcap_ros2 decoder from their schema, except an action's (``pkg/action/Name_FeedbackMessage``,
+        whose name that decoder refuses): those by rclpy, as the generated class."""
+        decoders: dict[int, object] = {}
+        for schema, channel, message in self._iterate(topics):
+            decode = decoders.get(channel.schema_id)
+            if decode is None:
+                decode = decoders[channel.schema_id] = _decoder(schema)
+            yield self._root_name.get(channel.topic, channel.topic), message.log_time, decode(message.data)
 
     def topic_counts(self) -> dict[str, int]:
         """Messages per topic, counted by reading the file."""
@@ -145,3 +151,18 @@ class Bag:
         for msg in self.raw():
             counts[msg.topic] = counts.get(msg.topic, 0) + 1
         return counts
+
+
+def _decoder(schema):
+    """A function CDR bytes -> message for ``schema``."""
+    if schema is not None and "/action/" in schema.name:
+        from rclpy.serialization import deserialize_message
+
+        from sc_bag.topics import message_class
+
+        kind = message_class(schema.name)
+        return lambda data: deserialize_message(bytes(data), kind)
+    decoder = DecoderFactory().decoder_for("cdr", schema)
+    if decoder is None:
+        raise BagError(f"no decoder for the schema {schema.name if schema else '(none)'}")
+    return decoder

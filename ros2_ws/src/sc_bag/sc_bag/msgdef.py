@@ -18,8 +18,22 @@ BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16
 SEPARATOR = "=" * 80
 
 
+ACTION_PARTS = {"Goal": 0, "Result": 1, "Feedback": 2}  # the sections of a .action file, split by '---'
+ACTION_MESSAGE = {"FeedbackMessage": "unique_identifier_msgs/UUID goal_id\n{action}_Feedback feedback\n"}
+
+
 def msg_text(package: str, name: str) -> str:
-    """Text of share/<package>/msg/<name>.msg (raises LookupError naming it when absent)."""
+    """Text of share/<package>/msg/<name>.msg, or of an action's part (``Name_Feedback``, ``Name_FeedbackMessage``:
+    from share/<package>/action/<Name>.action, as rosidl generates them); LookupError naming it when absent."""
+    action, _, part = name.partition("_")
+    if part in ACTION_MESSAGE:
+        return ACTION_MESSAGE[part].format(action=action)
+    if part in ACTION_PARTS:
+        path = pathlib.Path(get_package_share_directory(package)) / "action" / f"{action}.action"
+        if not path.is_file():
+            raise LookupError(f"no action definition {package}/action/{action} at {path}")
+        sections = re.split(r"^---\s*$", path.read_text(), flags=re.MULTILINE)
+        return sections[ACTION_PARTS[part]].strip("\n") + "\n"
     path = pathlib.Path(get_package_share_directory(package)) / "msg" / f"{name}.msg"
     if not path.is_file():
         raise LookupError(f"no message definition {package}/msg/{name} at {path}")
@@ -45,7 +59,8 @@ def field_types(text: str, package: str) -> list[tuple[str, str]]:
 
 
 def message_definition(type_name: str) -> str:
-    """The full rosbag2 "ros2msg" definition of ``pkg/msg/Name`` with its dependencies."""
+    """The full rosbag2 "ros2msg" definition of ``pkg/msg/Name`` (or ``pkg/action/Name_FeedbackMessage``) with
+    its dependencies."""
     package, _, name = type_name.split("/")
     root = msg_text(package, name)
     parts = [root.rstrip("\n")]
@@ -57,6 +72,7 @@ def message_definition(type_name: str) -> str:
             continue
         seen.add(dep)
         text = msg_text(*dep)
-        parts.append(f"{SEPARATOR}\nMSG: {dep[0]}/{dep[1]}\n{text.rstrip(chr(10))}")
+        kind = "action/" if dep[1].partition("_")[2] in ACTION_PARTS else ""  # as rosbags resolves them
+        parts.append(f"{SEPARATOR}\nMSG: {dep[0]}/{kind}{dep[1]}\n{text.rstrip(chr(10))}")
         pending.extend(d for d in field_types(text, dep[0]) if d not in seen)
     return "\n".join(parts) + "\n"

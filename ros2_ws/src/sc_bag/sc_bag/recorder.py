@@ -5,11 +5,12 @@
     subscribes  every topic of ``sc_bag.topics.RUN_TOPICS``, raw (the CDR bytes as received)
     publishes   /run_report at the end (messages written per topic)
 Log time = simulated time: the sample's stamp on the loop topics, the latest such stamp on
-the others (/rosout, /parameter_events, /run_report). The MCAP writing happens in a child process
-(sc_bag.writer_process), so that a recorder composed with the nodes costs their loop little more
-than its takes. On a stop (SIGINT / SIGTERM) it takes what is still queued (until nothing has come
-for DRAIN_QUIET or DRAIN_LIMIT has passed; the other nodes' reports included when they are
-composed with it), then closes the bag cleanly (waiting, at the end only, for its writer).
+the others (/rosout, /parameter_events, /run_report, the MoveSlider action's feedback and
+status). The MCAP writing happens in a child process (sc_bag.writer_process), so that a
+recorder composed with the nodes costs their loop little more than its takes. On a stop
+(SIGINT / SIGTERM) it takes what is still queued (until nothing has come for DRAIN_QUIET or
+DRAIN_LIMIT has passed; the other nodes' reports included when they are composed with it),
+then closes the bag cleanly (waiting, at the end only, for its writer).
 """
 
 from __future__ import annotations
@@ -28,12 +29,22 @@ from sc_runtime.qos import LOCKSTEP_QOS, REALTIME_RECORDER_QOS, REPORT_QOS
 
 from sc_bag.bag_writer import COMPRESSION, qos_dict
 from sc_bag.msgdef import message_definition
-from sc_bag.topics import RUN_REPORT, RUN_TOPICS, SIM_STAMPED, message_class, subscribed_name
+from sc_bag.topics import (
+    ACTION_FEEDBACK,
+    ACTION_STATUS,
+    RUN_REPORT,
+    RUN_TOPICS,
+    SIM_STAMPED,
+    message_class,
+    subscribed_name,
+)
 from sc_bag.writer_process import BagWriterClient
 
 _STAMP = struct.Struct("<iI")
 _STAMP_BE = struct.Struct(">iI")
 _EVENTS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1000)
+_STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST, depth=1000)
 _ROSOUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST, depth=1000)
@@ -73,7 +84,8 @@ class Recorder(Component):
         self.sim_time = 0
         loop_qos = LOCKSTEP_QOS if lockstep else REALTIME_RECORDER_QOS
         qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), RUN_REPORT: REPORT_QOS,
-               "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS}
+               "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS,
+               ACTION_FEEDBACK: _EVENTS_QOS, ACTION_STATUS: _STATUS_QOS}  # as rclpy's ActionServer offers them
         self.bag_names: dict[str, str] = {}  # a root name of RUN_TOPICS -> the bag's (this namespace's) name
         for topic, type_name in RUN_TOPICS.items():
             subscribed = subscribed_name(topic)

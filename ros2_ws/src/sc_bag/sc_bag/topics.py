@@ -17,6 +17,7 @@ from sc_runtime.topics import (
     TOPIC_DIAGNOSTICS,
     TOPIC_DRIVE_STATE,
     TOPIC_JOINTS,
+    TOPIC_MOVE_SLIDER,
     TOPIC_PWM,
     TOPIC_RUN_REPORT,
 )
@@ -37,10 +38,17 @@ OTHER = {
     "/rosout": "rcl_interfaces/msg/Log",
     TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }
-RUN_TOPICS = {**SIM_STAMPED, **OTHER}
+# The MoveSlider action's topics (position_controller_node's ~/move_slider): its feedback (a stamp inside) and the
+# goals' status changes, logged at the latest simulated time seen.
+MOVE_SLIDER = f"/{TOPIC_MOVE_SLIDER}"
+ACTION_FEEDBACK = f"{MOVE_SLIDER}/_action/feedback"
+ACTION_STATUS = f"{MOVE_SLIDER}/_action/status"
+ACTION = {ACTION_FEEDBACK: "sc_interfaces/action/MoveSlider_FeedbackMessage",
+          ACTION_STATUS: "action_msgs/msg/GoalStatusArray"}
+RUN_TOPICS = {**SIM_STAMPED, **OTHER, **ACTION}
 # The topics that move with the axis's namespace (the rest are the ROS graph's own).
 RUN_REPORT = f"/{TOPIC_RUN_REPORT}"
-NAMESPACED = frozenset({*SIM_STAMPED, RUN_REPORT})
+NAMESPACED = frozenset({*SIM_STAMPED, RUN_REPORT, *ACTION})
 
 
 def subscribed_name(topic: str) -> str:
@@ -54,6 +62,10 @@ def in_namespace(topic: str, namespace: str) -> str:
 
 
 def message_class(type_name: str):
-    """'pkg/msg/Name' -> the rosidl-generated Python class."""
+    """'pkg/msg/Name' (or an action's 'pkg/action/Name_FeedbackMessage') -> the rosidl-generated Python class."""
     package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    module = importlib.import_module(f"{package}.{kind}")
+    if kind == "action":  # the action's messages are attributes of its class's Impl
+        action, _, part = name.partition("_")
+        return getattr(getattr(module, action).Impl, part)
+    return getattr(module, name)

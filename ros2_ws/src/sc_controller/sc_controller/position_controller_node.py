@@ -7,8 +7,9 @@
     publishes   /drive/current_command (sc_interfaces/CurrentCommand), /controller/state
                 (sc_interfaces/ControllerState), both stamped with the JointState answered
     actions     ~/move_slider (sc_interfaces/MoveSlider): a point-to-point move or a reciprocation,
-                tracked with the law's desired trajectory (sc_controller.motion); feedback every
-                FEEDBACK_EVERY samples; a new goal preempts the running one, a cancel decelerates and holds
+                tracked with the law's desired trajectory (sc_controller.goals, .motion); a goal starts at
+                the first sample at or after its start_time and preempts the running one; feedback at
+                its first sample, every FEEDBACK_EVERY samples and its last; a cancel decelerates and holds
 Every sample is answered at once (lock-step and real time alike). A sample stamped 0 after others is
 a new run (a restarted plant): the law starts again from its initial state (beta_hat, gamma_hat, the
 branch of branch_angle), with the parameters in force.
@@ -22,10 +23,10 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
-from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
@@ -45,8 +46,9 @@ from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOP
 from sensor_msgs.msg import JointState
 
 from sc_controller.config import computed_torque_gains, nominal_params
+from sc_controller.goals import Ended, Goal, GoalSchedule
 from sc_controller.laws.computed_torque import computed_torque_step
-from sc_controller.motion import Motion, MotionResult, plan, predicted_peak_current
+from sc_controller.motion import MotionResult
 from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
 JOINT_NAMES = ["crank_joint", "slider_joint"]
@@ -67,7 +69,6 @@ class PositionControllerNode(Component):
         self.branch_angle = float(values["branch_angle"])  # the measured angle's once a sample has come
         self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME)}
         self.gains = computed_torque_gains(self.values)
-        self.target_angle = crank_angle_for_slider(self.values["target_position"], self.nominal, self.branch_angle)
         self.expected_command_subscribers = int(values["expected_command_subscribers"])
         self.expected_state_subscribers = int(values["expected_state_subscribers"])
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -79,22 +80,25 @@ class PositionControllerNode(Component):
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
         # Real time: the drive's latched faults, from its nodes' /diagnostics (1 Hz and at once on a change, not
-        # a 5 kHz topic): while one is latched the drive does not apply iq*, and the estimates hold. (Lock-step
+        # a 5 kHz topic): while one is latched the drive does not apply iq*, and the estimates hold. Taken by the
+        # runtime within a millisecond (as a hot subscription: through rclpy's executor, served every 50 ms behind
+        # /clock, the news of a trip took ~0.4 s here, and gamma_hat wound up to 4 A meanwhile). (Lock-step
         # keeps to its samples alone, so that a run is the same whatever the timing of /diagnostics.)
         self.drive_faults: set[str] = set()
         if not self.lockstep:
             prefix = self.get_namespace().rstrip("/")
             self._drive_nodes = {f"{prefix}/{name}".lstrip("/") for name in ("plant_node", "foc_node")}
-            self.create_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diagnostics, DIAGNOSTICS_QOS)
+            self.create_hot_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diagnostics_data,
+                                         DIAGNOSTICS_QOS)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
-        computed_torque_step(self.branch_angle, 0.0, 0.0, self.target_angle, self.gains,
+        computed_torque_step(self.branch_angle, 0.0, 0.0, self.branch_angle, self.gains,
                              self.nominal_packed, None)  # the compiled model loaded now, not at a sample
-        self.hold_position = float(self.values["target_position"])  # [m] where the slider is held between motions
-        self.motion: Motion | None = None
-        self._goal = None  # the goal handle of the motion
-        self._motion_done: Future | None = None  # completed with the MotionResult when the motion ends
-        self._refused: dict[bytes, str] = {}  # goals refused at acceptance: why (their execution aborts with it)
-        self._samples = 0
+        # Where the slider holds, the running motion, the goals waiting for their start time.
+        self.goals = GoalSchedule(self.nominal, self.nominal_packed, self.values["target_position"], self.branch_angle)
+        self._handles: dict[bytes, tuple] = {}  # goal id -> (goal handle, Future of its MotionResult)
+        self._feedback_key: bytes | None = None
+        self._samples = 0  # of the motion that has the feedback
+        self._desired = 0.0  # [m] the desired slider position of the last sample
         self._last_position: tuple[float, float] | None = None  # (time [s], slider [m]) of the last sample
         self.move_server = ActionServer(self, MoveSlider, "~/move_slider", execute_callback=self._execute,
                                         handle_accepted_callback=self._on_accepted,
@@ -105,15 +109,17 @@ class PositionControllerNode(Component):
     def _start_run(self) -> None:
         """The law from its initial state (beta_hat, gamma_hat, the branch), for a run that starts at stamp 0."""
         self.branch_angle = float(self.get_parameter("branch_angle").value)
-        self.hold_position = float(self.values["target_position"])
-        self.target_angle = crank_angle_for_slider(self.hold_position, self.nominal, self.branch_angle)
+        slider = self._last_position[1] if self._last_position is not None else None
+        self._finish(self.goals.clear(self.values["target_position"], slider, self.branch_angle,
+                                      "aborted: the run started again"))
         self.memory = None
         self.last_stamp: int | None = None
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
         self.runs += 1
-        if self.motion is not None:
-            self._end_motion(self.motion.abort(self._measured_slider(), "aborted: the run started again"))
+
+    def _on_diagnostics_data(self, data: bytes) -> None:
+        self._on_diagnostics(deserialize_message(data, DiagnosticArray))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
@@ -122,39 +128,23 @@ class PositionControllerNode(Component):
                 fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
                 (self.drive_faults.add if fault != "0" else self.drive_faults.discard)(status.name)
 
-    # -- ~/move_slider (sc_controller.motion) ----------------------------------------------------
+    # -- ~/move_slider (sc_controller.goals) -----------------------------------------------------
     def _on_accepted(self, goal_handle) -> None:
-        """Plan the goal's motion from where the slider is (refused: its execution aborts with the reason);
-        a running motion is preempted."""
-        goal = goal_handle.request
+        """Check the goal (refused: its execution aborts at once with the reason); it starts at its start time."""
+        g = goal_handle.request
         key = bytes(goal_handle.goal_id.uuid)
-        now, position = self._last_position or (0.0, self.hold_position)
-        try:
-            trajectory = plan(goal.profile, position, goal.target_position, goal.duration, goal.cycles,
-                              goal.start_time, self.nominal)
-            trajectory = trajectory._replace(start=max(trajectory.start, now))  # not in the past
-            peak = predicted_peak_current(trajectory, self.nominal, self.nominal_packed, self.gains, self.branch_angle)
-            if peak > self.gains.current_limit:
-                raise ValueError(f"the nominal model predicts a peak current of {peak:.2f} A along this motion, "
-                                 f"beyond current_limit {self.gains.current_limit:g} A (a longer duration)")
-        except ValueError as error:
-            self._refused[key] = f"refused: {error}"
-            goal_handle.execute()
-            return
-        if self.motion is not None:
-            self._end_motion(self.motion.abort(self._measured_slider(), "preempted"))
-        self.motion = Motion(trajectory, goal.tolerance, self.nominal, self.branch_angle)
-        self._goal, self._motion_done = goal_handle, Future()
+        now, position = self._last_position or (None, None)
+        self._handles[key] = (goal_handle, Future())
+        refusal = self.goals.submit(key, Goal(g.profile, g.target_position, g.duration, g.cycles, g.tolerance,
+                                              g.start_time), self.gains, self.branch_angle, now, position)
+        if refusal is not None:
+            self._finish([Ended(key, refusal)])
         goal_handle.execute()
 
     async def _execute(self, goal_handle):
-        """Wait (not blocking: rclpy's task) until the motion ends, and say how."""
-        refused = self._refused.pop(bytes(goal_handle.goal_id.uuid), None)
-        if refused is not None:
-            goal_handle.abort()
-            return MoveSlider.Result(message=refused)
-        done = self._motion_done
-        result: MotionResult = await done
+        """Wait (not blocking: rclpy's task) until the goal ends, and say how."""
+        result: MotionResult = await self._handles[bytes(goal_handle.goal_id.uuid)][1]
+        self._handles.pop(bytes(goal_handle.goal_id.uuid), None)
         if result.succeeded and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result.succeeded:
@@ -166,35 +156,33 @@ class PositionControllerNode(Component):
                                  message=result.message)
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
-        """The running motion decelerates to rest and holds there (its result: cancelled)."""
-        if goal_handle is not self._goal or self.motion is None or self._last_position is None:
+        """The running motion decelerates to rest and holds there (its result: cancelled); a waiting one ends."""
+        now = self._last_position[0] if self._last_position is not None else 0.0
+        ended = self.goals.cancel(bytes(goal_handle.goal_id.uuid), now)
+        if ended is None:
             return CancelResponse.REJECT
-        self.motion.cancel(self._last_position[0])
+        self._finish(ended)
         return CancelResponse.ACCEPT
 
-    def _track(self, motion: Motion, stamp: int, time_s: float, slider: float, out) -> None:
+    def _finish(self, ended: list[Ended]) -> None:
+        """The goals' results to their handles (their execution returns them)."""
+        for key, result in ended:
+            handle = self._handles.get(key)
+            if handle is not None and not handle[1].done():
+                handle[1].set_result(result)
+
+    def _feedback(self, key: bytes, stamp: int, time_s: float, slider: float, surface: float, last: bool) -> None:
+        """MoveSlider feedback at a motion's first sample, every FEEDBACK_EVERY samples and at its last one."""
+        if key != self._feedback_key:
+            self._feedback_key, self._samples = key, 0
+        handle = self._handles.get(key)
+        if handle is not None and (self._samples % FEEDBACK_EVERY == 0 or last):
+            motion = self.goals.motion
+            desired = self._desired
+            handle[0].publish_feedback(MoveSlider.Feedback(
+                stamp=to_stamp(stamp), desired_position=desired, position=slider, error=slider - desired,
+                sliding_surface=surface, progress=1.0 if last or motion is None else motion.progress(time_s)))
         self._samples += 1
-        if self._samples % FEEDBACK_EVERY == 0 and self._goal is not None:
-            error = slider - motion.desired.position
-            self._goal.publish_feedback(MoveSlider.Feedback(
-                stamp=to_stamp(stamp), desired_position=motion.desired.position, position=slider, error=error,
-                sliding_surface=out.sliding_surface, progress=motion.progress(time_s)))
-        result = motion.observe(time_s, slider, out.iq_ref)
-        if result is not None:
-            self._end_motion(result)
-
-    def _measured_slider(self) -> float:
-        """The slider's position at the last sample [m] (the motion's desired one before any sample)."""
-        return self._last_position[1] if self._last_position is not None else self.motion.desired.position
-
-    def _end_motion(self, result: MotionResult) -> None:
-        """Hold where the motion ended; its goal gets the result."""
-        motion, done = self.motion, self._motion_done
-        self.hold_position = motion.target_position if result.succeeded else motion.desired.position
-        self.target_angle = crank_angle_for_slider(self.hold_position, self.nominal, self.branch_angle)
-        self.motion, self._goal, self._motion_done = None, None, None
-        if done is not None:
-            done.set_result(result)
 
     def not_ready(self) -> str | None:
         """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
@@ -223,8 +211,7 @@ class PositionControllerNode(Component):
         self.values = values
         self.gains = computed_torque_gains(values)
         if changed_target:
-            self.hold_position = float(values["target_position"])  # a step to it (after a running motion)
-        self.target_angle = crank_angle_for_slider(self.hold_position, self.nominal, self.branch_angle)
+            self.goals.hold(values["target_position"], self.branch_angle)  # a step to it (once no motion runs)
         return SetParametersResult(successful=True)
 
     def _on_joints(self, data: bytes) -> None:
@@ -253,20 +240,22 @@ class PositionControllerNode(Component):
         self.last_stamp = stamp
         self.branch_angle = theta
         time_s = seconds(stamp)
-        motion = self.motion
-        if motion is None:
-            target, target_angle, target_speed, target_acceleration = self.hold_position, self.target_angle, 0.0, 0.0
-        else:
-            target_angle, target_speed, target_acceleration = motion.setpoint(time_s)
-            target = motion.desired.position
+        setpoint, ended = self.goals.step(time_s, slider, self.gains, theta)
+        if ended:
+            self._finish(ended)
+        target, target_angle = setpoint.position, setpoint.angle
         out, self.memory = computed_torque_step(
             theta, theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
-            target_speed, target_acceleration, drive_applying=not self.drive_faults)
+            setpoint.speed, setpoint.acceleration, drive_applying=not self.drive_faults)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
         self._last_position = (time_s, slider)
-        if motion is not None:
-            self._track(motion, stamp, time_s, slider, out)
+        key = self.goals.key
+        if key is not None:
+            self._desired = target
+            ended = self.goals.observe(time_s, slider, out.iq_ref, theta)
+            self._feedback(key, stamp, time_s, slider, out.sliding_surface, bool(ended))
+            self._finish(ended)
         g = self.gains
         self.state_pub.publish(encode_controller_state(stamp, ControllerStateFields(
             g.mode, target, target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface,
@@ -287,8 +276,9 @@ class PositionControllerNode(Component):
         final = self.final
         return {"mode": self.gains.mode, "runs started": self.runs,
                 "adaptation held (drive faults)": ", ".join(sorted(self.drive_faults)) or "no",
-                "target position [m]": self.hold_position if self.motion is None else self.motion.desired.position,
-                "motion": "none" if self.motion is None else type(self.motion.motion).__name__,
+                "target position [m]": self._desired if self.goals.motion is not None else self.goals.hold_position,
+                "motion": "none" if self.goals.motion is None else type(self.goals.motion.motion).__name__,
+                "goals waiting": len(self.goals.pending),
                 "slider error [mm]": final.get("final_slider_error", 0.0) * 1e3,
                 "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),
                 "peak iq* [A]": self.peak_iq_ref, "beta_hat": final.get("final_beta_hat", 0.0),

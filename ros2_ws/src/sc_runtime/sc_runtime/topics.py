@@ -12,4 +12,5 @@ TOPIC_CURRENT_COMMAND = "drive/current_command"
 TOPIC_CONTROLLER_STATE = "controller/state"
 TOPIC_CLOCK = "clock"  # the time master's: every use_sim_time node of the namespace follows it
 TOPIC_RUN_REPORT = "run_report"
+TOPIC_MOVE_SLIDER = "position_controller_node/move_slider"  # the controller's ~/move_slider action
 TOPIC_DIAGNOSTICS = "/diagnostics"

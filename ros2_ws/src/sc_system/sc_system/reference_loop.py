@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time as wall
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -24,10 +25,11 @@ from sc_controller.config import (
     motor_model,
     nominal_params,
 )
+from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
 from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step
 from sc_controller.laws.foc import FocGains, FocMemory, foc_step_packed
-from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
+from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
 from sc_model.plant import drive_of, initial_state, joints_of, step
 from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
@@ -36,7 +38,7 @@ from sc_plant.config import load_cases, load_node_config
 from sc_runtime.cli import OneLineParser, fail
 
 TRACE_FIELDS = (
-    "time", "crank_angle", "crank_speed", "slider_position", "error", "sliding_surface",
+    "time", "crank_angle", "crank_speed", "slider_position", "desired_position", "error", "sliding_surface",
     "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q", "fault",
 )
 
@@ -83,13 +85,22 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
     )
 
 
-def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
-    """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS."""
+def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
+                  goal_results: list[Ended] | None = None) -> dict[str, np.ndarray]:
+    """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS.
+
+    ``goals``: MoveSlider goals, sent before the run as run_system's --goals sends them (their keys: their
+    indices); the results of those that end go to ``goal_results``."""
     sched = setup.schedule
     p = setup.plant
     plant, nominal, foc = pack(p), pack(setup.nominal), pack(setup.foc)  # as the nodes pass them
     state = initial_state(setup.initial_crank_angle)
-    target_angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.branch_angle)
+    schedule = GoalSchedule(setup.nominal, nominal, setup.target_position, setup.branch_angle)
+    ended = []
+    for key, goal in enumerate(goals):  # as position_controller_node takes them before its first sample
+        refusal = schedule.submit(key, goal, setup.gains, setup.branch_angle, None, None)
+        if refusal is not None:
+            ended.append(Ended(key, refusal))
     ct_memory = None
     foc_memory = FocMemory()
     iq_ref, id_ref = 0.0, 0.0
@@ -105,13 +116,16 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
             foc_memory = FocMemory()  # as foc_node: the PI is held at zero while the power stage is off
         if sched.is_position_tick(k):
             joints = joints_of(state, plant)
+            setpoint, started = schedule.step(t, joints.slider_position, setup.gains, joints.crank_angle)
             out, ct_memory = computed_torque_step(
-                joints.crank_angle, joints.crank_speed, t, target_angle, setup.gains, nominal, ct_memory
+                joints.crank_angle, joints.crank_speed, t, setpoint.angle, setup.gains, nominal, ct_memory,
+                setpoint.speed, setpoint.acceleration,
             )
             iq_ref = out.iq_ref
-            rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, out.error,
-                         out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref,
-                         state.i_q, latch.code))
+            ended += started + schedule.observe(t, joints.slider_position, iq_ref, joints.crank_angle)
+            rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, setpoint.position,
+                         out.error, out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated,
+                         out.iq_ref, state.i_q, latch.code))
         foc_out, foc_memory = foc_step_packed(
             (drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed, p.dc_bus_voltage,
             iq_ref, id_ref, t, foc, foc_memory,
@@ -121,30 +135,46 @@ def run_reference(setup: Setup, duration: float) -> dict[str, np.ndarray]:
         else:
             commanded = foc_out.duties
         state, _, drive = step(state, applied_duties(commanded, latch), sched.period, setup.substeps, plant)
+    if goal_results is not None:
+        goal_results.extend(ended)
     data = np.array(rows)
     return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: run one scenario without ROS and print its end state."""
+    """Command line: run one scenario without ROS and print its end state (and its goals' results)."""
     parser = OneLineParser(prog="reference_loop", description=__doc__.splitlines()[0])
     parser.add_argument("--controller", choices=("robust", "adaptive"), default="adaptive")
     parser.add_argument("--case", choices=tuple(load_cases()), default="nominal")
     parser.add_argument("--duration", type=float, default=3.0)
+    parser.add_argument("--goals", metavar="FILE.yaml",
+                        help="scripted MoveSlider goals, as run_system.py --goals (the slider holds at its initial "
+                             "position until the first)")
     args = parser.parse_args(argv)
     if not (math.isfinite(args.duration) and args.duration > 0):
         fail("reference_loop", f"--duration must be a finite number > 0, got {args.duration}")
     setup = make_setup(args.controller, args.case)
+    goals: list[Goal] = []
+    if args.goals:
+        try:
+            goals = load_goals(args.goals, setup.nominal)
+        except ValueError as error:
+            fail("reference_loop", f"--goals {error}")
+        setup = setup._replace(target_position=slider_position(setup.initial_crank_angle, setup.plant))
+    results: list[Ended] = []
     start = wall.perf_counter()
-    trace = run_reference(setup, args.duration)
+    trace = run_reference(setup, args.duration, goals, results)
     elapsed = wall.perf_counter() - start
-    err = trace["slider_position"][-1] - setup.target_position
+    err = trace["slider_position"][-1] - trace["desired_position"][-1]
     print(f"{args.controller}/{args.case}: X = {trace['slider_position'][-1]:.5f} m, error {err * 1e3:+.3f} mm, "
           f"S(0) = {trace['sliding_surface'][0]:.3f} 1/s, peak |iq*| = {np.abs(trace['iq_ref']).max():.3f} A, "
           f"real-time factor {args.duration / elapsed:.2f}")
+    for key, r in sorted(results, key=lambda ended: ended.key):
+        print(f"  goal {key + 1}: {r.message}; final error {r.final_error * 1e3:+.3f} mm, tracking RMS "
+              f"{r.rms_tracking_error * 1e3:.3f} mm, max {r.max_tracking_error * 1e3:.3f} mm, peak |iq*| "
+              f"{r.peak_current:.2f} A")
     return 0
 
 
 if __name__ == "__main__":
     raise SystemExit(main())
-

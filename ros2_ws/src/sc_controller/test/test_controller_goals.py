@@ -1,0 +1,84 @@
+"""The goals of a run in time (sc_controller.goals): a goal waits for its start time, starts from where the slider
+is then and preempts the running one; a goal refused at its start leaves the running one be; cancels; the
+scripted goals file."""
+
+import pytest
+from sc_controller.config import CONTROLLER_KEY, computed_torque_gains, load_config, nominal_params
+from sc_controller.goals import Goal, GoalSchedule, load_goals
+from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_model.kernel import pack
+
+CONFIG = load_config(CONTROLLER_KEY)
+MODEL = nominal_params(CONFIG)
+GAINS = computed_torque_gains({**CONFIG, "mode": "robust"})
+BRANCH = 4.712
+START = 0.3431  # [m] where the slider is
+
+
+def _schedule() -> GoalSchedule:
+    return GoalSchedule(MODEL, pack(MODEL), START, BRANCH)
+
+
+def _at(schedule: GoalSchedule, time: float, slider: float = START):
+    return schedule.step(time, slider, GAINS, BRANCH)
+
+
+def test_a_goal_waits_for_its_start_time_then_preempts_the_running_one():
+    schedule = _schedule()
+    assert schedule.submit("a", Goal(target_position=0.40, duration=1.0, start_time=0.5), GAINS, BRANCH, None,
+                           None) is None
+    assert schedule.submit("b", Goal(target_position=0.42, duration=0.5, start_time=1.0), GAINS, BRANCH, None,
+                           None) is None
+    setpoint, ended = _at(schedule, 0.499)
+    assert ended == [] and schedule.key is None and setpoint.position == START  # held until 0.5 s
+    assert setpoint.angle == crank_angle_for_slider(START, MODEL, BRANCH) and setpoint.speed == 0.0
+    setpoint, ended = _at(schedule, 0.5)
+    assert ended == [] and schedule.key == "a" and setpoint.position == START and setpoint.speed == 0.0
+    setpoint, _ = _at(schedule, 0.75)
+    assert START < setpoint.position < 0.40 and setpoint.speed != 0.0
+    setpoint, ended = _at(schedule, 1.0, slider=0.39)
+    assert [(e.key, e.result.message) for e in ended] == [("a", "preempted")] and schedule.key == "b"
+    assert schedule.motion.motion.start_position == 0.39  # from where the slider is at the start
+    assert schedule.motion.motion.start == 1.0
+
+
+def test_a_goal_refused_at_acceptance_or_at_its_start_says_why_and_leaves_the_running_one():
+    schedule = _schedule()
+    refused = schedule.submit("x", Goal(target_position=0.60), GAINS, BRANCH, 0.0, START)
+    assert refused is not None and refused.message.startswith("refused: ") and "outside the stroke" in refused.message
+    assert schedule.submit("a", Goal(target_position=0.40, duration=1.0), GAINS, BRANCH, 0.0, START) is None
+    _at(schedule, 0.001)
+    # Planned from where the running goal ends (0.40 m: 5 mm in 0.1 s is fine), refused from where the slider is
+    # when it starts (0.28 m: 0.125 m in 0.1 s asks ~70 A).
+    assert schedule.submit("b", Goal(target_position=0.405, duration=0.1, start_time=0.3), GAINS, BRANCH, 0.001,
+                           START) is None
+    _, ended = _at(schedule, 0.3, slider=0.28)
+    assert [e.key for e in ended] == ["b"] and "predicts a peak current" in ended[0].result.message
+    assert schedule.key == "a"  # still moving
+
+
+def test_cancels_and_a_new_run():
+    schedule = _schedule()
+    schedule.submit("a", Goal(target_position=0.40, duration=1.0), GAINS, BRANCH, 0.0, START)
+    schedule.submit("later", Goal(target_position=0.42, duration=1.0, start_time=5.0), GAINS, BRANCH, 0.0, START)
+    _at(schedule, 0.001)
+    ended = schedule.cancel("later", 0.1)
+    assert [(e.key, e.result.succeeded, e.result.message) for e in ended] == [
+        ("later", True, "cancelled before it started")]
+    assert schedule.cancel("a", 0.5) == [] and schedule.motion.cancelled  # decelerates, its result comes later
+    assert schedule.cancel("nobody", 0.5) is None
+    schedule.submit("c", Goal(target_position=0.42, duration=1.0, start_time=9.0), GAINS, BRANCH, 0.5, START)
+    ended = schedule.clear(START, 0.37, BRANCH, "aborted: the run started again")
+    assert [(e.key, e.result.message) for e in ended] == [("a", "aborted: the run started again"),
+                                                           ("c", "aborted: the run started again")]
+    assert schedule.motion is None and schedule.pending == [] and schedule.hold_position == START
+
+
+def test_the_scripted_goals_file(tmp_path):
+    path = tmp_path / "goals.yaml"
+    path.write_text("- {time: 0.5, target_position: 0.4425, duration: 0.5}\n"
+                    "- {time: 2, profile: reciprocate, target_position: 0.343, duration: 1, cycles: 2}\n")
+    assert load_goals(path, MODEL) == [Goal("", 0.4425, 0.5, 0, 0.0, 0.5), Goal("reciprocate", 0.343, 1.0, 2, 0.0, 2.0)]
+    path.write_text("- {time: 0.5, target_position: 0.4425, cycles: -1}\n")
+    with pytest.raises(ValueError, match="goal 1: cycles and tolerance must be >= 0"):
+        load_goals(path, MODEL)
