@@ -245,6 +245,9 @@ def scripted_goals(args: argparse.Namespace, params: dict, tables: dict) -> list
         raise BadArgumentError(f"--goals {error}") from None
 
 
+GOAL_DISCOVERY_SETTLE = 0.5  # [s] between finding the action server and sending it the goals
+
+
 class GoalError(Exception):
     """The scripted goals could not be sent (the controller's action server did not come)."""
 
@@ -270,6 +273,9 @@ def send_goals(node, executor, namespace: str, goals: list, recording: bool, ali
     if not ready():
         raise GoalError(f"the action server {name} (or the recorder's subscription to it) did not come within "
                         f"{timeout:g} s")
+    # The server's side of the discovery may lag this side's on a loaded machine: Fast DDS drops a response to a
+    # client whose reader the server has not matched yet ("failed to send response (timeout)").
+    _spin_for(executor, lambda: False, GOAL_DISCOVERY_SETTLE)
     sent = [client.send_goal_async(MoveSlider.Goal(**goal._asdict())) for goal in goals]
     _spin_for(executor, lambda: all(f.done() for f in sent) or not alive(), timeout)
     records = []

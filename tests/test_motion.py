@@ -83,6 +83,9 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
         with Probe("motion_probe") as probe:
             client = ActionClient(probe.node, MoveSlider, "/position_controller_node/move_slider")
             assert client.wait_for_server(timeout_sec=60.0)
+            # The server's side of the discovery may lag this side's on a loaded machine: Fast DDS drops a response
+            # to a client whose reader it has not matched yet ("failed to send response (timeout)").
+            time.sleep(1.0)
 
             def send(feedback=None, **fields):
                 handle = probe.call(client.send_goal_async(MoveSlider.Goal(**fields), feedback_callback=feedback))
