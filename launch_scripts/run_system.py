@@ -68,14 +68,10 @@ def executable_path(package: str, executable: str) -> pathlib.Path:
 
 
 def node_parameter_tables() -> dict[str, tuple[dict, Callable[[dict], None]]]:
-    """NODE -> (name -> Spec, check of a whole setting), for plant, foc and controller (no node started)."""
-    from sc_controller.parameters import check_controller, check_foc, controller_specs, foc_specs
-    from sc_plant.parameters import check_parameters, parameter_specs
-    from sc_runtime.parameters import COMMON_SPECS, specs_by_name
+    """NODE -> (name -> Spec, check of a whole setting), for plant, foc and controller (sc_system.parameters)."""
+    from sc_system.parameters import node_parameter_tables as tables
 
-    return {"plant": (specs_by_name([*parameter_specs(), *COMMON_SPECS]), check_parameters),
-            "foc": (specs_by_name([*foc_specs(), *COMMON_SPECS]), check_foc),
-            "controller": (specs_by_name([*controller_specs(), *COMMON_SPECS]), check_controller)}
+    return tables()
 
 
 def parse_param(text: str, tables: dict) -> tuple[str, str, object]:

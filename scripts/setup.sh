@@ -72,7 +72,8 @@ if [ ! -f "$stamps/kernels" ]; then
     # shellcheck disable=SC1091
     . "$top/env.sh" >/dev/null
     python -m sc_system.reference_loop --duration 0.002 >/dev/null
-  ) || die "compiling the model's kernels failed (run: python -m sc_system.reference_loop)"
+    python -m sc_study.batch  # the studies' batch loop (~20 s the first time)
+  ) || die "compiling the model's kernels failed (run: python -m sc_system.reference_loop; python -m sc_study.batch)"
   touch "$stamps/kernels"
 fi
 echo "setup: ready (source env.sh for an interactive shell)"

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from sc_model.kernel import kernel
+
 # Fault codes, as sc_interfaces/DriveState defines them (a unit test holds the two equal).
 FAULT_NONE = 0
 FAULT_COMMAND_TIMEOUT = 1
@@ -57,11 +59,13 @@ def command_overdue(stamp_ns: int, last_command_ns: int | None, timeout_ns: int)
     return last_command_ns is not None and stamp_ns - last_command_ns > timeout_ns
 
 
+@kernel
 def peak_phase_current(i_abc: tuple[float, float, float]) -> float:
     """max(|i_a|, |i_b|, |i_c|) [A]."""
     return max(abs(i_abc[0]), abs(i_abc[1]), abs(i_abc[2]))
 
 
+@kernel
 def overcurrent(i_abc: tuple[float, float, float], limit: float) -> bool:
     """True when a phase current exceeds ``limit`` [A] (a non-finite current counts as exceeding)."""
     peak = peak_phase_current(i_abc)

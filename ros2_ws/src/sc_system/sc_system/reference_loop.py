@@ -10,6 +10,7 @@ The distributed run must reproduce this loop to round-off.
 
 from __future__ import annotations
 
+import functools
 import math
 import time as wall
 from collections.abc import Sequence
@@ -59,17 +60,21 @@ class Setup(NamedTuple):
     actuation_delay: bool
 
 
+@functools.cache
+def _config_files() -> tuple[dict, dict, dict, dict]:
+    """plant.yaml, cases.yaml, the controller's and the FOC's sections of controller.yaml, read once per process
+    (a study makes thousands of setups; the callers copy, never change them)."""
+    return load_node_config(), load_cases(), load_config(CONTROLLER_KEY), load_config(FOC_KEY)
+
+
 def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: dict | None = None,
                controller_overrides: dict | None = None, foc_overrides: dict | None = None) -> Setup:
     """Resolve a scenario from sc_plant's plant.yaml and cases.yaml and sc_controller's controller.yaml, as the
     nodes do: the plant from its file, the controllers' models from theirs."""
-    plant_cfg = load_node_config()
-    plant_cfg.update(load_cases()[case])
-    plant_cfg.update(plant_overrides or {})
-    ctrl_cfg = load_config(CONTROLLER_KEY)
-    ctrl_cfg.update({"mode": mode, **(controller_overrides or {})})
-    foc_cfg = load_config(FOC_KEY)
-    foc_cfg.update(foc_overrides or {})
+    plant_file, cases, controller_file, foc_file = _config_files()
+    plant_cfg = {**plant_file, **cases[case], **(plant_overrides or {})}
+    ctrl_cfg = {**controller_file, "mode": mode, **(controller_overrides or {})}
+    foc_cfg = {**foc_file, **(foc_overrides or {})}
     return Setup(
         plant=params_from_mapping(plant_cfg),
         nominal=nominal_params(ctrl_cfg),

@@ -42,6 +42,28 @@ class ComputedTorqueGains(NamedTuple):
     current_limit: float  # |iq*| limit of the drive [A]
     mode_switch_fade: float = 0.1  # [s] over which a change of mode fades in
 
+    @property
+    def adaptive(self) -> bool:
+        """The adaptive law (eqn 42), else the robust one (eqn 38): what :func:`computed_torque_law` reads."""
+        return self.mode == "adaptive"
+
+
+class LawGains(NamedTuple):
+    """The gains as compiled code takes them (the batch engine: a structured array's record of these fields)."""
+
+    adaptive: bool
+    lambda_e: float
+    k_gain: float
+    eta_beta: float
+    eta_gamma: float
+    current_limit: float
+    mode_switch_fade: float
+
+
+def law_gains(gains: ComputedTorqueGains) -> LawGains:
+    """The gains of :class:`ComputedTorqueGains` in the numbers-only form."""
+    return LawGains(gains.adaptive, *gains[1:])
+
 
 class NominalModel(NamedTuple):
     """theta'' = f_n + G_n u + W_n at one state (eqn 23)."""
@@ -63,7 +85,7 @@ def nominal_model(theta: float, theta_dot: float, nominal: np.ndarray) -> Nomina
 class ControllerMemory(NamedTuple):
     """What the law carries between samples (the adaptive estimates and the last sample)."""
 
-    mode: str
+    adaptive: bool  # the previous sample's law was the adaptive one
     beta_hat: float  # [A s^2/rad]
     gamma_hat: float  # [A]
     sliding_surface: float  # S at the previous sample [rad/s]
@@ -106,9 +128,25 @@ def computed_torque_step(
 
     ``nominal``: the nominal model's parameters, packed (sc_model.plant.pack). ``memory`` is None at the
     first sample: the adaptive estimates then start from the nominal beta and gamma at the present
-    state, as they do when the mode changes to adaptive. Plain Python around the compiled nominal model: its
-    few lines of arithmetic cost less than passing the gains and memory to compiled code.
+    state, as they do when the mode changes to adaptive. The nodes run :func:`computed_torque_law`
+    interpreted (its few lines of arithmetic cost less than passing the gains and memory to compiled code);
+    the batch engine runs the same source compiled (:data:`computed_torque_kernel`).
     """
+    started = memory is not None
+    return computed_torque_law(theta, theta_dot, time, target_crank_angle, target_crank_speed,
+                               target_crank_acceleration, gains, nominal, memory if started else NO_MEMORY, started,
+                               drive_applying)
+
+
+NO_MEMORY = ControllerMemory(False, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0)  # before the first sample
+
+
+def computed_torque_law(theta: float, theta_dot: float, time: float, target_crank_angle: float,
+                        target_crank_speed: float, target_crank_acceleration: float, gains, nominal: np.ndarray,
+                        memory: ControllerMemory, started: bool,
+                        drive_applying: bool) -> tuple[ControlOutput, ControllerMemory]:
+    """The law of :func:`computed_torque_step`, in the subset numba compiles (``started`` false: no memory
+    yet). ``gains``: anything with the fields of :class:`LawGains` (a ComputedTorqueGains, or a record)."""
     error = theta - target_crank_angle
     error_rate = theta_dot - target_crank_speed
     sliding_surface = error_rate + gains.lambda_e * error  # eqn 30
@@ -120,19 +158,19 @@ def computed_torque_step(
     beta, gamma = -alpha, -alpha * model.w_n
     beta_hat, gamma_hat = beta, gamma
     switch_offset, switch_time = 0.0, time
-    if memory is not None:
+    if started:
         switch_offset, switch_time = memory.switch_offset, memory.switch_time
         old_beta, old_gamma = beta, gamma  # the estimates the previous sample's law has now
-        if memory.mode == "adaptive":
+        if memory.adaptive:
             old_beta, old_gamma = memory.beta_hat, memory.gamma_hat  # held (anti-windup) unless:
             if memory.integrate:  # eqns 48-49
                 dt = time - memory.time
                 sign_alpha = math.copysign(1.0, alpha)
                 old_beta = memory.beta_hat - dt * gains.eta_beta * sign_alpha * memory.sliding_surface * memory.f_n
                 old_gamma = memory.gamma_hat - dt * gains.eta_gamma * sign_alpha * memory.sliding_surface
-            if gains.mode == "adaptive":
+            if gains.adaptive:
                 beta_hat, gamma_hat = old_beta, old_gamma
-        if memory.mode != gains.mode:  # bumpless: the old law's u minus the new one's, to fade out from now
+        if memory.adaptive != gains.adaptive:  # bumpless: the old law's u minus the new one's, to fade out from now
             switch_offset = ((old_beta - beta_hat) * model.f_n + (old_gamma - gamma_hat)
                              + switch_offset * _fade(time - switch_time, gains.mode_switch_fade))
             switch_time = time
@@ -143,11 +181,15 @@ def computed_torque_step(
     integrate = drive_applying and abs(u) <= gains.current_limit
     return (
         ControlOutput(error, error_rate, sliding_surface, beta_hat, gamma_hat, u, iq_ref),
-        ControllerMemory(gains.mode, beta_hat, gamma_hat, sliding_surface, model.f_n, time, integrate,
+        ControllerMemory(bool(gains.adaptive), beta_hat, gamma_hat, sliding_surface, model.f_n, time, integrate,
                          switch_offset, switch_time),
     )
 
 
+@kernel
 def _fade(elapsed: float, duration: float) -> float:
     """1 at a change of mode, falling linearly to 0 after ``duration`` [s] (0: at once)."""
     return 0.0 if elapsed >= duration else 1.0 - elapsed / duration
+
+
+computed_torque_kernel = kernel(computed_torque_law)  # the same source compiled, for compiled callers

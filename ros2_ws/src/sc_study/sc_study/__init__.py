@@ -1,0 +1,1 @@
+"""Robustness studies: many scenarios of the closed loop at once, on the nodes' model and law functions."""

@@ -1,0 +1,130 @@
+"""The batch engine: N scenarios of the closed loop advanced together, compiled, over the machine's cores.
+
+Each scenario is the reference loop's (sc_system.reference_loop.run_reference: measure the drive, trip
+on an over-current, at a position tick measure the joints and compute iq*, the FOC's duties, integrate
+the plant over the period), run by the same functions: the plant's ``advance``, ``measure_drive`` and
+``measure_joints``, the FOC's ``foc_step``, the law's ``computed_torque_kernel`` (the source the nodes run
+interpreted, compiled) and the power stage's ``overcurrent``. Nothing here restates an equation: it
+only loops, numba's ``prange`` spreading the scenarios over threads. A scenario's trace equals its
+reference loop's to round-off (a test holds the paper's six cases to <= 1e-9 rad at every sample).
+
+Scenarios of one batch share the step schedule, the RK4 sub-steps and the duration; each has its own
+plant, nominal model, FOC and law gains, target, start and drive limit. The paper's step target only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numba import njit, prange
+from sc_controller.laws.computed_torque import NO_MEMORY, computed_torque_kernel, law_gains
+from sc_controller.laws.foc import FocMemory, foc_step
+from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_model.kernel import pack
+from sc_model.plant import PlantState, advance, measure_drive, measure_joints
+from sc_model.protection import FAULT_NONE, FAULT_OVERCURRENT, SAFE_DUTIES, overcurrent
+from sc_model.timing import seconds
+
+# The columns of a trace, one row per position-loop sample (sc_system.reference_loop.TRACE_FIELDS but time).
+TRACE = ("crank_angle", "crank_speed", "slider_position", "desired_position", "error", "sliding_surface",
+         "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q", "fault")
+
+
+@njit(cache=True)
+def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, period_ns, divider, substeps,
+              steps, trace) -> None:
+    """Scenario ``i`` over ``steps`` current-loop periods; its samples into ``trace[i]``."""
+    p, foc = plants[i], focs[i]
+    nominal = nominals[i:i + 1]
+    target_angle, target_position = targets[i, 0], targets[i, 1]
+    period = period_ns * 1e-9
+    state = PlantState(starts[i], 0.0, 0.0, 0.0)
+    drive = measure_drive(state, p)
+    no_foc = FocMemory(0.0, 0.0, 0.0, 0.0, False, math.nan)
+    foc_memory = no_foc
+    memory, started = NO_MEMORY, False
+    iq_ref = 0.0
+    tripped = False
+    previous = SAFE_DUTIES
+    row = 0
+    for k in range(steps + 1):
+        t = (k * period_ns) * 1e-9
+        if overcurrent((drive.i_a, drive.i_b, drive.i_c), limits[i]):
+            tripped = True
+        if tripped:
+            foc_memory = no_foc
+        if k % divider == 0:
+            joints = measure_joints(state, p)
+            out, memory = computed_torque_kernel(joints.crank_angle, joints.crank_speed, t, target_angle, 0.0, 0.0,
+                                                 gains[i], nominal, memory, started, True)
+            started = True
+            iq_ref = out.iq_ref
+            values = trace[i, row]
+            values[0], values[1], values[2] = joints.crank_angle, joints.crank_speed, joints.slider_position
+            values[3], values[4], values[5] = target_position, out.error, out.sliding_surface
+            values[6], values[7], values[8] = out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated
+            values[9], values[10] = out.iq_ref, state.i_q
+            values[11] = FAULT_OVERCURRENT if tripped else FAULT_NONE
+            row += 1
+        foc_out, foc_memory = foc_step((drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed,
+                                       p.dc_bus_voltage, iq_ref, 0.0, t, foc, foc_memory)
+        commanded = foc_out.duties
+        if delays[i]:
+            commanded, previous = previous, foc_out.duties
+        duties = SAFE_DUTIES if tripped else commanded
+        state, _ = advance(state, duties, period, substeps, p)
+        drive = measure_drive(state, p)
+
+
+@njit(parallel=True, cache=True)
+def _simulate(plants, nominals, focs, gains, targets, starts, limits, delays, period_ns, divider, substeps, steps,
+              trace) -> None:
+    for i in prange(plants.shape[0]):
+        _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, period_ns, divider, substeps,
+                  steps, trace)
+
+
+def _stack(rows: Sequence) -> np.ndarray:
+    """NamedTuples of one type as one structured array (the records the compiled loop reads)."""
+    return np.concatenate([pack(row) for row in rows])
+
+
+def simulate(setups: Sequence, duration: float) -> np.ndarray:
+    """The scenarios (sc_system.reference_loop.Setup each) over ``duration`` [s]: their traces, an array
+    (scenario, position-loop sample, column of :data:`TRACE`)."""
+    first = setups[0]
+    for setup in setups:
+        if (setup.schedule, setup.substeps) != (first.schedule, first.substeps):
+            raise ValueError("the scenarios of a batch share the step schedule and the RK4 sub-steps")
+    schedule = first.schedule
+    steps = schedule.steps_for(duration)
+    samples = steps // schedule.position_divider + 1
+    trace = np.zeros((len(setups), samples, len(TRACE)))
+    targets = np.array([(crank_angle_for_slider(s.target_position, s.nominal, s.branch_angle), s.target_position)
+                        for s in setups])
+    _simulate(_stack([s.plant for s in setups]), _stack([s.nominal for s in setups]),
+              _stack([s.foc for s in setups]), _stack([law_gains(s.gains) for s in setups]), targets,
+              np.array([s.initial_crank_angle for s in setups]), np.array([s.drive_current_limit for s in setups]),
+              np.array([s.actuation_delay for s in setups]), schedule.period_ns, schedule.position_divider,
+              first.substeps, steps, trace)
+    return trace
+
+
+def times(setup, duration: float) -> np.ndarray:
+    """The position-loop sample times [s] of a trace (the reference loop's)."""
+    schedule = setup.schedule
+    count = schedule.steps_for(duration) // schedule.position_divider + 1
+    return np.array([seconds(schedule.stamp_ns(k * schedule.position_divider)) for k in range(count)])
+
+
+def warm_up() -> None:
+    """Compile the batch loop now (numba caches it beside the installed source; make setup calls this)."""
+    from sc_system.reference_loop import make_setup
+
+    simulate([make_setup()], 0.002)
+
+
+if __name__ == "__main__":
+    warm_up()

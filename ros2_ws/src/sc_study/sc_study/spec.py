@@ -1,0 +1,215 @@
+"""A study's spec (YAML) and its scenarios.
+
+    duration: 3.0                 # [s] of each scenario (default 3.0)
+    case: nominal                 # the paper's case the scenarios start from (sc_plant cases.yaml)
+    axes:                         # a grid: every combination, in this order
+      controller.mode: [robust, adaptive]
+      plant.load_mass: {from: 0.0, to: 5.0, count: 21}
+    random:                       # seeded Monte Carlo: `samples` draws at every grid point
+      samples: 10
+      seed: 1
+      plant.torque_constant: {relative: [-0.2, 0.2]}   # the base value times 1 + U(-0.2, 0.2)
+      plant.friction_coefficient: {uniform: [0.0, 0.5]}
+    fixed:                        # one value for every scenario
+      controller.k_gain: 0.8
+
+Keys are NODE.NAME of a node parameter (NODE: plant, controller, foc); a plant.X of the physics
+changes the real plant only, so against the controller's nominal.* it is a model mismatch. Every value
+is checked as the node checks it. :class:`SpecError` is one line naming the key and the reason.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import pathlib
+from typing import NamedTuple
+
+import numpy as np
+import yaml
+
+NODES = ("plant", "controller", "foc")
+TOP_KEYS = ("duration", "case", "axes", "random", "fixed")
+DISTRIBUTIONS = ("uniform", "normal", "relative")
+
+
+class SpecError(Exception):
+    """A spec that cannot be run: str() is one line naming the key and the reason."""
+
+
+class Scenario(NamedTuple):
+    """One scenario: its index in the study and its parameter values (key -> value)."""
+
+    index: int
+    values: dict
+
+
+class Study(NamedTuple):
+    """A spec, resolved."""
+
+    duration: float
+    case: str
+    keys: tuple[str, ...]  # the varied keys: grid axes, then random ones
+    scenarios: list[Scenario]
+    spec: dict
+
+
+def _tables() -> dict:
+    from sc_system.parameters import node_parameter_tables
+
+    return node_parameter_tables()
+
+
+def _split(key: str, tables: dict, where: str) -> tuple[str, str]:
+    node, _, name = str(key).partition(".")
+    if node not in NODES or not name:
+        raise SpecError(f"{where}: {key!r} is not NODE.NAME with NODE one of {', '.join(NODES)}")
+    if name not in tables[node][0]:
+        raise SpecError(f"{where}: {key!r}: {node} has no parameter {name!r}")
+    return node, name
+
+
+def _checked(key: str, value, tables: dict, where: str):
+    from sc_runtime.parameters import check_value
+
+    node, name = _split(key, tables, where)
+    spec = tables[node][0][name]
+    if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    reason = check_value(spec, value)
+    if reason:
+        raise SpecError(f"{where}: {key} {reason}")
+    return value
+
+
+def _axis(key: str, raw, tables: dict) -> list:
+    where = f"axes.{key}"
+    if isinstance(raw, dict):
+        if set(raw) != {"from", "to", "count"}:
+            raise SpecError(f"{where}: a list of values or {{from, to, count}}, got keys {sorted(raw)}")
+        count = raw["count"]
+        if not isinstance(count, int) or isinstance(count, bool) or count < 1:
+            raise SpecError(f"{where}: count must be an integer >= 1, got {count!r}")
+        ends = [_checked(key, raw[end], tables, where) for end in ("from", "to")]
+        if not all(isinstance(v, float) for v in ends):
+            raise SpecError(f"{where}: from/to need a parameter of real values")
+        values = [float(v) for v in np.linspace(ends[0], ends[1], count)]
+    elif isinstance(raw, list):
+        values = raw
+    else:
+        raise SpecError(f"{where}: a list of values or {{from, to, count}}, got {raw!r}")
+    if not values:
+        raise SpecError(f"{where}: the axis is empty")
+    return [_checked(key, v, tables, where) for v in values]
+
+
+def _distribution(key: str, raw, tables: dict, base: float):
+    """A function of a numpy Generator drawing one value of ``key``."""
+    where = f"random.{key}"
+    if not isinstance(raw, dict) or len(raw) != 1 or next(iter(raw)) not in DISTRIBUTIONS:
+        raise SpecError(f"{where}: one of {{uniform: [low, high]}}, {{normal: [mean, sd]}}, "
+                        f"{{relative: [low, high]}}, got {raw!r}")
+    kind, bounds = next(iter(raw.items()))
+    if (not isinstance(bounds, list) or len(bounds) != 2
+            or not all(isinstance(b, int | float) and not isinstance(b, bool) and math.isfinite(b) for b in bounds)):
+        raise SpecError(f"{where}: {kind} takes two finite numbers, got {bounds!r}")
+    a, b = float(bounds[0]), float(bounds[1])
+    if (kind != "normal" and a > b) or (kind == "normal" and b < 0.0):
+        raise SpecError(f"{where}: {kind} [{a:g}, {b:g}] is empty")
+    if not isinstance(base, float):
+        raise SpecError(f"{where}: {key} is not a real-valued parameter")
+    if kind == "uniform":
+        for bound in (a, b):
+            _checked(key, bound, tables, where)
+        return lambda rng: float(rng.uniform(a, b))
+    if kind == "normal":
+        return lambda rng: float(rng.normal(a, b))
+    for bound in (a, b):
+        _checked(key, base * (1.0 + bound), tables, where)
+    return lambda rng: float(base * (1.0 + rng.uniform(a, b)))
+
+
+def base_values(case: str, tables: dict) -> dict[str, object]:
+    """NODE.NAME -> the value a scenario of ``case`` has when the spec does not set it."""
+    from sc_plant.config import load_cases
+
+    values = {f"{node}.{name}": spec.default for node, (specs, _) in tables.items() for name, spec in specs.items()}
+    values.update({f"plant.{name}": value for name, value in load_cases()[case].items()})
+    return values
+
+
+def load_study(path: str | pathlib.Path) -> Study:
+    """The study of the spec file at ``path``; SpecError with one line when it cannot be run."""
+    from sc_plant.config import load_cases
+
+    path = pathlib.Path(path)
+    try:
+        spec = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise SpecError(f"{path}: cannot read it ({error.strerror})") from None
+    except yaml.YAMLError as error:
+        raise SpecError(f"{path}: not YAML ({str(error).splitlines()[0]})") from None
+    if not isinstance(spec, dict):
+        raise SpecError(f"{path}: a mapping expected ({', '.join(TOP_KEYS)})")
+    unknown = sorted(set(spec) - set(TOP_KEYS))
+    if unknown:
+        raise SpecError(f"{unknown[0]}: unknown key (one of {', '.join(TOP_KEYS)})")
+    duration = spec.get("duration", 3.0)
+    if isinstance(duration, bool) or not isinstance(duration, int | float) or not 0.0 < duration <= 600.0:
+        raise SpecError(f"duration: a number of seconds in (0, 600], got {duration!r}")
+    case = spec.get("case", "nominal")
+    if case not in load_cases():
+        raise SpecError(f"case: one of {', '.join(load_cases())}, got {case!r}")
+    tables = _tables()
+    base = base_values(case, tables)
+    for section in ("axes", "random", "fixed"):
+        if not isinstance(spec.get(section, {}), dict):
+            raise SpecError(f"{section}: a mapping of NODE.NAME keys expected, got {spec[section]!r}")
+    axes = {key: _axis(key, raw, tables) for key, raw in spec.get("axes", {}).items()}
+    fixed = {key: _checked(key, value, tables, f"fixed.{key}") for key, value in spec.get("fixed", {}).items()}
+    random_spec = dict(spec.get("random", {}))
+    samples, seed = random_spec.pop("samples", 1 if random_spec else 0), random_spec.pop("seed", 0)
+    if random_spec and (not isinstance(samples, int) or isinstance(samples, bool) or samples < 1):
+        raise SpecError(f"random.samples: an integer >= 1, got {samples!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise SpecError(f"random.seed: an integer, got {seed!r}")
+    draws = {}
+    for key, raw in random_spec.items():
+        _split(key, tables, f"random.{key}")
+        draws[key] = _distribution(key, raw, tables, base[key])
+    for key in (*axes, *draws):
+        if key in fixed or (key in axes and key in draws):
+            raise SpecError(f"{key}: set in more than one of axes, random, fixed")
+    rng = np.random.default_rng(seed)
+    scenarios = []
+    for point in itertools.product(*axes.values()):
+        for _ in range(samples if draws else 1):
+            values = {**fixed, **dict(zip(axes, point, strict=True))}
+            values.update({key: draw(rng) for key, draw in draws.items()})
+            scenarios.append(Scenario(len(scenarios), values))
+    return Study(float(duration), case, (*axes, *draws), scenarios, spec)
+
+
+def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, base: dict | None = None):
+    """The reference loop's Setup of a scenario (sc_system.reference_loop.make_setup), every node's whole
+    setting checked as the node checks it (SpecError naming the scenario when it is not usable). ``tables``,
+    ``base``: the node parameter tables and :func:`base_values`, when the caller has them."""
+    from sc_system.reference_loop import make_setup
+
+    tables = _tables() if tables is None else tables
+    base = base_values(case, tables) if base is None else base
+    overrides: dict[str, dict] = {node: {} for node in NODES}
+    for key, value in scenario.values.items():
+        node, name = key.split(".", 1)
+        overrides[node][name] = value
+    if "drive_current_limit" in overrides["plant"]:  # one trip for the run, as run_system passes it
+        overrides["controller"].setdefault("drive_current_limit", overrides["plant"]["drive_current_limit"])
+    for node, (specs, check) in tables.items():
+        values = {name: base[f"{node}.{name}"] for name in specs}
+        values.update(overrides[node])
+        try:
+            check(values)
+        except ValueError as error:
+            raise SpecError(f"scenario {scenario.index} ({scenario.values}): {node}: {error}") from None
+    mode = overrides["controller"].pop("mode", base["controller.mode"])
+    return make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"])

@@ -1,0 +1,155 @@
+"""study.py SPEC.yaml --out DIR: run a study's scenarios on the batch engine; a table of metrics per scenario.
+
+Writes DIR/scenarios.csv (one row per scenario: its varied values, then the metrics) and
+DIR/summary.json (the spec, the project's version, the counts, the wall time, the share of scenarios
+within 0.5 mm per mode). Metrics (sc_bag.metrics, the definitions `sc_bag analyze` uses): final slider
+error [m], overshoot [%], rise and settling time [s], IAE and ISE of the crank-angle error, peak and RMS
+iq* [A], time in current saturation [s], final beta_hat and gamma_hat, and flags for a run that tripped
+the drive, went non-finite or left the stroke. A bad spec: one line naming the key, exit code 2, nothing
+written.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+from sc_study.batch import TRACE, simulate, times
+from sc_study.spec import SpecError, Study, base_values, load_study, scenario_setup
+
+CHUNK = 64  # scenarios per batch: traces of 64 x 3 s are ~18 MB
+TOLERANCE = 0.5e-3  # [m] "within its promise": the paper's adaptive controller's final error
+METRICS = ("final_error", "overshoot_percent", "rise_time", "settling_time", "iae", "ise", "peak_iq_ref",
+           "rms_iq_ref", "saturation_time", "final_beta_hat", "final_gamma_hat", "tripped", "diverged")
+COLUMN = {name: i for i, name in enumerate(TRACE)}
+
+
+def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float | bool]:
+    """The metrics of one scenario's trace (rows: samples, columns: :data:`TRACE`)."""
+    from sc_bag.metrics import effort_metrics, integral_errors, step_metrics
+    from sc_model.inverse_kinematics import slider_stroke
+
+    x, target = trace[:, COLUMN["slider_position"]], setup.target_position
+    low, high = slider_stroke(setup.plant)
+    finite = bool(np.all(np.isfinite(trace)))
+    out: dict[str, float | bool] = {"final_error": float(x[-1] - target)}
+    if finite:
+        out.update(step_metrics(t, x, target))
+        out.update(integral_errors(t, trace[:, COLUMN["error"]]))
+        out.update(effort_metrics(trace[:, COLUMN["iq_ref"]]))
+    else:
+        out.update(dict.fromkeys(("overshoot_percent", "rise_time", "settling_time", "iae", "ise", "peak_iq_ref",
+                                  "rms_iq_ref"), math.nan))
+    saturated = np.abs(trace[:, COLUMN["iq_ref_unsaturated"]]) > setup.gains.current_limit
+    out["saturation_time"] = float(np.count_nonzero(saturated) * (t[1] - t[0])) if len(t) > 1 else 0.0
+    out["final_beta_hat"] = float(trace[-1, COLUMN["beta_hat"]])
+    out["final_gamma_hat"] = float(trace[-1, COLUMN["gamma_hat"]])
+    out["tripped"] = bool(np.any(trace[:, COLUMN["fault"]] != 0.0))
+    out["diverged"] = not finite or bool(np.any((x < low) | (x > high)))
+    return out
+
+
+def run_study(study: Study, progress=None) -> list[dict]:
+    """Every scenario's values and metrics, in scenario order. ``progress(done, total)`` after each chunk."""
+    from sc_system.parameters import node_parameter_tables
+
+    tables = node_parameter_tables()
+    base = base_values(study.case, tables)
+    setups = [scenario_setup(s, study.case, tables, base) for s in study.scenarios]
+    rows = []
+    for start in range(0, len(setups), CHUNK):
+        chunk = setups[start:start + CHUNK]
+        traces = simulate(chunk, study.duration)
+        t = times(chunk[0], study.duration)
+        for offset, setup in enumerate(chunk):
+            scenario = study.scenarios[start + offset]
+            rows.append({"scenario": scenario.index, **{k: scenario.values[k] for k in study.keys},
+                         **scenario_metrics(t, traces[offset], setup)})
+        if progress is not None:
+            progress(len(rows), len(setups))
+    return rows
+
+
+def project_version() -> str:
+    """The sc_study package's version, and the git commit of the checkout when there is one."""
+    import subprocess
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        text = version("sc_study")
+    except PackageNotFoundError:
+        text = "unknown"
+    here = pathlib.Path(__file__).resolve().parent
+    done = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty"], capture_output=True,
+                          text=True, check=False)
+    return f"{text} ({done.stdout.strip()})" if done.returncode == 0 and done.stdout.strip() else text
+
+
+def write_results(study: Study, rows: list[dict], out: pathlib.Path, wall_time: float) -> dict:
+    """scenarios.csv and summary.json into ``out``; returns the summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    columns = ["scenario", *study.keys, *METRICS]
+    with open(out / "scenarios.csv", "w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    modes = sorted({str(r.get("controller.mode", "")) for r in rows})
+    within = {}
+    for mode in modes:
+        members = [r for r in rows if str(r.get("controller.mode", "")) == mode]
+        good = [r for r in members if not r["diverged"] and not r["tripped"] and abs(r["final_error"]) <= TOLERANCE]
+        within[mode or "(one mode)"] = {"scenarios": len(members), "within_0.5_mm": len(good)}
+    summary = {"spec": study.spec, "version": project_version(), "case": study.case, "duration": study.duration,
+               "scenarios": len(rows), "varied": list(study.keys), "wall_time": wall_time,
+               "scenarios_per_second": len(rows) / wall_time if wall_time > 0 else math.nan, "within": within,
+               "diverged": sum(bool(r["diverged"]) for r in rows), "tripped": sum(bool(r["tripped"]) for r in rows)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _progress_bar(started: float):
+    def show(done: int, total: int) -> None:
+        elapsed = time.monotonic() - started
+        if elapsed > 2.0:  # a bar only for studies that take a while
+            bar = "#" * int(30 * done / total)
+            print(f"\rstudy: [{bar:<30}] {done}/{total} scenarios, {elapsed:.0f} s", end="", file=sys.stderr,
+                  flush=True)
+            if done == total:
+                print(file=sys.stderr)
+    return show
+
+
+def main(argv: list[str] | None = None) -> int:
+    from sc_runtime.cli import OneLineParser
+
+    parser = OneLineParser(prog="study", description=__doc__.splitlines()[0])
+    parser.add_argument("spec", help="the study's spec (YAML)")
+    parser.add_argument("--out", required=True, help="directory for scenarios.csv and summary.json")
+    args = parser.parse_args(argv)
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"study: --out {out} is a file, not a directory", file=sys.stderr)
+        return 2
+    started = time.monotonic()
+    try:
+        study = load_study(args.spec)
+        rows = run_study(study, _progress_bar(started))
+    except SpecError as error:
+        print(f"study: {error}", file=sys.stderr)
+        return 2
+    summary = write_results(study, rows, out, time.monotonic() - started)
+    print(f"study: {summary['scenarios']} scenarios of {study.duration:g} s in {summary['wall_time']:.1f} s "
+          f"({summary['scenarios_per_second']:.0f} per second): {out / 'scenarios.csv'}")
+    for mode, counts in summary["within"].items():
+        print(f"  {mode}: {counts['within_0.5_mm']} of {counts['scenarios']} within 0.5 mm at the end")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

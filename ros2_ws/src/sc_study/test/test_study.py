@@ -1,0 +1,99 @@
+"""The batch engine and the studies: the paper's six cases as a study equal the reference loop at every sample;
+the study's table and summary; bad specs refused with one line naming the key."""
+
+import csv
+import json
+import pathlib
+
+import numpy as np
+import pytest
+from ament_index_python.packages import get_package_share_directory
+from sc_study.batch import TRACE, simulate, times
+from sc_study.spec import SpecError, load_study, scenario_setup
+from sc_study.study import main, run_study
+from sc_system.reference_loop import make_setup, run_reference
+
+CONFIG = pathlib.Path(get_package_share_directory("sc_study")) / "config"
+PAPER = {(0.0, 0.0): "nominal", (1.4, 0.0): "load", (1.4, 5.0): "load_disturbance"}
+
+
+def test_the_paper_cases_as_a_study_equal_the_reference_loop_at_every_sample():
+    study = load_study(CONFIG / "paper_cases.yaml")
+    assert len(study.scenarios) == 8  # 2 modes x 2 loads x 2 forces
+    setups = [scenario_setup(s, study.case) for s in study.scenarios]
+    traces = simulate(setups, study.duration)
+    checked = 0
+    for scenario, trace in zip(study.scenarios, traces, strict=True):
+        v = scenario.values
+        case = PAPER.get((v["plant.load_mass"], v["plant.external_force"]))
+        ref = run_reference(make_setup(v["controller.mode"], case) if case else
+                            make_setup(v["controller.mode"], "nominal", {"load_mass": v["plant.load_mass"],
+                                                                         "external_force": v["plant.external_force"]}),
+                            study.duration)
+        np.testing.assert_array_equal(times(setups[0], study.duration), ref["time"])
+        assert np.max(np.abs(trace[:, TRACE.index("crank_angle")] - ref["crank_angle"])) <= 1e-9
+        for j, name in enumerate(TRACE):
+            assert np.max(np.abs(trace[:, j] - ref[name])) <= 1e-9, (v, name)
+        checked += case is not None
+    assert checked == 6
+
+
+def test_a_study_writes_its_table_and_summary(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("duration: 1.0\naxes:\n  controller.mode: [robust, adaptive]\n"
+                    "  plant.load_mass: {from: 0.0, to: 2.0, count: 3}\n"
+                    "random:\n  samples: 2\n  seed: 7\n  plant.torque_constant: {relative: [-0.2, 0.2]}\n"
+                    "fixed:\n  controller.k_gain: 0.6\n")
+    assert main([str(spec), "--out", str(tmp_path / "out")]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "out" / "scenarios.csv")))
+    assert len(rows) == 12 and [r["scenario"] for r in rows] == [str(i) for i in range(12)]
+    assert {r["controller.mode"] for r in rows} == {"robust", "adaptive"}
+    kt = [float(r["plant.torque_constant"]) for r in rows]
+    assert len(set(kt)) == 12 and all(0.8 * 0.5 <= k <= 1.2 * 2.0 for k in kt)  # drawn, seeded
+    again = run_study(load_study(spec))
+    assert [r["plant.torque_constant"] for r in again] == kt  # the seed makes the same draws
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["scenarios"] == 12 and summary["spec"]["fixed"] == {"controller.k_gain": 0.6}
+    assert summary["version"].startswith("0.1.0")
+    # A row's metrics are the reference loop's run of the same values.
+    first = again[0]
+    ref = run_reference(make_setup("robust", "nominal", {"load_mass": 0.0, "torque_constant": kt[0]},
+                                   {"k_gain": 0.6}), 1.0)
+    assert first["final_error"] == ref["slider_position"][-1] - 0.4425
+    assert first["peak_iq_ref"] == np.abs(ref["iq_ref"]).max()
+
+
+BAD_SPECS = [
+    ("{}\n- 1", "not YAML"),
+    ("[1, 2]", "a mapping expected"),
+    ("durations: 3", "durations: unknown key"),
+    ("duration: -1", "duration: a number of seconds in (0, 600]"),
+    ("case: heavy", "case: one of nominal, load, load_disturbance"),
+    ("axes:\n  plant.load_mass: []", "axes.plant.load_mass: the axis is empty"),
+    ("axes:\n  plant.load_mass: [-1.0]", "axes.plant.load_mass: plant.load_mass must be >= 0"),
+    ("axes:\n  plant.mass_of_moon: [1.0]", "plant has no parameter 'mass_of_moon'"),
+    ("axes:\n  robot.load_mass: [1.0]", "is not NODE.NAME with NODE one of plant, controller, foc"),
+    ("axes:\n  controller.mode: [robust, fuzzy]", "controller.mode must be one of robust, adaptive"),
+    ("axes:\n  plant.load_mass: {from: 0, to: 5, count: 0}", "count must be an integer >= 1"),
+    ("axes:\n  plant.load_mass: 3", "a list of values or {from, to, count}"),
+    ("random:\n  plant.load_mass: {gaussian: [0, 1]}", "random.plant.load_mass: one of {uniform"),
+    ("random:\n  plant.load_mass: {uniform: [2, 1]}", "uniform [2, 1] is empty"),
+    ("random:\n  samples: 0\n  plant.load_mass: {uniform: [0, 1]}", "random.samples: an integer >= 1"),
+    ("axes:\n  plant.load_mass: [1.0]\nfixed:\n  plant.load_mass: 2.0", "set in more than one of"),
+    ("fixed:\n  controller.current_limit: 50.0", "current_limit must be below the drive's over-current trip"),
+]
+
+
+@pytest.mark.parametrize(("text", "reason"), BAD_SPECS, ids=[r for _, r in BAD_SPECS])
+def test_a_bad_spec_gives_one_line_naming_the_key_and_writes_nothing(tmp_path, capsys, text, reason):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(text + "\n")
+    assert main([str(spec), "--out", str(tmp_path / "out")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and reason in lines[0], lines
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_missing_spec_file():
+    with pytest.raises(SpecError, match="cannot read it"):
+        load_study("/nonexistent/spec.yaml")
