@@ -11,9 +11,11 @@ written.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import math
+import os
 import pathlib
 import sys
 import time
@@ -55,25 +57,69 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     return out
 
 
-def run_study(study: Study, progress=None) -> list[dict]:
-    """Every scenario's values and metrics, in scenario order. ``progress(done, total)`` after each chunk."""
+def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads: int = 0) -> list[dict]:
+    """The rows of a chunk of scenarios (values and metrics): what a worker runs. ``threads`` > 0: the batch
+    loop's threads in this process (a worker of a local cluster shares the machine with the others)."""
+    from sc_system.parameters import node_parameter_tables
+
+    if threads > 0:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    tables = node_parameter_tables()
+    base = base_values(case, tables)
+    setups = [scenario_setup(s, case, tables, base) for s in scenarios]
+    traces = simulate(setups, duration)
+    t = times(setups[0], duration)
+    return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup)}
+            for s, setup, trace in zip(scenarios, setups, traces, strict=True)]
+
+
+def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk: int = CHUNK) -> list[dict]:
+    """Every scenario's values and metrics, in scenario order: in this process, or (``client``: a
+    dask.distributed Client) chunk by chunk on the cluster's workers. ``progress(done, total)`` after each chunk.
+    Every scenario's setting is checked here first (SpecError before anything runs)."""
     from sc_system.parameters import node_parameter_tables
 
     tables = node_parameter_tables()
     base = base_values(study.case, tables)
-    setups = [scenario_setup(s, study.case, tables, base) for s in study.scenarios]
-    rows = []
-    for start in range(0, len(setups), CHUNK):
-        chunk = setups[start:start + CHUNK]
-        traces = simulate(chunk, study.duration)
-        t = times(chunk[0], study.duration)
-        for offset, setup in enumerate(chunk):
-            scenario = study.scenarios[start + offset]
-            rows.append({"scenario": scenario.index, **{k: scenario.values[k] for k in study.keys},
-                         **scenario_metrics(t, traces[offset], setup)})
+    for scenario in study.scenarios:
+        scenario_setup(scenario, study.case, tables, base)
+    chunks = [study.scenarios[i:i + chunk] for i in range(0, len(study.scenarios), chunk)]
+    total, rows = len(study.scenarios), []
+    if client is None:
+        for chunk in chunks:
+            rows += run_chunk(chunk, study.case, study.duration, study.keys)
+            if progress is not None:
+                progress(len(rows), total)
+        return rows
+    from distributed import as_completed
+
+    futures = client.map(run_chunk, chunks, case=study.case, duration=study.duration, keys=study.keys,
+                         threads=threads, pure=False)
+    for future in as_completed(futures):
+        rows += future.result()
         if progress is not None:
-            progress(len(rows), len(setups))
-    return rows
+            progress(len(rows), total)
+    return sorted(rows, key=lambda row: row["scenario"])
+
+
+@contextlib.contextmanager
+def cluster_client(workers: int, scheduler: str | None):
+    """A dask.distributed Client (closed at the end): of a LocalCluster of ``workers`` processes (closed too), or
+    of the running scheduler at ``scheduler`` (tcp://HOST:PORT); None for in-process."""
+    if not workers and not scheduler:
+        yield None
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        with Client(scheduler, timeout="30s") as client:
+            yield client
+        return
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        yield client
 
 
 def project_version() -> str:
@@ -131,17 +177,29 @@ def main(argv: list[str] | None = None) -> int:
     parser = OneLineParser(prog="study", description=__doc__.splitlines()[0])
     parser.add_argument("spec", help="the study's spec (YAML)")
     parser.add_argument("--out", required=True, help="directory for scenarios.csv and summary.json")
+    parser.add_argument("--workers", type=int, default=0,
+                        help="run the chunks on a local Dask cluster of this many worker processes (0: in-process)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the chunks on the running Dask scheduler at ADDRESS (tcp://HOST:8786)")
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         print(f"study: --out {out} is a file, not a directory", file=sys.stderr)
         return 2
+    if args.workers < 0 or (args.workers and args.scheduler):
+        print("study: --workers must be >= 0, and not given with --scheduler", file=sys.stderr)
+        return 2
     started = time.monotonic()
     try:
         study = load_study(args.spec)
-        rows = run_study(study, _progress_bar(started))
+        with cluster_client(args.workers, args.scheduler) as client:
+            threads = max(1, (os.cpu_count() or 1) // args.workers) if args.workers else 0
+            rows = run_study(study, _progress_bar(started), client, threads)
     except SpecError as error:
         print(f"study: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # the scheduler could not be reached
+        print(f"study: --scheduler {args.scheduler}: {error}", file=sys.stderr)
         return 2
     summary = write_results(study, rows, out, time.monotonic() - started)
     print(f"study: {summary['scenarios']} scenarios of {study.duration:g} s in {summary['wall_time']:.1f} s "

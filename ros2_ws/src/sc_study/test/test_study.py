@@ -97,3 +97,18 @@ def test_a_bad_spec_gives_one_line_naming_the_key_and_writes_nothing(tmp_path, c
 def test_a_missing_spec_file():
     with pytest.raises(SpecError, match="cannot read it"):
         load_study("/nonexistent/spec.yaml")
+
+
+def test_a_local_dask_cluster_of_two_workers_gives_the_in_process_results(tmp_path):
+    from sc_study.study import cluster_client
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("duration: 0.5\naxes:\n  controller.mode: [robust, adaptive]\n"
+                    "  plant.load_mass: {from: 0.0, to: 3.0, count: 4}\n"
+                    "random:\n  samples: 2\n  seed: 3\n  plant.external_force: {uniform: [-5.0, 5.0]}\n")
+    study = load_study(spec)
+    here = run_study(study, chunk=3)
+    with cluster_client(2, None) as client:
+        assert len(client.scheduler_info()["workers"]) == 2
+        there = run_study(study, client=client, threads=1, chunk=3)  # 6 chunks over the two workers
+    assert len(here) == 16 and json.dumps(there) == json.dumps(here)  # every value (NaN too), in scenario order
