@@ -1,12 +1,12 @@
 """study.py SPEC.yaml --out DIR: run a study's scenarios on the batch engine; a table of metrics per scenario.
 
-Writes DIR/scenarios.csv (one row per scenario: its varied values, then the metrics) and
-DIR/summary.json (the spec, the project's version, the counts, the wall time, the share of scenarios
-within 0.5 mm per mode). Metrics (sc_bag.metrics, the definitions `sc_bag analyze` uses): final slider
-error [m], overshoot [%], rise and settling time [s], IAE and ISE of the crank-angle error, peak and RMS
-iq* [A], time in current saturation [s], final beta_hat and gamma_hat, and flags for a run that tripped
-the drive, went non-finite or left the stroke. A bad spec: one line naming the key, exit code 2, nothing
-written.
+Writes DIR/scenarios.csv (one row per scenario: its varied values, then the metrics), DIR/summary.json
+(the spec, the project's version, the counts, the wall time, the share of scenarios within 0.5 mm per
+mode) and the one-page report DIR/summary.md with its maps (sc_study.maps). Metrics (sc_bag.metrics,
+the definitions `sc_bag analyze` uses): final slider error [m], overshoot [%], rise and settling time
+[s], IAE and ISE of the crank-angle error, peak and RMS iq* [A], time in current saturation [s], final
+beta_hat and gamma_hat, and flags for a run that tripped the drive, went non-finite or left the stroke.
+A bad spec: one line naming the key, exit code 2, nothing written.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from sc_study.batch import TRACE, simulate, times
+from sc_study.maps import report
 from sc_study.spec import SpecError, Study, base_values, load_study, scenario_setup
 
 CHUNK = 64  # scenarios per batch: traces of 64 x 3 s are ~18 MB
@@ -159,6 +160,21 @@ def write_results(study: Study, rows: list[dict], out: pathlib.Path, wall_time: 
     return summary
 
 
+def map_options(maps: str, map_axes: str | None, study: Study) -> tuple[tuple[str, ...], tuple[str, str] | None]:
+    """--maps and --map-axes, checked against the metrics and the study's axes (SpecError)."""
+    metrics = tuple(m for m in maps.split(",") if m)
+    unknown = [m for m in metrics if m not in METRICS[:-2]]
+    if unknown:
+        raise SpecError(f"--maps: no metric {unknown[0]!r} (one of {', '.join(METRICS[:-2])})")
+    if map_axes is None:
+        return metrics, None
+    axes = tuple(map_axes.split(","))
+    if len(axes) != 2 or not all(a in study.keys and a != "controller.mode" for a in axes):
+        raise SpecError(f"--map-axes {map_axes!r}: two of the study's numeric axes "
+                        f"({', '.join(k for k in study.keys if k != 'controller.mode')})")
+    return metrics, axes
+
+
 def _progress_bar(started: float):
     def show(done: int, total: int) -> None:
         elapsed = time.monotonic() - started
@@ -171,12 +187,18 @@ def _progress_bar(started: float):
     return show
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, run_system: pathlib.Path | None = None) -> int:
+    """The command line; ``run_system``: launch_scripts/run_system.py, for --verify."""
     from sc_runtime.cli import OneLineParser
 
     parser = OneLineParser(prog="study", description=__doc__.splitlines()[0])
     parser.add_argument("spec", help="the study's spec (YAML)")
     parser.add_argument("--out", required=True, help="directory for scenarios.csv and summary.json")
+    parser.add_argument("--maps", default="final_error,settling_time,peak_iq_ref", metavar="METRIC[,METRIC]",
+                        help="the metrics mapped in the report (of: " + ", ".join(METRICS[:-2]) + ")")
+    parser.add_argument("--map-axes", metavar="X,Y", help="the two axes of the maps (default: the first two numeric)")
+    parser.add_argument("--verify", type=int, default=0, metavar="K",
+                        help="run K random scenarios again as distributed lock-step runs and compare (needs ROS)")
     parser.add_argument("--workers", type=int, default=0,
                         help="run the chunks on a local Dask cluster of this many worker processes (0: in-process)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -186,12 +208,17 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists() and not out.is_dir():
         print(f"study: --out {out} is a file, not a directory", file=sys.stderr)
         return 2
+    if args.verify < 0 or (args.verify and run_system is None):
+        print("study: --verify K needs K >= 0 and launch_scripts/run_system.py (run launch_scripts/study.py)",
+              file=sys.stderr)
+        return 2
     if args.workers < 0 or (args.workers and args.scheduler):
         print("study: --workers must be >= 0, and not given with --scheduler", file=sys.stderr)
         return 2
     started = time.monotonic()
     try:
         study = load_study(args.spec)
+        maps, map_axes = map_options(args.maps, args.map_axes, study)
         with cluster_client(args.workers, args.scheduler) as client:
             threads = max(1, (os.cpu_count() or 1) // args.workers) if args.workers else 0
             rows = run_study(study, _progress_bar(started), client, threads)
@@ -202,10 +229,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f"study: --scheduler {args.scheduler}: {error}", file=sys.stderr)
         return 2
     summary = write_results(study, rows, out, time.monotonic() - started)
+    report(rows, summary, out, map_axes, maps)
     print(f"study: {summary['scenarios']} scenarios of {study.duration:g} s in {summary['wall_time']:.1f} s "
           f"({summary['scenarios_per_second']:.0f} per second): {out / 'scenarios.csv'}")
     for mode, counts in summary["within"].items():
         print(f"  {mode}: {counts['within_0.5_mm']} of {counts['scenarios']} within 0.5 mm at the end")
+    if args.verify:
+        from sc_study.verify import markdown, verify
+
+        checked = verify(rows, study.keys, study.case, study.duration, args.verify, out, run_system)
+        summary["verify"] = checked
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        with open(out / "summary.md", "a") as stream:
+            stream.write("\n".join(markdown(checked)) + "\n")
+        failed = [c["scenario"] for c in checked if not c["match"]]
+        print(f"  verify: {len(checked) - len(failed)} of {len(checked)} scenarios equal on the distributed system"
+              + (f"; NOT equal: {failed}" if failed else ""))
+        if failed:
+            return 1
     return 0
 
 

@@ -112,3 +112,25 @@ def test_a_local_dask_cluster_of_two_workers_gives_the_in_process_results(tmp_pa
         assert len(client.scheduler_info()["workers"]) == 2
         there = run_study(study, client=client, threads=1, chunk=3)  # 6 chunks over the two workers
     assert len(here) == 16 and json.dumps(there) == json.dumps(here)  # every value (NaN too), in scenario order
+
+
+def test_the_report_maps_the_worst_draw_of_each_grid_point(tmp_path):
+    from sc_study.maps import grid
+
+    rows = [{"x": x, "y": y, "final_error": e, "diverged": d, "tripped": False}
+            for x, y, e, d in ((0.0, 0.0, 1e-4, False), (0.0, 0.0, -3e-4, False), (1.0, 0.0, 2e-4, True),
+                               (0.0, 1.0, 5e-4, False))]
+    xs, ys, values = grid(rows, "x", "y", "final_error")
+    assert list(xs) == [0.0, 1.0] and list(ys) == [0.0, 1.0]
+    assert values[0, 0] == 3e-4 and values[0, 1] == np.inf and values[1, 0] == 5e-4 and np.isnan(values[1, 1])
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("duration: 0.5\naxes:\n  controller.mode: [robust, adaptive]\n"
+                    "  plant.load_mass: [0.0, 2.0, 4.0]\n  plant.external_force: [-5.0, 0.0, 5.0]\n")
+    assert main([str(spec), "--out", str(tmp_path / "out"), "--maps", "final_error,saturation_time"]) == 0
+    report = (tmp_path / "out" / "summary.md").read_text()
+    assert "| robust | 9 |" in report and "![map_final_error](map_final_error.png)" in report
+    for name in ("map_final_error.png", "map_saturation_time.png"):
+        assert (tmp_path / "out" / name).stat().st_size > 10_000
+    assert main([str(spec), "--out", str(tmp_path / "bad"), "--maps", "beauty"]) == 2
+    assert main([str(spec), "--out", str(tmp_path / "bad"), "--map-axes", "plant.load_mass"]) == 2
+    assert not (tmp_path / "bad").exists()

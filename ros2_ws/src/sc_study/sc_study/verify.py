@@ -1,0 +1,73 @@
+"""study.py --verify K: K random scenarios of a study again, as distributed lock-step runs (run_system.py, the
+nodes over DDS), compared with the batch engine's results.
+
+Each scenario becomes one ``run_system.py --controller MODE --case CASE --duration D --param NODE.NAME=VALUE
+...`` run (composed deployment: the three nodes and the recorder in one process, every message over DDS),
+recorded into DIR/verify/scenario_N. The run's final slider error, peak |iq*| and final estimates must equal
+the batch's to MATCH (they are the same computation: the reference loop's, which the distributed run equals
+bit for bit).
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+
+MATCH = 1e-9  # [m], [A]: the largest difference that counts as equal
+COMPARED = {"final_error": "final_slider_error", "peak_iq_ref": "peak_iq_ref", "final_beta_hat": "final_beta_hat",
+            "final_gamma_hat": "final_gamma_hat"}
+
+
+def chosen(count: int, total: int, seed: int = 0) -> list[int]:
+    """``count`` scenario indices of ``total``, drawn without repetition (seeded), in order."""
+    return sorted(int(i) for i in np.random.default_rng(seed).choice(total, size=min(count, total), replace=False))
+
+
+def run_arguments(row: dict, keys: tuple[str, ...], case: str, duration: float) -> list[str]:
+    """run_system.py's arguments for the scenario of ``row``."""
+    args = ["--controller", str(row.get("controller.mode", "adaptive")), "--case", case, "--duration",
+            repr(float(duration)), "--deployment", "composed"]
+    for key in keys:
+        if key != "controller.mode":
+            args += ["--param", f"{key}={row[key]!r}"]
+    return args
+
+
+def verify(rows: list[dict], keys: tuple[str, ...], case: str, duration: float, count: int, out: pathlib.Path,
+           run_system: pathlib.Path) -> list[dict]:
+    """Run ``count`` random scenarios distributed; per scenario its values, both results and whether they match."""
+    results = []
+    for index in chosen(count, len(rows)):
+        row = rows[index]
+        directory = out / "verify" / f"scenario_{index}"
+        command = [sys.executable, str(run_system), *run_arguments(row, keys, case, duration), "--out",
+                   str(directory), "--overwrite"]
+        done = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+        entry = {"scenario": index, "values": {k: row[k] for k in keys}, "exit_code": done.returncode}
+        report = directory / "run.json"
+        if done.returncode in (0, 3) and report.exists():
+            metrics = json.loads(report.read_text())["reports"]["position_controller_node"]["metrics"]
+            entry["differences"] = {name: abs(float(row[name]) - metrics[remote]) for name, remote in COMPARED.items()}
+            entry["match"] = max(entry["differences"].values()) <= MATCH
+        else:
+            entry["match"] = False
+            entry["output"] = done.stdout.strip().splitlines()[-1:] if done.stdout else []
+        results.append(entry)
+    return results
+
+
+def markdown(results: list[dict]) -> list[str]:
+    """The report's section on the cross-check."""
+    lines = ["", f"Cross-check on the distributed system (`--verify {len(results)}`): each scenario again as a "
+             "lock-step run of the nodes over DDS (run_system.py, composed).", "",
+             "| scenario | values | largest difference (final error, peak iq*, final estimates) | match |",
+             "|---|---|---|---|"]
+    for r in results:
+        largest = max(r["differences"].values()) if "differences" in r else float("nan")
+        values = ", ".join(f"{k}={v}" for k, v in r["values"].items())
+        lines.append(f"| {r['scenario']} | {values} | {largest:.2e} | {'yes' if r['match'] else 'NO'} |")
+    return lines
