@@ -9,6 +9,7 @@ setup:
 
 demo: setup
 	@$(RUN) python launch_scripts/run_paper_cases.py --out runs/paper
+	@$(RUN) python launch_scripts/study.py ros2_ws/src/sc_study/config/load_force.yaml --out runs/study/load_force
 
 test: setup lint
 	@$(RUN) python -m pytest -q -m "not realtime_timing" ros2_ws/src tests

@@ -81,6 +81,40 @@ def reference(duration: float) -> dict[str, float]:
     return {"real_time_factor": duration / (time.perf_counter() - start)}
 
 
+STUDY_SPEC = """duration: 3.0
+axes:
+  controller.mode: [robust, adaptive]
+  plant.load_mass: {from: 0.0, to: 5.0, count: 50}
+  plant.external_force: {from: -10.0, to: 10.0, count: 10}
+"""  # 1000 scenarios of 3 s
+
+
+def study_speed() -> dict[str, float]:
+    """The studies' batch engine against the sequential reference loop: scenarios of 3 s per second, each, and
+    the whole study of 1000 scenarios (setups, batch, metrics) [s]."""
+    import tempfile
+
+    from sc_study.spec import load_study
+    from sc_study.study import run_study
+    from sc_system.reference_loop import make_setup, run_reference
+
+    setup = make_setup("adaptive", "load")
+    run_reference(setup, 0.01)
+    start = time.perf_counter()
+    run_reference(setup, 3.0)
+    sequential = 1.0 / (time.perf_counter() - start)
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml") as spec:
+        spec.write(STUDY_SPEC)
+        spec.flush()
+        study = load_study(spec.name)
+    run_study(study._replace(scenarios=study.scenarios[:2], duration=0.01))  # compiled code loaded
+    start = time.perf_counter()
+    rows = run_study(study)
+    whole = time.perf_counter() - start
+    return {"sequential_per_second": sequential, "batch_per_second": len(rows) / whole, "whole_1000": whole,
+            "scenarios": len(rows)}
+
+
 def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict:
     """One run_system run; its plant metrics, CPU per step by process, losses, trips, whole wall time."""
     out = OUT / name
@@ -162,6 +196,12 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         "floor round trip p99 [us]": stats([r["p99"] * 1e6 for r in rows["floor"]]),
         "floor, both on one CPU: round trip p50 [us]": stats([r["p50"] * 1e6 for r in rows["floor_pinned"]]),
         "reference loop (compiled, no ROS) real-time factor": stats([r["real_time_factor"] for r in rows["reference"]]),
+        "study: sequential reference loop, 3 s scenarios per second": stats(
+            [r["sequential_per_second"] for r in rows["study"]]),
+        "study: batch engine, 3 s scenarios per second": stats([r["batch_per_second"] for r in rows["study"]]),
+        "study: batch / sequential reference loop [x]": stats(
+            [r["batch_per_second"] / r["sequential_per_second"] for r in rows["study"]]),
+        "study: 1000 scenarios of 3 s, whole [s]": stats([r["whole_1000"] for r in rows["study"]]),
     }
     for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin"):
         label, r = RUNS[key][0], rows[key]
@@ -217,7 +257,11 @@ def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
     trips, error = m("real time composed: trips and watchdogs (0 = none)"), m("real time composed - lock-step: final "
                                                                                  "error [mm]")
     processes_trips = m("real time processes: trips and watchdogs (0 = none)")
+    batch, study = m("study: batch / sequential reference loop [x]"), m("study: 1000 scenarios of 3 s, whole [s]")
     return [
+        (f"studies: the batch engine >= 50x the sequential reference loop's scenarios per second: {batch:.1f}x",
+         batch >= 50.0),
+        (f"studies: 1000 scenarios of 3 s in <= 60 s: {study:.1f} s", study <= 60.0),
         (f"composed lock-step + recorder: real-time factor >= 2.0 (stretch 4.0): {rtf:.2f}", rtf >= 2.0),
         (f"processes --pin lock-step + recorder: real-time factor >= 0.8 (stretch 1.0): {pinned:.2f}", pinned >= 0.8),
         (f"1 s composed lock-step run, start and stop included: <= 3 s: {whole:.2f} s", whole <= 3.0),
@@ -240,13 +284,14 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     OUT.mkdir(parents=True, exist_ok=True)
     durations = {"lockstep": args.duration, "one": 1.0, "realtime": args.realtime_duration}
-    rows: dict[str, list] = {k: [] for k in ("stalls", "floor", "floor_pinned", "reference", *RUNS)}
+    rows: dict[str, list] = {k: [] for k in ("stalls", "floor", "floor_pinned", "reference", "study", *RUNS)}
     for trial in range(args.trials):
         print(f"trial {trial + 1}/{args.trials} ...", flush=True)
         rows["stalls"].append(machine_stalls())
         rows["floor"].append(floor(3000))
         rows["floor_pinned"].append(floor(3000, pinned=True))
         rows["reference"].append(reference(2.0))
+        rows["study"].append(study_speed())
         for key, (_, duration, extra, observer) in RUNS.items():
             rows[key].append(run(f"{key}_{trial}", durations[duration], *extra, observer=observer))
     speed = analysis_speed(rows["composed"][0]["out"])
@@ -259,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     for key, s in table.items():
         lines.append(f"{key.ljust(width)}  {s['median']:9.3f}   [{s['min']:.3f}, {s['max']:.3f}]")
     verdicts = targets(table)
-    lines.append("\ntargets of the composition issue (medians):")
+    lines.append("\ntargets of the composition and the studies issues (medians):")
     lines += [f"  {'met    ' if met else 'NOT MET'}  {target}" for target, met in verdicts]
     text = "\n".join(lines)
     print(text)
