@@ -20,6 +20,8 @@
     use_sim_time: true          # its clock follows the plant's /clock (rclpy's parameter)
     expected_command_subscribers: 1   # subscribers of /drive/current_command to wait for (FOC [+ recorder])
     expected_state_subscribers: 0     # subscribers of /controller/state to wait for ([recorder])
+    speed_filter_time_constant: 0.0   # [s] > 0: the crank speed from the measured angle by a filtered difference
+                                      # (an encoder's); 0: the joint's measured velocity (read-only)
     nominal:                    # the nominal model theta'' = f_n + G_n u + W_n (eqns 22-23), paper eqns 11, 56-57
       crank_mass: 3.64          # m1 [kg]
       rod_mass: 1.18            # m2 [kg]

@@ -38,6 +38,8 @@ CONTROLLER_SETTINGS = {
     "lockstep": ("answer every sample (false: real time, newest sample only)", None, None),
     "expected_command_subscribers": ("subscribers of /drive/current_command to wait for", 0, None),
     "expected_state_subscribers": ("subscribers of /controller/state to wait for", 0, None),
+    "speed_filter_time_constant": ("crank speed from the measured angle by a filtered difference, its time "
+                                   "constant [s]; 0 = the joint's measured velocity", 0.0, 10.0),
 }
 FOC_RUNTIME = {
     "current_bandwidth": ("closed-loop current bandwidth [Hz]; PI gains by pole-zero cancellation", 1.0, 2500.0),

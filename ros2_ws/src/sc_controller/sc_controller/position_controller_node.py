@@ -28,6 +28,7 @@ from rclpy.task import Future
 from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
+from sc_model.sensors import speed_from_angle
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
     CdrError,
@@ -74,6 +75,7 @@ class PositionControllerNode(Component):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.drive_current_limit = float(values["drive_current_limit"])
+        self.speed_filter = float(values["speed_filter_time_constant"])  # [s], 0: the joint's velocity
         self.lockstep = bool(values["lockstep"])
         qos = loop_qos(self.lockstep)
         self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
@@ -113,6 +115,7 @@ class PositionControllerNode(Component):
         self._finish(self.goals.clear(self.values["target_position"], slider, self.branch_angle,
                                       "aborted: the run started again"))
         self.memory = None
+        self.speed: tuple[float, float, float] | None = None  # speed filter: (time [s], angle [rad], speed [rad/s])
         self.last_stamp: int | None = None
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
@@ -240,6 +243,9 @@ class PositionControllerNode(Component):
         self.last_stamp = stamp
         self.branch_angle = theta
         time_s = seconds(stamp)
+        if self.speed_filter > 0.0:  # the speed from the measured angle (sc_model.sensors)
+            theta_dot = speed_from_angle(self.speed, time_s, theta, self.speed_filter)
+            self.speed = (time_s, theta, theta_dot)
         setpoint, ended = self.goals.step(time_s, slider, self.gains, theta)
         if ended:
             self._finish(ended)

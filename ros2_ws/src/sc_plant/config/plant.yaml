@@ -50,3 +50,8 @@
     pwm_publisher_node: foc_node  # /drive/pwm_command is accepted from this node's writer only
     autostart: true             # configure and activate at start (false: run_system or lifecycle.py drives it)
     duration: 0.0               # stop after this much simulated time, 0 = run until shut down [s]
+    # Sensors (read-only; sc_model/sensors.py): 0 = ideal, the measurements are the state's.
+    encoder_resolution: 0       # encoder counts per crank revolution (the crank and electrical angles)
+    linear_scale_resolution: 0.0  # linear scale step of the slider position [m]
+    current_noise: 0.0          # standard deviation of the seeded noise on each phase current [A]
+    noise_seed: 1               # seed of that noise

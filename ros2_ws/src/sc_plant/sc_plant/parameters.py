@@ -55,6 +55,13 @@ SETTINGS = {
     "pwm_publisher_node": ("/drive/pwm_command is accepted from this node's writer only", None, None),
     "duration": ("stop after this much simulated time, 0 = run until shut down [s]", 0.0, None),
     "autostart": ("configure and activate at start (false: the lifecycle transitions are driven)", None, None),
+    # The sensors (sc_model.sensors; 0 = ideal).
+    "encoder_resolution": ("encoder counts per crank revolution: the measured crank and electrical angles, "
+                           "0 = ideal", 0, 10**9),
+    "linear_scale_resolution": ("linear scale step of the measured slider position [m], 0 = ideal", 0.0, 1.0),
+    "current_noise": ("standard deviation of the seeded noise on each measured phase current [A], 0 = none",
+                      0.0, 100.0),
+    "noise_seed": ("seed of the current noise (a run starts the generator from it)", 0, 2**31 - 3),
 }
 
 

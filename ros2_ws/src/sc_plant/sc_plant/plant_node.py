@@ -44,6 +44,7 @@ from sc_model.protection import (
     overcurrent,
     peak_phase_current,
 )
+from sc_model.sensors import initial_noise_state, is_ideal, measured_drive, measured_joints, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
 from sc_runtime.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
 from sc_runtime.faults import FaultChannel
@@ -92,6 +93,9 @@ class PlantNode(ManagedComponent):
         self.pwm_publisher_node = str(values["pwm_publisher_node"])
         self.initial_crank_angle = float(values["initial_crank_angle"])
         self.state = initial_state(self.initial_crank_angle)
+        self.sensors = sensors_from_mapping(values)  # ideal by default: the measurements are the state's
+        self.ideal_sensors = is_ideal(self.sensors)
+        self.noise_state = initial_noise_state(self.sensors.noise_seed)
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -238,6 +242,7 @@ class PlantNode(ManagedComponent):
             + (f" for {self.duration:g} s" if self.last_step else ""))
         self.wall_start = time.perf_counter()
         self._apply_pending()
+        self.noise_state = initial_noise_state(self.sensors.noise_seed)  # every run draws the same noise
         self._publish_sample((0.0, 0.0, 0.0), drive_of(self.state, self.packed))
         if self.lockstep:
             self.pwm_wait.arm()
@@ -260,6 +265,8 @@ class PlantNode(ManagedComponent):
             self.counts.published[TOPIC_CLOCK] += 1
         if position_tick:
             j = joints_of(self.state, self.packed)
+            if not self.ideal_sensors:  # what the encoder and the linear scale read
+                j = measured_joints(j, self.sensors.encoder_resolution, self.sensors.linear_scale_resolution)
             self.joint_pub.publish(self._encode_joints(
                 stamp_ns, (j.crank_angle, j.slider_position), (j.crank_speed, j.slider_velocity),
                 (j.crank_torque, j.slider_force)))
@@ -273,6 +280,9 @@ class PlantNode(ManagedComponent):
                             f"phase current {peak_phase_current(self._currents):.3f} A beyond the drive's limit "
                             f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
         latch = self.fault.latch
+        if not self.ideal_sensors:  # what the current sensors and the encoder report (the trip sees the currents)
+            m, self.noise_state = measured_drive(m, self.state.crank_angle, self.sensors.encoder_resolution,
+                                                 self.sensors.current_noise, self.noise_state, self.packed)
         if not self.lockstep:
             self._publish_wall[stamp_ns] = time.perf_counter()
         self.state_pub.publish(encode_drive_state(

@@ -4,7 +4,8 @@ Each scenario is the reference loop's (sc_system.reference_loop.run_reference: m
 on an over-current, at a position tick measure the joints and compute iq*, the FOC's duties, integrate
 the plant over the period), run by the same functions: the plant's ``advance``, ``measure_drive`` and
 ``measure_joints``, the FOC's ``foc_step``, the law's ``computed_torque_kernel`` (the source the nodes run
-interpreted, compiled) and the power stage's ``overcurrent``. Nothing here restates an equation: it
+interpreted, compiled), the power stage's ``overcurrent`` and the sensors' ``measured_drive``,
+``measured_joints`` and ``filtered_speed`` (sc_model.sensors). Nothing here restates an equation: it
 only loops, numba's ``prange`` spreading the scenarios over threads. A scenario's trace equals its
 reference loop's to round-off (a test holds the paper's six cases to <= 1e-9 rad at every sample).
 
@@ -25,6 +26,7 @@ from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
 from sc_model.plant import PlantState, advance, measure_drive, measure_joints
 from sc_model.protection import FAULT_NONE, FAULT_OVERCURRENT, SAFE_DUTIES, overcurrent
+from sc_model.sensors import MODULUS, filtered_speed, measured_drive, measured_joints
 from sc_model.timing import seconds
 
 # The columns of a trace, one row per position-loop sample (sc_system.reference_loop.TRACE_FIELDS but time).
@@ -33,10 +35,15 @@ TRACE = ("crank_angle", "crank_speed", "slider_position", "desired_position", "e
 
 
 @njit(cache=True)
-def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, period_ns, divider, substeps,
-              steps, trace) -> None:
+def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, sensors, filters, period_ns, divider,
+              substeps, steps, trace) -> None:
     """Scenario ``i`` over ``steps`` current-loop periods; its samples into ``trace[i]``."""
-    p, foc = plants[i], focs[i]
+    p, foc, sensor = plants[i], focs[i], sensors[i]
+    counts, scale, noise = sensor.encoder_resolution, sensor.linear_scale_resolution, sensor.current_noise
+    ideal = counts <= 0 and scale <= 0.0 and noise <= 0.0
+    noise_state = sensor.noise_seed % (MODULUS - 1) + 1  # sc_model.sensors.initial_noise_state
+    speed_time, speed_angle, speed = 0.0, 0.0, 0.0
+    time_constant = filters[i]
     nominal = nominals[i:i + 1]
     target_angle, target_position = targets[i, 0], targets[i, 1]
     period = period_ns * 1e-9
@@ -55,9 +62,21 @@ def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays,
             tripped = True
         if tripped:
             foc_memory = no_foc
+        measured = drive
+        if not ideal:
+            measured, noise_state = measured_drive(drive, state.crank_angle, counts, noise, noise_state,
+                                                   plants[i:i + 1])
         if k % divider == 0:
             joints = measure_joints(state, p)
-            out, memory = computed_torque_kernel(joints.crank_angle, joints.crank_speed, t, target_angle, 0.0, 0.0,
+            if not ideal:
+                joints = measured_joints(joints, counts, scale)
+            crank_speed = joints.crank_speed
+            if time_constant > 0.0:  # sc_model.sensors.speed_from_angle
+                crank_speed = 0.0
+                if started:
+                    crank_speed = filtered_speed(joints.crank_angle, speed_angle, speed, t - speed_time, time_constant)
+                speed_time, speed_angle, speed = t, joints.crank_angle, crank_speed
+            out, memory = computed_torque_kernel(joints.crank_angle, crank_speed, t, target_angle, 0.0, 0.0,
                                                  gains[i], nominal, memory, started, True)
             started = True
             iq_ref = out.iq_ref
@@ -68,8 +87,8 @@ def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays,
             values[9], values[10] = out.iq_ref, state.i_q
             values[11] = FAULT_OVERCURRENT if tripped else FAULT_NONE
             row += 1
-        foc_out, foc_memory = foc_step((drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed,
-                                       p.dc_bus_voltage, iq_ref, 0.0, t, foc, foc_memory)
+        foc_out, foc_memory = foc_step((measured.i_a, measured.i_b, measured.i_c), measured.electrical_angle,
+                                       measured.rotor_speed, p.dc_bus_voltage, iq_ref, 0.0, t, foc, foc_memory)
         commanded = foc_out.duties
         if delays[i]:
             commanded, previous = previous, foc_out.duties
@@ -79,11 +98,11 @@ def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays,
 
 
 @njit(parallel=True, cache=True)
-def _simulate(plants, nominals, focs, gains, targets, starts, limits, delays, period_ns, divider, substeps, steps,
-              trace) -> None:
+def _simulate(plants, nominals, focs, gains, targets, starts, limits, delays, sensors, filters, period_ns, divider,
+              substeps, steps, trace) -> None:
     for i in prange(plants.shape[0]):
-        _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, period_ns, divider, substeps,
-                  steps, trace)
+        _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, sensors, filters, period_ns,
+                  divider, substeps, steps, trace)
 
 
 def _stack(rows: Sequence) -> np.ndarray:
@@ -107,7 +126,8 @@ def simulate(setups: Sequence, duration: float) -> np.ndarray:
     _simulate(_stack([s.plant for s in setups]), _stack([s.nominal for s in setups]),
               _stack([s.foc for s in setups]), _stack([law_gains(s.gains) for s in setups]), targets,
               np.array([s.initial_crank_angle for s in setups]), np.array([s.drive_current_limit for s in setups]),
-              np.array([s.actuation_delay for s in setups]), schedule.period_ns, schedule.position_divider,
+              np.array([s.actuation_delay for s in setups]), _stack([s.sensors for s in setups]),
+              np.array([s.speed_filter for s in setups]), schedule.period_ns, schedule.position_divider,
               first.substeps, steps, trace)
     return trace
 

@@ -19,6 +19,7 @@ MAP_METRICS = {  # metric -> (label, scale to the label's unit)
     "settling_time": ("settling time, 2 % band [s]", 1.0),
     "peak_iq_ref": ("peak |iq*| [A]", 1.0),
     "saturation_time": ("time in current saturation [s]", 1.0),
+    "current_ripple": ("current ripple, std of i_q over the last second [A]", 1.0),
     "overshoot_percent": ("overshoot [%]", 1.0),
     "iae": ("IAE [rad s]", 1.0),
 }

@@ -4,7 +4,8 @@ Writes DIR/scenarios.csv (one row per scenario: its varied values, then the metr
 (the spec, the project's version, the counts, the wall time, the share of scenarios within 0.5 mm per
 mode) and the one-page report DIR/summary.md with its maps (sc_study.maps). Metrics (sc_bag.metrics,
 the definitions `sc_bag analyze` uses): final slider error [m], overshoot [%], rise and settling time
-[s], IAE and ISE of the crank-angle error, peak and RMS iq* [A], time in current saturation [s], final
+[s], IAE and ISE of the crank-angle error, peak and RMS iq* [A], the current ripple (standard deviation of
+i_q over the last second) [A], time in current saturation [s], final
 beta_hat and gamma_hat, and flags for a run that tripped the drive, went non-finite or left the stroke.
 A bad spec: one line naming the key, exit code 2, nothing written.
 """
@@ -29,7 +30,9 @@ from sc_study.spec import SpecError, Study, base_values, load_study, scenario_se
 CHUNK = 64  # scenarios per batch: traces of 64 x 3 s are ~18 MB
 TOLERANCE = 0.5e-3  # [m] "within its promise": the paper's adaptive controller's final error
 METRICS = ("final_error", "overshoot_percent", "rise_time", "settling_time", "iae", "ise", "peak_iq_ref",
-           "rms_iq_ref", "saturation_time", "final_beta_hat", "final_gamma_hat", "tripped", "diverged")
+           "rms_iq_ref", "current_ripple", "saturation_time", "final_beta_hat", "final_gamma_hat", "tripped",
+           "diverged")
+RIPPLE_WINDOW = 1.0  # [s] at the end of a run over which current_ripple is taken
 COLUMN = {name: i for i, name in enumerate(TRACE)}
 
 
@@ -50,6 +53,8 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
         out.update(dict.fromkeys(("overshoot_percent", "rise_time", "settling_time", "iae", "ise", "peak_iq_ref",
                                   "rms_iq_ref"), math.nan))
     saturated = np.abs(trace[:, COLUMN["iq_ref_unsaturated"]]) > setup.gains.current_limit
+    last = t >= t[-1] - RIPPLE_WINDOW
+    out["current_ripple"] = float(np.std(trace[last, COLUMN["i_q"]])) if finite else math.nan
     out["saturation_time"] = float(np.count_nonzero(saturated) * (t[1] - t[0])) if len(t) > 1 else 0.0
     out["final_beta_hat"] = float(trace[-1, COLUMN["beta_hat"]])
     out["final_gamma_hat"] = float(trace[-1, COLUMN["gamma_hat"]])

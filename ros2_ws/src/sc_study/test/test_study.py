@@ -134,3 +134,21 @@ def test_the_report_maps_the_worst_draw_of_each_grid_point(tmp_path):
     assert main([str(spec), "--out", str(tmp_path / "bad"), "--maps", "beauty"]) == 2
     assert main([str(spec), "--out", str(tmp_path / "bad"), "--map-axes", "plant.load_mass"]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_a_coarser_encoder_costs_final_error_and_current_ripple():
+    """The shipped encoder study (the load case, the speed from the counted angle by a 2 ms filtered difference):
+    with an ideal angle the run is the reference loop's; at 256 counts per revolution the adaptive law's final
+    error grows several-fold and the current ripple a hundred-fold."""
+    from sc_study.study import run_study
+
+    study = load_study(CONFIG / "encoder.yaml")
+    rows = {(r["controller.mode"], r["plant.encoder_resolution"]): r for r in run_study(study)}
+    ideal = run_reference(make_setup("adaptive", "load", controller_overrides={"speed_filter_time_constant": 0.002}),
+                          3.0)
+    assert rows[("adaptive", 0)]["final_error"] == ideal["slider_position"][-1] - 0.4425
+    ripple = [rows[("adaptive", n)]["current_ripple"] for n in (0, 16384, 4096, 1024, 256)]
+    error = [abs(rows[("adaptive", n)]["final_error"]) for n in (0, 16384, 4096, 1024, 256)]
+    assert ripple == sorted(ripple) and ripple[-1] > 100 * ripple[0]  # coarser: more ripple, every step
+    assert error[-1] > 5 * error[0] and error[-1] > 0.5e-3 > error[0]  # 256 counts break the 0.5 mm promise
+    assert not any(r["tripped"] or r["diverged"] for r in rows.values())

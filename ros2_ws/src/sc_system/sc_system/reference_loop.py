@@ -34,6 +34,15 @@ from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
 from sc_model.plant import drive_of, initial_state, joints_of, step
 from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
+from sc_model.sensors import (
+    SensorParams,
+    initial_noise_state,
+    is_ideal,
+    measured_drive,
+    measured_joints,
+    sensors_from_mapping,
+    speed_from_angle,
+)
 from sc_model.timing import StepSchedule, seconds
 from sc_plant.config import load_cases, load_node_config
 from sc_runtime.cli import OneLineParser, fail
@@ -58,6 +67,8 @@ class Setup(NamedTuple):
     foc: FocGains
     drive_current_limit: float
     actuation_delay: bool
+    sensors: SensorParams = SensorParams()  # the plant's (ideal by default)
+    speed_filter: float = 0.0  # the controller's speed_filter_time_constant [s]
 
 
 @functools.cache
@@ -87,6 +98,8 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
         foc=foc_gains(foc_cfg, motor_model(foc_cfg)),
         drive_current_limit=float(plant_cfg["drive_current_limit"]),
         actuation_delay=bool(plant_cfg["actuation_delay"]),
+        sensors=sensors_from_mapping(plant_cfg),
+        speed_filter=float(ctrl_cfg["speed_filter_time_constant"]),
     )
 
 
@@ -111,6 +124,9 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
     iq_ref, id_ref = 0.0, 0.0
     latch = FaultLatch()
     previous_duties = SAFE_DUTIES  # with the actuation delay: the answer to the previous sample (none before t_0)
+    sensors, ideal = setup.sensors, is_ideal(setup.sensors)
+    noise_state = initial_noise_state(sensors.noise_seed)
+    speed = None  # the controller's speed filter: (time, angle, speed) of the last sample
     rows = []
     drive = drive_of(state, plant)
     for k in range(sched.steps_for(duration) + 1):
@@ -119,11 +135,21 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
             latch.trip(FAULT_OVERCURRENT, "over-current", sched.stamp_ns(k))
         if latch.active:
             foc_memory = FocMemory()  # as foc_node: the PI is held at zero while the power stage is off
+        measured = drive
+        if not ideal:  # what the plant publishes of the drive (its trip sees the currents)
+            measured, noise_state = measured_drive(drive, state.crank_angle, sensors.encoder_resolution,
+                                                   sensors.current_noise, noise_state, plant)
         if sched.is_position_tick(k):
             joints = joints_of(state, plant)
+            if not ideal:
+                joints = measured_joints(joints, sensors.encoder_resolution, sensors.linear_scale_resolution)
+            crank_speed = joints.crank_speed
+            if setup.speed_filter > 0.0:  # as position_controller_node: from the measured angle
+                crank_speed = speed_from_angle(speed, t, joints.crank_angle, setup.speed_filter)
+                speed = (t, joints.crank_angle, crank_speed)
             setpoint, started = schedule.step(t, joints.slider_position, setup.gains, joints.crank_angle)
             out, ct_memory = computed_torque_step(
-                joints.crank_angle, joints.crank_speed, t, setpoint.angle, setup.gains, nominal, ct_memory,
+                joints.crank_angle, crank_speed, t, setpoint.angle, setup.gains, nominal, ct_memory,
                 setpoint.speed, setpoint.acceleration,
             )
             iq_ref = out.iq_ref
@@ -132,8 +158,8 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
                          out.error, out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated,
                          out.iq_ref, state.i_q, latch.code))
         foc_out, foc_memory = foc_step_packed(
-            (drive.i_a, drive.i_b, drive.i_c), drive.electrical_angle, drive.rotor_speed, p.dc_bus_voltage,
-            iq_ref, id_ref, t, foc, foc_memory,
+            (measured.i_a, measured.i_b, measured.i_c), measured.electrical_angle, measured.rotor_speed,
+            p.dc_bus_voltage, iq_ref, id_ref, t, foc, foc_memory,
         )
         if setup.actuation_delay:
             commanded, previous_duties = previous_duties, foc_out.duties  # apply the previous answer, keep this one
