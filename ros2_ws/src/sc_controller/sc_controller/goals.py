@@ -160,17 +160,9 @@ def load_goals(path, model) -> list[Goal]:
     """A scripted goals file (YAML: a list of mappings, each ``time`` [s of simulated time] and the goal's
     fields) as Goals starting at their times; ValueError with one line naming the file, the entry and the
     reason. ``model``: the nominal PlantParams that the targets are checked against (the stroke)."""
-    import pathlib
+    from sc_runtime.cli import read_yaml
 
-    import yaml
-
-    path = pathlib.Path(path)
-    try:
-        entries = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ValueError(f"{path}: cannot read it ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not YAML ({str(error).splitlines()[0]})") from None
+    entries = read_yaml(path)
     if not isinstance(entries, list) or not entries:
         raise ValueError(f"{path}: a list of goals expected (each: time, then the goal's fields)")
     goals = []

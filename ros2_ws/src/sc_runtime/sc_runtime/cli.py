@@ -21,3 +21,18 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         fail(self.prog, f"{message} (--help for the options)")
+
+
+def read_yaml(path) -> object:
+    """The YAML document of the file at ``path``; ValueError with one line (the file, why) when it cannot be
+    read or is not YAML. What the tools' input files (goals, study specs) go through."""
+    import pathlib
+
+    import yaml
+
+    try:
+        return yaml.safe_load(pathlib.Path(path).read_text())
+    except OSError as error:
+        raise ValueError(f"{path}: cannot read it ({error.strerror})") from None
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path}: not YAML ({str(error).splitlines()[0]})") from None

@@ -26,7 +26,6 @@ import pathlib
 from typing import NamedTuple
 
 import numpy as np
-import yaml
 
 NODES = ("plant", "controller", "foc")
 TOP_KEYS = ("duration", "case", "axes", "random", "fixed")
@@ -141,14 +140,12 @@ def base_values(case: str, tables: dict) -> dict[str, object]:
 def load_study(path: str | pathlib.Path) -> Study:
     """The study of the spec file at ``path``; SpecError with one line when it cannot be run."""
     from sc_plant.config import load_cases
+    from sc_runtime.cli import read_yaml
 
-    path = pathlib.Path(path)
     try:
-        spec = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise SpecError(f"{path}: cannot read it ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        raise SpecError(f"{path}: not YAML ({str(error).splitlines()[0]})") from None
+        spec = read_yaml(path)
+    except ValueError as error:
+        raise SpecError(str(error)) from None
     if not isinstance(spec, dict):
         raise SpecError(f"{path}: a mapping expected ({', '.join(TOP_KEYS)})")
     unknown = sorted(set(spec) - set(TOP_KEYS))
