@@ -10,7 +10,8 @@ only loops, numba's ``prange`` spreading the scenarios over threads. A scenario'
 reference loop's to round-off (a test holds the paper's six cases to <= 1e-9 rad at every sample).
 
 Scenarios of one batch share the step schedule, the RK4 sub-steps and the duration; each has its own
-plant, nominal model, FOC and law gains, target, start and drive limit. The paper's step target only.
+plant, nominal model, FOC and law gains, sensors, start and drive limit, and what the law tracks: the
+paper's step, or a MoveSlider motion from the start (:func:`setpoints`: the controller's goal schedule).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from sc_controller.laws.computed_torque import NO_MEMORY, computed_torque_kernel
 from sc_controller.laws.foc import FocMemory, foc_step
 from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
-from sc_model.plant import PlantState, advance, measure_drive, measure_joints
+from sc_model.plant import PlantState, advance, initial_state, joints_of, measure_drive, measure_joints
 from sc_model.protection import FAULT_NONE, FAULT_OVERCURRENT, SAFE_DUTIES, overcurrent
 from sc_model.sensors import MODULUS, filtered_speed, measured_drive, measured_joints
 from sc_model.timing import seconds
@@ -35,7 +36,7 @@ TRACE = ("crank_angle", "crank_speed", "slider_position", "desired_position", "e
 
 
 @njit(cache=True)
-def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, sensors, filters, period_ns, divider,
+def _scenario(i, plants, nominals, focs, gains, setpoints, starts, limits, delays, sensors, filters, period_ns, divider,
               substeps, steps, trace) -> None:
     """Scenario ``i`` over ``steps`` current-loop periods; its samples into ``trace[i]``."""
     p, foc, sensor = plants[i], focs[i], sensors[i]
@@ -45,7 +46,6 @@ def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays,
     speed_time, speed_angle, speed = 0.0, 0.0, 0.0
     time_constant = filters[i]
     nominal = nominals[i:i + 1]
-    target_angle, target_position = targets[i, 0], targets[i, 1]
     period = period_ns * 1e-9
     state = PlantState(starts[i], 0.0, 0.0, 0.0)
     drive = measure_drive(state, p)
@@ -76,13 +76,14 @@ def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays,
                 if started:
                     crank_speed = filtered_speed(joints.crank_angle, speed_angle, speed, t - speed_time, time_constant)
                 speed_time, speed_angle, speed = t, joints.crank_angle, crank_speed
-            out, memory = computed_torque_kernel(joints.crank_angle, crank_speed, t, target_angle, 0.0, 0.0,
-                                                 gains[i], nominal, memory, started, True)
+            desired = setpoints[i, row]  # X_d, theta_d, d theta_d / dt, d2 theta_d / dt2
+            out, memory = computed_torque_kernel(joints.crank_angle, crank_speed, t, desired[1], desired[2],
+                                                 desired[3], gains[i], nominal, memory, started, True)
             started = True
             iq_ref = out.iq_ref
             values = trace[i, row]
             values[0], values[1], values[2] = joints.crank_angle, joints.crank_speed, joints.slider_position
-            values[3], values[4], values[5] = target_position, out.error, out.sliding_surface
+            values[3], values[4], values[5] = desired[0], out.error, out.sliding_surface
             values[6], values[7], values[8] = out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated
             values[9], values[10] = out.iq_ref, state.i_q
             values[11] = FAULT_OVERCURRENT if tripped else FAULT_NONE
@@ -98,10 +99,10 @@ def _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays,
 
 
 @njit(parallel=True, cache=True)
-def _simulate(plants, nominals, focs, gains, targets, starts, limits, delays, sensors, filters, period_ns, divider,
+def _simulate(plants, nominals, focs, gains, setpoints, starts, limits, delays, sensors, filters, period_ns, divider,
               substeps, steps, trace) -> None:
     for i in prange(plants.shape[0]):
-        _scenario(i, plants, nominals, focs, gains, targets, starts, limits, delays, sensors, filters, period_ns,
+        _scenario(i, plants, nominals, focs, gains, setpoints, starts, limits, delays, sensors, filters, period_ns,
                   divider, substeps, steps, trace)
 
 
@@ -110,9 +111,37 @@ def _stack(rows: Sequence) -> np.ndarray:
     return np.concatenate([pack(row) for row in rows])
 
 
-def simulate(setups: Sequence, duration: float) -> np.ndarray:
-    """The scenarios (sc_system.reference_loop.Setup each) over ``duration`` [s]: their traces, an array
-    (scenario, position-loop sample, column of :data:`TRACE`)."""
+def setpoints(setup, goals: Sequence, duration: float) -> np.ndarray:
+    """What the law tracks at every position-loop sample [X_d, theta_d, d theta_d/dt, d2 theta_d/dt2]: the step to
+    ``setup.target_position``, or the goals (sc_controller.goals.Goal, starting at 0) through the controller's own
+    schedule, planned from the measured position at the first sample and held at the target once the profile
+    has ended (as when the slider arrives: the setpoint then equals the profile's end to the last bit or two)."""
+    from sc_controller.goals import GoalSchedule
+
+    t = times(setup, duration)
+    if not goals:
+        angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.branch_angle)
+        return np.tile([setup.target_position, angle, 0.0, 0.0], (len(t), 1))
+    joints = measured_joints(joints_of(initial_state(setup.initial_crank_angle), pack(setup.plant)),
+                             setup.sensors.encoder_resolution, setup.sensors.linear_scale_resolution)
+    schedule = GoalSchedule(setup.nominal, pack(setup.nominal), setup.target_position, setup.branch_angle)
+    for key, goal in enumerate(goals):
+        refusal = schedule.submit(key, goal, setup.gains, setup.branch_angle, None, None)
+        if refusal is not None:
+            raise ValueError(f"the goal {goal} is {refusal.message}")
+    rows = []
+    for time in t:
+        point, _ = schedule.step(float(time), joints.slider_position, setup.gains, joints.crank_angle)
+        rows.append(point)
+        motion = schedule.motion
+        if motion is not None and time >= motion.motion.end:
+            schedule.observe(float(time), motion.target_position, 0.0, joints.crank_angle)  # arrived: hold there
+    return np.array(rows)
+
+
+def simulate(setups: Sequence, duration: float, goals: Sequence[Sequence] | None = None) -> np.ndarray:
+    """The scenarios (sc_system.reference_loop.Setup each; ``goals``: each one's MoveSlider goals, none: the step)
+    over ``duration`` [s]: their traces, an array (scenario, position-loop sample, column of :data:`TRACE`)."""
     first = setups[0]
     for setup in setups:
         if (setup.schedule, setup.substeps) != (first.schedule, first.substeps):
@@ -121,10 +150,10 @@ def simulate(setups: Sequence, duration: float) -> np.ndarray:
     steps = schedule.steps_for(duration)
     samples = steps // schedule.position_divider + 1
     trace = np.zeros((len(setups), samples, len(TRACE)))
-    targets = np.array([(crank_angle_for_slider(s.target_position, s.nominal, s.branch_angle), s.target_position)
-                        for s in setups])
+    goals = goals if goals is not None else [()] * len(setups)
+    desired = np.array([setpoints(s, g, duration) for s, g in zip(setups, goals, strict=True)])
     _simulate(_stack([s.plant for s in setups]), _stack([s.nominal for s in setups]),
-              _stack([s.foc for s in setups]), _stack([law_gains(s.gains) for s in setups]), targets,
+              _stack([s.foc for s in setups]), _stack([law_gains(s.gains) for s in setups]), desired,
               np.array([s.initial_crank_angle for s in setups]), np.array([s.drive_current_limit for s in setups]),
               np.array([s.actuation_delay for s in setups]), _stack([s.sensors for s in setups]),
               np.array([s.speed_filter for s in setups]), schedule.period_ns, schedule.position_divider,

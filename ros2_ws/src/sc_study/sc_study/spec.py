@@ -12,8 +12,12 @@
       plant.friction_coefficient: {uniform: [0.0, 0.5]}
     fixed:                        # one value for every scenario
       controller.k_gain: 0.8
+      motion.profile: point_to_point   # the motion (default: step, the paper's); from the initial position at 0 s
+      motion.target_position: 0.4425   # [m] (reciprocate: the far end)
+      motion.duration: 1.0             # [s] (reciprocate: one period)
 
-Keys are NODE.NAME of a node parameter (NODE: plant, controller, foc); a plant.X of the physics
+Keys are NODE.NAME of a node parameter (NODE: plant, controller, foc) or motion.NAME (profile, target_position,
+duration, cycles: a MoveSlider goal, planned and checked by the controller's goal schedule); a plant.X of the physics
 changes the real plant only, so against the controller's nominal.* it is a model mismatch. Every value
 is checked as the node checks it. :class:`SpecError` is one line naming the key and the reason.
 """
@@ -27,7 +31,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-NODES = ("plant", "controller", "foc")
+NODES = ("plant", "controller", "foc", "motion")  # "motion": what the slider is asked to do (not a node)
+PROFILES = ("step", "point_to_point", "reciprocate")
 TOP_KEYS = ("duration", "case", "axes", "random", "fixed")
 DISTRIBUTIONS = ("uniform", "normal", "relative")
 
@@ -53,10 +58,23 @@ class Study(NamedTuple):
     spec: dict
 
 
-def _tables() -> dict:
+def motion_table() -> tuple[dict, object]:
+    """The motion's keys as a parameter table: the paper's step (to controller.target_position) by default, else a
+    MoveSlider goal from the initial position at t = 0 (sc_interfaces/action/MoveSlider.action)."""
+    from sc_runtime.parameters import Spec
+
+    specs = [Spec("profile", "step", "the paper's step, or a MoveSlider profile", choices=PROFILES),
+             Spec("target_position", 0.4425, "where to go; reciprocate: the far end [m]", low=-10.0, high=10.0),
+             Spec("duration", 0.5, "of the move; reciprocate: one period [s]", low=0.0, high=600.0),
+             Spec("cycles", 1, "reciprocate: how many (0: for the whole run)", low=0, high=10**6)]
+    return {spec.name: spec for spec in specs}, lambda values: None  # checked when planned (scenario_setup)
+
+
+def study_tables() -> dict:
+    """The tables of the keys a spec may set: the three nodes' parameters and the motion's."""
     from sc_system.parameters import node_parameter_tables
 
-    return node_parameter_tables()
+    return {**node_parameter_tables(), "motion": motion_table()}
 
 
 def _split(key: str, tables: dict, where: str) -> tuple[str, str]:
@@ -157,7 +175,7 @@ def load_study(path: str | pathlib.Path) -> Study:
     case = spec.get("case", "nominal")
     if case not in load_cases():
         raise SpecError(f"case: one of {', '.join(load_cases())}, got {case!r}")
-    tables = _tables()
+    tables = study_tables()
     base = base_values(case, tables)
     for section in ("axes", "random", "fixed"):
         if not isinstance(spec.get(section, {}), dict):
@@ -188,12 +206,14 @@ def load_study(path: str | pathlib.Path) -> Study:
 
 
 def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, base: dict | None = None):
-    """The reference loop's Setup of a scenario (sc_system.reference_loop.make_setup), every node's whole
-    setting checked as the node checks it (SpecError naming the scenario when it is not usable). ``tables``,
-    ``base``: the node parameter tables and :func:`base_values`, when the caller has them."""
+    """(the reference loop's Setup of a scenario (sc_system.reference_loop.make_setup), its MoveSlider goals: none
+    for the paper's step), every node's whole setting checked as the node checks it and the motion planned as
+    the controller plans it (SpecError naming the scenario when it is not usable). ``tables``, ``base``: the
+    tables of :func:`study_tables` and :func:`base_values`, when the caller has them."""
+    from sc_model.mechanism import slider_position
     from sc_system.reference_loop import make_setup
 
-    tables = _tables() if tables is None else tables
+    tables = study_tables() if tables is None else tables
     base = base_values(case, tables) if base is None else base
     overrides: dict[str, dict] = {node: {} for node in NODES}
     for key, value in scenario.values.items():
@@ -209,4 +229,19 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
         except ValueError as error:
             raise SpecError(f"scenario {scenario.index} ({scenario.values}): {node}: {error}") from None
     mode = overrides["controller"].pop("mode", base["controller.mode"])
-    return make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"])
+    motion = {name: overrides["motion"].get(name, base[f"motion.{name}"]) for name in tables["motion"][0]}
+    if motion["profile"] == "step":
+        return make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"]), ()
+    from sc_controller.goals import Goal
+
+    from sc_study.batch import setpoints
+
+    setup = make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"])
+    hold = slider_position(setup.initial_crank_angle, setup.plant)  # as run_system --goals: held where it starts
+    setup = setup._replace(target_position=hold)
+    goals = (Goal(motion["profile"], motion["target_position"], motion["duration"], motion["cycles"], 0.0, 0.0),)
+    try:
+        setpoints(setup, goals, 0.0)  # planned and checked (the stroke, the predicted peak current)
+    except ValueError as error:
+        raise SpecError(f"scenario {scenario.index} ({scenario.values}): motion: {error}") from None
+    return setup, goals

@@ -25,13 +25,13 @@ import numpy as np
 
 from sc_study.batch import TRACE, simulate, times
 from sc_study.maps import report
-from sc_study.spec import SpecError, Study, base_values, load_study, scenario_setup
+from sc_study.spec import SpecError, Study, base_values, load_study, scenario_setup, study_tables
 
 CHUNK = 64  # scenarios per batch: traces of 64 x 3 s are ~18 MB
 TOLERANCE = 0.5e-3  # [m] "within its promise": the paper's adaptive controller's final error
-METRICS = ("final_error", "overshoot_percent", "rise_time", "settling_time", "iae", "ise", "peak_iq_ref",
-           "rms_iq_ref", "current_ripple", "saturation_time", "final_beta_hat", "final_gamma_hat", "tripped",
-           "diverged")
+METRICS = ("final_error", "rms_tracking_error", "max_tracking_error", "overshoot_percent", "rise_time",
+           "settling_time", "iae", "ise", "peak_iq_ref", "rms_iq_ref", "current_ripple", "saturation_time",
+           "final_beta_hat", "final_gamma_hat", "tripped", "diverged")
 RIPPLE_WINDOW = 1.0  # [s] at the end of a run over which current_ripple is taken
 COLUMN = {name: i for i, name in enumerate(TRACE)}
 
@@ -41,10 +41,13 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     from sc_bag.metrics import effort_metrics, integral_errors, step_metrics
     from sc_model.inverse_kinematics import slider_stroke
 
-    x, target = trace[:, COLUMN["slider_position"]], setup.target_position
+    x, target = trace[:, COLUMN["slider_position"]], float(trace[-1, COLUMN["desired_position"]])
     low, high = slider_stroke(setup.plant)
     finite = bool(np.all(np.isfinite(trace)))
     out: dict[str, float | bool] = {"final_error": float(x[-1] - target)}
+    tracking = x - trace[:, COLUMN["desired_position"]]
+    out["rms_tracking_error"] = float(np.sqrt(np.mean(tracking * tracking)))
+    out["max_tracking_error"] = float(np.max(np.abs(tracking)))
     if finite:
         out.update(step_metrics(t, x, target))
         out.update(integral_errors(t, trace[:, COLUMN["error"]]))
@@ -66,16 +69,14 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
 def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads: int = 0) -> list[dict]:
     """The rows of a chunk of scenarios (values and metrics): what a worker runs. ``threads`` > 0: the batch
     loop's threads in this process (a worker of a local cluster shares the machine with the others)."""
-    from sc_system.parameters import node_parameter_tables
-
     if threads > 0:
         import numba
 
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-    tables = node_parameter_tables()
+    tables = study_tables()
     base = base_values(case, tables)
-    setups = [scenario_setup(s, case, tables, base) for s in scenarios]
-    traces = simulate(setups, duration)
+    setups, goals = zip(*(scenario_setup(s, case, tables, base) for s in scenarios), strict=True)
+    traces = simulate(setups, duration, goals)
     t = times(setups[0], duration)
     return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup)}
             for s, setup, trace in zip(scenarios, setups, traces, strict=True)]
@@ -85,9 +86,7 @@ def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk:
     """Every scenario's values and metrics, in scenario order: in this process, or (``client``: a
     dask.distributed Client) chunk by chunk on the cluster's workers. ``progress(done, total)`` after each chunk.
     Every scenario's setting is checked here first (SpecError before anything runs)."""
-    from sc_system.parameters import node_parameter_tables
-
-    tables = node_parameter_tables()
+    tables = study_tables()
     base = base_values(study.case, tables)
     for scenario in study.scenarios:
         scenario_setup(scenario, study.case, tables, base)
@@ -242,7 +241,7 @@ def main(argv: list[str] | None = None, run_system: pathlib.Path | None = None) 
     if args.verify:
         from sc_study.verify import markdown, verify
 
-        checked = verify(rows, study.keys, study.case, study.duration, args.verify, out, run_system)
+        checked = verify(study, rows, args.verify, out, run_system)
         summary["verify"] = checked
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         with open(out / "summary.md", "a") as stream:

@@ -16,6 +16,7 @@ import subprocess
 import sys
 
 import numpy as np
+import yaml
 
 MATCH = 1e-9  # [m], [A]: the largest difference that counts as equal
 COMPARED = {"final_error": "final_slider_error", "peak_iq_ref": "peak_iq_ref", "final_beta_hat": "final_beta_hat",
@@ -27,27 +28,34 @@ def chosen(count: int, total: int, seed: int = 0) -> list[int]:
     return sorted(int(i) for i in np.random.default_rng(seed).choice(total, size=min(count, total), replace=False))
 
 
-def run_arguments(row: dict, keys: tuple[str, ...], case: str, duration: float) -> list[str]:
-    """run_system.py's arguments for the scenario of ``row``."""
-    args = ["--controller", str(row.get("controller.mode", "adaptive")), "--case", case, "--duration",
+def run_arguments(values: dict, case: str, duration: float, directory: pathlib.Path) -> list[str]:
+    """run_system.py's arguments for a scenario of these ``values`` (every key the spec sets: axes, draws, fixed);
+    a motion goes into a goals file in ``directory`` (run_system.py --goals: from the initial position at 0 s)."""
+    args = ["--controller", str(values.get("controller.mode", "adaptive")), "--case", case, "--duration",
             repr(float(duration)), "--deployment", "composed"]
-    for key in keys:
-        if key != "controller.mode":
-            args += ["--param", f"{key}={row[key]!r}"]
+    motion = {key.split(".", 1)[1]: value for key, value in values.items() if key.startswith("motion.")}
+    for key, value in values.items():
+        if key != "controller.mode" and not key.startswith("motion."):
+            args += ["--param", f"{key}={value!r}"]
+    if motion.get("profile", "step") != "step":
+        directory.mkdir(parents=True, exist_ok=True)
+        goal = {"time": 0.0, **motion}
+        (directory / "goals.yaml").write_text(yaml.safe_dump([goal]))
+        args += ["--goals", str(directory / "goals.yaml")]
     return args
 
 
-def verify(rows: list[dict], keys: tuple[str, ...], case: str, duration: float, count: int, out: pathlib.Path,
-           run_system: pathlib.Path) -> list[dict]:
-    """Run ``count`` random scenarios distributed; per scenario its values, both results and whether they match."""
+def verify(study, rows: list[dict], count: int, out: pathlib.Path, run_system: pathlib.Path) -> list[dict]:
+    """Run ``count`` random scenarios of ``study`` distributed; per scenario its values, both results and whether
+    they match."""
     results = []
     for index in chosen(count, len(rows)):
-        row = rows[index]
+        row, values = rows[index], study.scenarios[index].values
         directory = out / "verify" / f"scenario_{index}"
-        command = [sys.executable, str(run_system), *run_arguments(row, keys, case, duration), "--out",
-                   str(directory), "--overwrite"]
+        command = [sys.executable, str(run_system), *run_arguments(values, study.case, study.duration, directory),
+                   "--out", str(directory), "--overwrite"]
         done = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
-        entry = {"scenario": index, "values": {k: row[k] for k in keys}, "exit_code": done.returncode}
+        entry = {"scenario": index, "values": values, "exit_code": done.returncode}
         report = directory / "run.json"
         if done.returncode in (0, 3) and report.exists():
             metrics = json.loads(report.read_text())["reports"]["position_controller_node"]["metrics"]

@@ -20,7 +20,7 @@ PAPER = {(0.0, 0.0): "nominal", (1.4, 0.0): "load", (1.4, 5.0): "load_disturbanc
 def test_the_paper_cases_as_a_study_equal_the_reference_loop_at_every_sample():
     study = load_study(CONFIG / "paper_cases.yaml")
     assert len(study.scenarios) == 8  # 2 modes x 2 loads x 2 forces
-    setups = [scenario_setup(s, study.case) for s in study.scenarios]
+    setups = [scenario_setup(s, study.case)[0] for s in study.scenarios]
     traces = simulate(setups, study.duration)
     checked = 0
     for scenario, trace in zip(study.scenarios, traces, strict=True):
@@ -152,3 +152,33 @@ def test_a_coarser_encoder_costs_final_error_and_current_ripple():
     assert ripple == sorted(ripple) and ripple[-1] > 100 * ripple[0]  # coarser: more ripple, every step
     assert error[-1] > 5 * error[0] and error[-1] > 0.5e-3 > error[0]  # 256 counts break the 0.5 mm promise
     assert not any(r["tripped"] or r["diverged"] for r in rows.values())
+
+
+def test_motions_as_study_axes_equal_the_reference_loop_with_the_same_goal(tmp_path):
+    """A point-to-point move and a reciprocation from the initial position (the controller's goal schedule) in the
+    load case: the batch equals the reference loop given the same goal (<= 1e-9 rad), and the tracking metrics
+    are those of X - X_d; a motion the controller would refuse is refused by the spec, naming the scenario."""
+    from sc_controller.goals import Goal
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("duration: 3.0\ncase: load\naxes:\n  controller.mode: [robust, adaptive]\n"
+                    "  motion.profile: [point_to_point, reciprocate]\nfixed:\n  motion.target_position: 0.4425\n"
+                    "  motion.duration: 1.0\n  motion.cycles: 2\n")
+    study = load_study(spec)
+    rows = run_study(study)
+    for scenario, row in zip(study.scenarios, rows, strict=True):
+        setup, goals = scenario_setup(scenario, study.case)
+        v = scenario.values
+        assert goals == (Goal(v["motion.profile"], 0.4425, 1.0, 2, 0.0, 0.0),)
+        ref = run_reference(setup, 3.0, goals)
+        trace = simulate([setup], 3.0, [goals])[0]
+        assert np.max(np.abs(trace[:, TRACE.index("crank_angle")] - ref["crank_angle"])) <= 1e-9
+        assert np.max(np.abs(trace[:, TRACE.index("desired_position")] - ref["desired_position"])) <= 1e-12
+        tracking = ref["slider_position"] - ref["desired_position"]
+        assert abs(row["rms_tracking_error"] - np.sqrt(np.mean(tracking ** 2))) <= 1e-9
+    moves = {r["controller.mode"]: r for r in rows if r["motion.profile"] == "point_to_point"}
+    assert moves["adaptive"]["max_tracking_error"] > moves["robust"]["max_tracking_error"]  # README: while tracking
+    spec.write_text("axes:\n  motion.profile: [point_to_point]\nfixed:\n  motion.target_position: 0.4425\n"
+                    "  motion.duration: 0.02\n")
+    with pytest.raises(SpecError, match="scenario 0 .*motion: .*predicts a peak current"):
+        run_study(load_study(spec))
