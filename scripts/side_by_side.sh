@@ -1,0 +1,34 @@
+#!/bin/bash
+# Side by side: the composed lock-step 3 s run with the recorder, of an earlier commit and of this checkout,
+# alternated (so that the machine's noise hits both alike). Prints each run's real-time factor.
+#
+#     scripts/side_by_side.sh REV [ROUNDS]      (after make setup; ROUNDS default 4)
+set -eo pipefail
+rev=${1:?usage: scripts/side_by_side.sh REV [ROUNDS]}
+rounds=${2:-4}
+here=$(cd "$(dirname "$0")/.." && pwd)
+old=$(mktemp -d)
+trap 'rm -rf "$old"' EXIT
+git -C "$here" worktree add -q --detach "$old/tree" "$rev"
+trap 'git -C "$here" worktree remove --force "$old/tree"; rm -rf "$old"' EXIT
+ln -s "$here/.venv" "$old/tree/.venv"
+(cd "$old/tree/ros2_ws" && mkdir -p log && export VIRTUAL_ENV="$here/.venv" PATH="$here/.venv/bin:$PATH" \
+   AMENT_PREFIX_PATH="$here/.venv" CMAKE_PREFIX_PATH="$here/.venv" &&
+ colcon --log-base log build --event-handlers console_direct- --cmake-args -DBUILD_TESTING=OFF \
+   -DPython3_EXECUTABLE="$here/.venv/bin/python" > log/last_build.txt 2>&1)
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((150 + $$ % 50))} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+for tree in "$old/tree" "$here"; do  # compile and load every kernel once
+  (cd "$tree" && source env.sh && python launch_scripts/run_system.py --deployment composed --duration 0.2 \
+     --out "$old/warm" --overwrite > /dev/null)
+done
+for round in $(seq "$rounds"); do
+  for tree in "$old/tree" "$here"; do
+    out="$old/run_$round"
+    (cd "$tree" && source env.sh && python launch_scripts/run_system.py --deployment composed --duration 3 \
+       --out "$out" --overwrite > /dev/null)
+    label=$([ "$tree" = "$here" ] && echo "this checkout" || echo "$rev")
+    python3 -c "import json, sys; m = json.load(open(sys.argv[1]))['reports']['plant_node']['metrics']; \
+print(f'{sys.argv[2]:>14}  round {sys.argv[3]}: real-time factor {m[\"real_time_factor\"]:.3f}')" \
+      "$out/run.json" "$label" "$round"
+  done
+done
