@@ -135,7 +135,7 @@ class GoalSchedule:
 
     def clear(self, position: float, slider: float | None, branch_angle: float, reason: str) -> list[Ended]:
         """End every goal (a new run): the running and the waiting ones abort with ``reason``; hold ``position``."""
-        ended = [Ended(key, refused(reason)._replace(message=reason)) for _, _, key, _ in self.pending]
+        ended = [Ended(key, MotionResult(False, 0.0, 0.0, 0.0, 0.0, reason)) for _, _, key, _ in self.pending]
         self.pending = []
         if self.motion is not None:
             result = self.motion.abort(self.motion.desired.position if slider is None else slider, reason)

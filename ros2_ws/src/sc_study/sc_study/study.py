@@ -66,16 +66,20 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     return out
 
 
-def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads: int = 0) -> list[dict]:
+def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads: int = 0,
+              built: list | None = None) -> list[dict]:
     """The rows of a chunk of scenarios (values and metrics): what a worker runs. ``threads`` > 0: the batch
-    loop's threads in this process (a worker of a local cluster shares the machine with the others)."""
+    loop's threads in this process (a worker of a local cluster shares the machine with the others); ``built``:
+    the scenarios' (setup, goals), when the caller has made them."""
     if threads > 0:
         import numba
 
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-    tables = study_tables()
-    base = base_values(case, tables)
-    setups, goals = zip(*(scenario_setup(s, case, tables, base) for s in scenarios), strict=True)
+    if built is None:
+        tables = study_tables()
+        base = base_values(case, tables)
+        built = [scenario_setup(s, case, tables, base) for s in scenarios]
+    setups, goals = zip(*built, strict=True)
     traces = simulate(setups, duration, goals)
     t = times(setups[0], duration)
     return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup)}
@@ -88,13 +92,12 @@ def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk:
     Every scenario's setting is checked here first (SpecError before anything runs)."""
     tables = study_tables()
     base = base_values(study.case, tables)
-    for scenario in study.scenarios:
-        scenario_setup(scenario, study.case, tables, base)
+    built = [scenario_setup(scenario, study.case, tables, base) for scenario in study.scenarios]
     chunks = [study.scenarios[i:i + chunk] for i in range(0, len(study.scenarios), chunk)]
     total, rows = len(study.scenarios), []
-    if client is None:
-        for chunk in chunks:
-            rows += run_chunk(chunk, study.case, study.duration, study.keys)
+    if client is None:  # in this process: the setups made here (a worker makes its own)
+        for start, part in zip(range(0, total, chunk), chunks, strict=True):
+            rows += run_chunk(part, study.case, study.duration, study.keys, built=built[start:start + chunk])
             if progress is not None:
                 progress(len(rows), total)
         return rows
