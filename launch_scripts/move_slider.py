@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tolerance", type=float, default=0.0, help="[m] of final error, 0 = 0.5 mm")
     parser.add_argument("--start-time", type=float, default=0.0, help="[s] of simulated time to start, 0 = now")
     parser.add_argument("--node", default="/position_controller_node", help="the controller's full name")
-    parser.add_argument("--quiet", action="store_true", help="print the result only")
+    parser.add_argument("--quiet", action="store_true", help="print the goal's acceptance and the result only")
     parser.add_argument("--wait", type=float, default=10.0, help="[s] to wait for the action server")
     args = parser.parse_args(argv)
     if args.cycles < 0:
@@ -74,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         if not handle.accepted:
             print("move_slider: the goal was rejected", file=sys.stderr)
             return 1
+        print(f"goal accepted with ID: {bytes(handle.goal_id.uuid).hex()}", flush=True)
         result_future = handle.get_result_async()
         cancelling = False
         gone_since = None

@@ -12,6 +12,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from conftest import ROOT, start_run_system, stop
@@ -27,6 +28,28 @@ def move(*args: str) -> tuple[int, dict[str, str], str]:
                           text=True, timeout=120)
     found = RESULT.search(done.stdout)
     return done.returncode, (found.groupdict() if found else {}), done.stdout + done.stderr
+
+
+def send(*args: str) -> subprocess.Popen:
+    """Start move_slider.py and return once the server has accepted its goal (a goal in flight when the next
+    command runs would make the order of two goals a race on a loaded machine)."""
+    client = subprocess.Popen([sys.executable, str(MOVE_SLIDER), *args, "--quiet", "--wait", "30"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+
+    def read_to_acceptance() -> None:
+        for line in client.stdout:
+            lines.append(line)
+            if line.startswith("goal accepted"):
+                return
+
+    reader = threading.Thread(target=read_to_acceptance, daemon=True)
+    reader.start()
+    reader.join(timeout=60.0)
+    if not (lines and lines[-1].startswith("goal accepted")):
+        client.kill()
+        raise AssertionError(f"move_slider.py {' '.join(args)}: no goal accepted in 60 s: {''.join(lines)}")
+    return client
 
 
 def test_moves_reciprocations_refusals_cancel_and_preemption(tmp_path):
@@ -49,19 +72,16 @@ def test_moves_reciprocations_refusals_cancel_and_preemption(tmp_path):
             code, result, output = move(*args)
             assert code == 1 and result["message"].startswith("refused: ") and reason in result["message"], output
         # Until cancelled: Ctrl-C of the client decelerates the slider and holds it.
-        endless = subprocess.Popen([sys.executable, str(MOVE_SLIDER), "0.40", "--profile", "reciprocate",
-                                    "--duration", "1.0", "--quiet", "--wait", "30"], stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True)
+        endless = send("0.40", "--profile", "reciprocate", "--duration", "1.0")
         clients.append(endless)
-        time.sleep(4.0)
+        time.sleep(2.0)
         endless.send_signal(signal.SIGINT)
         output = endless.communicate(timeout=60)[0]
         assert endless.returncode == 0 and "result: cancelled: held at " in output, output
         # A new goal preempts the running one.
-        slow = subprocess.Popen([sys.executable, str(MOVE_SLIDER), "0.43", "--duration", "20", "--quiet", "--wait",
-                                 "30"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        slow = send("0.43", "--duration", "20")
         clients.append(slow)
-        time.sleep(3.0)
+        time.sleep(1.0)
         code, result, output = move("0.39", "--duration", "0.5")
         assert code == 0 and result["message"] == "arrived", output
         slow_output = slow.communicate(timeout=60)[0]
