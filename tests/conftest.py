@@ -155,9 +155,9 @@ class Probe:
         self._thread: threading.Thread | None = None
         self._running = False
 
-    def record(self, msg_type, topic: str) -> None:
-        """Keep every message of ``topic``."""
-        from sc_runtime.qos import LOCKSTEP_QOS
+    def record(self, msg_type, topic: str, lockstep: bool = True) -> None:
+        """Keep every message of ``topic`` (of a lock-step run, or of a real-time one: best effort)."""
+        from sc_runtime.qos import loop_qos
 
         self.messages[topic] = []
 
@@ -165,7 +165,7 @@ class Probe:
             with self.lock:
                 self.messages[topic].append(msg)
 
-        self.node.create_subscription(msg_type, topic, keep, LOCKSTEP_QOS)
+        self.node.create_subscription(msg_type, topic, keep, loop_qos(lockstep))
 
     def __enter__(self) -> Probe:
         self._running = True

@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sc_bag.analyze import analyze, load_run
 from sc_bag.bag_reader import Bag
+from sensor_msgs.msg import JointState
 
 NODES = ("plant_node", "foc_node", "position_controller_node", "recorder")
 
@@ -76,11 +77,16 @@ def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut
 def test_a_mode_change_during_a_run_is_shown_as_one(tmp_path):
     answers = []
 
-    def switch() -> None:  # another process's parameter client, 1 s of wall time into a real-time run
+    def switch() -> None:  # another process's parameter client, 0.5 s of wall time into a real-time run
         with Probe("mode_switcher") as probe:
+            probe.record(JointState, "/joint_states", lockstep=False)
             client = AsyncParameterClient(probe.node, "position_controller_node")
             assert client.wait_for_services(timeout_sec=30)
-            time.sleep(1.0)
+            deadline = time.monotonic() + 60
+            while not probe.messages["/joint_states"]:  # the run has begun (its services come up before it)
+                assert time.monotonic() < deadline, "the run did not begin"
+                time.sleep(0.05)
+            time.sleep(0.5)
             answers.append(probe.call(client.set_parameters([Parameter("mode", value="adaptive")])).results[0])
 
     thread = threading.Thread(target=switch)
