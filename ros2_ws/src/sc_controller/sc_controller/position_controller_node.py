@@ -28,7 +28,7 @@ from rclpy.task import Future
 from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
-from sc_model.sensors import speed_from_angle
+from sc_model.sensors import NO_SPEED_SAMPLE, speed_from_angle
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
     CdrError,
@@ -100,7 +100,7 @@ class PositionControllerNode(Component):
         self._handles: dict[bytes, tuple] = {}  # goal id -> (goal handle, Future of its MotionResult)
         self._feedback_key: bytes | None = None
         self._samples = 0  # of the motion that has the feedback
-        self._desired = 0.0  # [m] the desired slider position of the last sample
+        self._desired = 0.0  # [m] the desired slider position of a motion's last sample (diagnostics)
         self._last_position: tuple[float, float] | None = None  # (time [s], slider [m]) of the last sample
         self.move_server = ActionServer(self, MoveSlider, "~/move_slider", execute_callback=self._execute,
                                         handle_accepted_callback=self._on_accepted,
@@ -115,7 +115,7 @@ class PositionControllerNode(Component):
         self._finish(self.goals.clear(self.values["target_position"], slider, self.branch_angle,
                                       "aborted: the run started again"))
         self.memory = None
-        self.speed: tuple[float, float, float] | None = None  # speed filter: (time [s], angle [rad], speed [rad/s])
+        self.speed = NO_SPEED_SAMPLE  # the speed filter's last sample
         self.last_stamp: int | None = None
         self.final: dict[str, float] = {}
         self.peak_iq_ref = 0.0
@@ -174,14 +174,15 @@ class PositionControllerNode(Component):
             if handle is not None and not handle[1].done():
                 handle[1].set_result(result)
 
-    def _feedback(self, key: bytes, stamp: int, time_s: float, slider: float, surface: float, last: bool) -> None:
-        """MoveSlider feedback at a motion's first sample, every FEEDBACK_EVERY samples and at its last one."""
+    def _feedback(self, key: bytes, stamp: int, time_s: float, slider: float, desired: float, surface: float,
+                  last: bool) -> None:
+        """MoveSlider feedback at a motion's first sample, every FEEDBACK_EVERY samples and at its last one
+        (positions [m], the sliding surface [1/s])."""
         if key != self._feedback_key:
             self._feedback_key, self._samples = key, 0
         handle = self._handles.get(key)
         if handle is not None and (self._samples % FEEDBACK_EVERY == 0 or last):
             motion = self.goals.motion
-            desired = self._desired
             handle[0].publish_feedback(MoveSlider.Feedback(
                 stamp=to_stamp(stamp), desired_position=desired, position=slider, error=slider - desired,
                 sliding_surface=surface, progress=1.0 if last or motion is None else motion.progress(time_s)))
@@ -244,8 +245,8 @@ class PositionControllerNode(Component):
         self.branch_angle = theta
         time_s = seconds(stamp)
         if self.speed_filter > 0.0:  # the speed from the measured angle (sc_model.sensors)
-            theta_dot = speed_from_angle(self.speed, time_s, theta, self.speed_filter)
-            self.speed = (time_s, theta, theta_dot)
+            self.speed = speed_from_angle(self.speed, time_s, theta, self.speed_filter)
+            theta_dot = self.speed.speed
         setpoint, ended = self.goals.step(time_s, slider, self.gains, theta)
         if ended:
             self._finish(ended)
@@ -260,7 +261,7 @@ class PositionControllerNode(Component):
         if key is not None:
             self._desired = target
             ended = self.goals.observe(time_s, slider, out.iq_ref, theta)
-            self._feedback(key, stamp, time_s, slider, out.sliding_surface, bool(ended))
+            self._feedback(key, stamp, time_s, slider, target, out.sliding_surface, bool(ended))
             self._finish(ended)
         g = self.gains
         self.state_pub.publish(encode_controller_state(stamp, ControllerStateFields(

@@ -112,10 +112,22 @@ def filtered_speed(angle: float, previous_angle: float, previous_speed: float, d
     return previous_speed + dt / (time_constant + dt) * (raw - previous_speed)
 
 
-def speed_from_angle(previous: tuple[float, float, float] | None, time: float, angle: float,
-                     time_constant: float) -> float:
-    """The controller's speed estimate at ``time`` [s] from the measured ``angle`` [rad], given the previous sample's
-    (time, angle, speed) (None at a run's first sample: at rest, 0) [rad/s]."""
-    if previous is None:
-        return 0.0
-    return filtered_speed(angle, previous[1], previous[2], time - previous[0], time_constant)
+class SpeedSample(NamedTuple):
+    """The controller's speed filter after a sample."""
+
+    time: float  # [s]; NaN before a run's first sample
+    angle: float  # the measured crank angle [rad]
+    speed: float  # the estimate [rad/s]
+
+
+NO_SPEED_SAMPLE = SpeedSample(math.nan, 0.0, 0.0)  # before a run's first sample
+
+
+@kernel
+def speed_from_angle(previous: SpeedSample, time: float, angle: float, time_constant: float) -> SpeedSample:
+    """The controller's speed estimate at ``time`` [s] from the measured ``angle`` [rad] and the ``previous``
+    sample's (:data:`NO_SPEED_SAMPLE` at a run's first sample: at rest, 0 rad/s), as the filter's new sample."""
+    if math.isnan(previous.time):
+        return SpeedSample(time, angle, 0.0)
+    return SpeedSample(time, angle, filtered_speed(angle, previous.angle, previous.speed, time - previous.time,
+                                                   time_constant))

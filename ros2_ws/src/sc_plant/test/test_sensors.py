@@ -7,6 +7,7 @@ import numpy as np
 from sc_model.kernel import pack
 from sc_model.plant import initial_state, measure_drive, measure_joints
 from sc_model.sensors import (
+    NO_SPEED_SAMPLE,
     SensorParams,
     _gaussians,
     encoder_angle,
@@ -63,10 +64,11 @@ def test_the_current_noise_repeats_from_its_seed_and_is_standard_normal():
 
 
 def test_the_filtered_difference_speed_follows_a_constant_speed():
-    speed, previous = 0.0, None
+    sample = NO_SPEED_SAMPLE
     for k in range(2000):
         t = k * 1e-3
-        speed = speed_from_angle(previous, t, 2.0 * t, 0.005)
-        previous = (t, 2.0 * t, speed)
-    assert abs(speed - 2.0) < 1e-9
+        sample = speed_from_angle(sample, t, 2.0 * t, 0.005)
+        if k == 0:
+            assert sample == (0.0, 0.0, 0.0)  # a run's first sample: at rest
+    assert abs(sample.speed - 2.0) < 1e-9 and sample.time == t
     assert filtered_speed(1.0, 0.0, 0.0, 1.0, 0.0) == 1.0  # no filter: the difference

@@ -5,7 +5,7 @@ on an over-current, at a position tick measure the joints and compute iq*, the F
 the plant over the period), run by the same functions: the plant's ``advance``, ``measure_drive`` and
 ``measure_joints``, the FOC's ``foc_step``, the law's ``computed_torque_kernel`` (the source the nodes run
 interpreted, compiled), the power stage's ``overcurrent`` and the sensors' ``measured_drive``,
-``measured_joints`` and ``filtered_speed`` (sc_model.sensors). Nothing here restates an equation: it
+``measured_joints`` and ``speed_from_angle`` (sc_model.sensors). Nothing here restates an equation: it
 only loops, numba's ``prange`` spreading the scenarios over threads. A scenario's trace equals its
 reference loop's to round-off (a test holds the paper's six cases to <= 1e-9 rad at every sample).
 
@@ -27,7 +27,7 @@ from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
 from sc_model.plant import PlantState, advance, initial_state, joints_of, measure_drive, measure_joints
 from sc_model.protection import FAULT_NONE, FAULT_OVERCURRENT, SAFE_DUTIES, overcurrent
-from sc_model.sensors import MODULUS, filtered_speed, measured_drive, measured_joints
+from sc_model.sensors import MODULUS, SpeedSample, measured_drive, measured_joints, speed_from_angle
 from sc_model.timing import seconds
 
 # The columns of a trace, one row per position-loop sample (sc_system.reference_loop.TRACE_FIELDS but time).
@@ -43,7 +43,7 @@ def _scenario(i, plants, nominals, focs, gains, setpoints, starts, limits, delay
     counts, scale, noise = sensor.encoder_resolution, sensor.linear_scale_resolution, sensor.current_noise
     ideal = counts <= 0 and scale <= 0.0 and noise <= 0.0
     noise_state = sensor.noise_seed % (MODULUS - 1) + 1  # sc_model.sensors.initial_noise_state
-    speed_time, speed_angle, speed = 0.0, 0.0, 0.0
+    speed = SpeedSample(math.nan, 0.0, 0.0)  # sc_model.sensors.NO_SPEED_SAMPLE
     time_constant = filters[i]
     nominal = nominals[i:i + 1]
     period = period_ns * 1e-9
@@ -71,11 +71,9 @@ def _scenario(i, plants, nominals, focs, gains, setpoints, starts, limits, delay
             if not ideal:
                 joints = measured_joints(joints, counts, scale)
             crank_speed = joints.crank_speed
-            if time_constant > 0.0:  # sc_model.sensors.speed_from_angle
-                crank_speed = 0.0
-                if started:
-                    crank_speed = filtered_speed(joints.crank_angle, speed_angle, speed, t - speed_time, time_constant)
-                speed_time, speed_angle, speed = t, joints.crank_angle, crank_speed
+            if time_constant > 0.0:
+                speed = speed_from_angle(speed, t, joints.crank_angle, time_constant)
+                crank_speed = speed.speed
             desired = setpoints[i, row]  # X_d, theta_d, d theta_d / dt, d2 theta_d / dt2
             out, memory = computed_torque_kernel(joints.crank_angle, crank_speed, t, desired[1], desired[2],
                                                  desired[3], gains[i], nominal, memory, started, True)

@@ -210,8 +210,7 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
     for the paper's step), every node's whole setting checked as the node checks it and the motion planned as
     the controller plans it (SpecError naming the scenario when it is not usable). ``tables``, ``base``: the
     tables of :func:`study_tables` and :func:`base_values`, when the caller has them."""
-    from sc_model.mechanism import slider_position
-    from sc_system.reference_loop import make_setup
+    from sc_system.reference_loop import held_where_it_starts, make_setup
 
     tables = study_tables() if tables is None else tables
     base = base_values(case, tables) if base is None else base
@@ -236,9 +235,7 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
 
     from sc_study.batch import setpoints
 
-    setup = make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"])
-    hold = slider_position(setup.initial_crank_angle, setup.plant)  # as run_system --goals: held where it starts
-    setup = setup._replace(target_position=hold)
+    setup = held_where_it_starts(make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"]))
     goals = (Goal(motion["profile"], motion["target_position"], motion["duration"], motion["cycles"], 0.0, 0.0),)
     try:
         setpoints(setup, goals, 0.0)  # planned and checked (the stroke, the predicted peak current)

@@ -35,6 +35,7 @@ from sc_model.params import PlantParams, params_from_mapping
 from sc_model.plant import drive_of, initial_state, joints_of, step
 from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
 from sc_model.sensors import (
+    NO_SPEED_SAMPLE,
     SensorParams,
     initial_noise_state,
     is_ideal,
@@ -103,6 +104,11 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
     )
 
 
+def held_where_it_starts(setup: Setup) -> Setup:
+    """``setup`` with the slider held at its initial position until a goal (as run_system.py --goals runs)."""
+    return setup._replace(target_position=slider_position(setup.initial_crank_angle, setup.plant))
+
+
 def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
                   goal_results: list[Ended] | None = None) -> dict[str, np.ndarray]:
     """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS.
@@ -126,7 +132,7 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
     previous_duties = SAFE_DUTIES  # with the actuation delay: the answer to the previous sample (none before t_0)
     sensors, ideal = setup.sensors, is_ideal(setup.sensors)
     noise_state = initial_noise_state(sensors.noise_seed)
-    speed = None  # the controller's speed filter: (time, angle, speed) of the last sample
+    speed = NO_SPEED_SAMPLE  # the controller's speed filter
     rows = []
     drive = drive_of(state, plant)
     for k in range(sched.steps_for(duration) + 1):
@@ -145,8 +151,8 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
                 joints = measured_joints(joints, sensors.encoder_resolution, sensors.linear_scale_resolution)
             crank_speed = joints.crank_speed
             if setup.speed_filter > 0.0:  # as position_controller_node: from the measured angle
-                crank_speed = speed_from_angle(speed, t, joints.crank_angle, setup.speed_filter)
-                speed = (t, joints.crank_angle, crank_speed)
+                speed = speed_from_angle(speed, t, joints.crank_angle, setup.speed_filter)
+                crank_speed = speed.speed
             setpoint, started = schedule.step(t, joints.slider_position, setup.gains, joints.crank_angle)
             out, ct_memory = computed_torque_step(
                 joints.crank_angle, crank_speed, t, setpoint.angle, setup.gains, nominal, ct_memory,
@@ -191,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
             goals = load_goals(args.goals, setup.nominal)
         except ValueError as error:
             fail("reference_loop", f"--goals {error}")
-        setup = setup._replace(target_position=slider_position(setup.initial_crank_angle, setup.plant))
+        setup = held_where_it_starts(setup)
     results: list[Ended] = []
     start = wall.perf_counter()
     trace = run_reference(setup, args.duration, goals, results)
