@@ -58,6 +58,9 @@ if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f ros2_ws/ins
       > log/last_build.txt 2>&1 || { tail -40 log/last_build.txt >&2; exit 1; }
   ) || die "colcon build failed (full log: ros2_ws/log/last_build.txt)"
   echo "$src_hash" > "$stamps/build"
+  # numba checks a cached kernel against its own file only: a caller's cache would keep the old code of a
+  # callee changed in another file (seen: a 5 kg heavier slider ran as before). So every kernel compiles again.
+  find ros2_ws/install \( -name '*.nbi' -o -name '*.nbc' \) -delete
   rm -f "$stamps/kernels"
 fi
 # The one tool on PATH (in .venv/bin, which env.sh puts there): sc_bag {play,analyze}.

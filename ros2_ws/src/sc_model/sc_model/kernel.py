@@ -6,7 +6,9 @@ it runs ~25x faster in the plant's step (``make bench``), and its results equal 
 interpreted function's bit for bit (no fast-math, no reassociation: ``NUMBA_DISABLE_JIT=1``
 runs the same source interpreted; a unit test compares the two). The compiled code is cached
 beside the source (or in the user's cache directory where that is not writable), so only the
-first process after a build compiles (``make setup`` does it, a few seconds).
+first process after a build compiles (``make setup`` does it, a few seconds). numba checks a cached
+kernel against its own source file only, not against the kernels it calls from other files, so
+``make setup`` deletes every cache when it rebuilds (a stale caller would run a callee's old code).
 """
 
 from __future__ import annotations
