@@ -30,11 +30,15 @@ TWO_PI = 2.0 * math.pi
 
 
 class SliderKinematics(NamedTuple):
-    """Slider pin position and its first two derivatives with respect to theta."""
+    """Slider pin position and its first two derivatives with respect to theta, and the terms they are made of
+    (the inertia reuses them: each transcendental function of theta once per evaluation)."""
 
     x_b: float  # x_B [m]
     dx_b: float  # x_B' [m/rad]
     d2x_b: float  # x_B'' [m/rad^2]
+    s: float  # sin theta
+    c: float  # cos theta
+    d: float  # D = sqrt(1 - k^2 s^2)
 
 
 @kernel
@@ -53,7 +57,7 @@ def slider_kinematics(theta: float, p: PlantParams) -> SliderKinematics:
     x_b = r * c + l * d
     dx_b = -r * s * (1.0 + k * c / d)
     d2x_b = -r * c - r * k * ((c * c - s * s) / d + k * k * s * s * c * c / (d * d * d))
-    return SliderKinematics(x_b, dx_b, d2x_b)
+    return SliderKinematics(x_b, dx_b, d2x_b, s, c, d)
 
 
 @kernel
@@ -72,11 +76,11 @@ class Inertia(NamedTuple):
 @kernel
 def generalised_inertia(theta: float, p: PlantParams) -> Inertia:
     """J(theta) and its analytic derivative J'(theta) (docs/model.md, section 1)."""
-    return inertia_terms(theta, p, slider_kinematics(theta, p))
+    return inertia_terms(p, slider_kinematics(theta, p))
 
 
 @kernel
-def inertia_terms(theta: float, p: PlantParams, kin: SliderKinematics) -> Inertia:
+def inertia_terms(p: PlantParams, kin: SliderKinematics) -> Inertia:
     """J(theta) and J'(theta) given ``kin`` = slider_kinematics(theta).
 
     J = m1 R^2/2 + n^2 Jm + m2 [((x_B' - r s)/2)^2 + (r c/2)^2] + I2 (k c/D)^2 + m3 x_B'^2,
@@ -84,8 +88,7 @@ def inertia_terms(theta: float, p: PlantParams, kin: SliderKinematics) -> Inerti
     """
     r, l = p.crank_pin_radius, p.rod_length
     k = r / l
-    s, c = math.sin(theta), math.cos(theta)
-    d = math.sqrt(1.0 - k * k * s * s)
+    s, c, d = kin.s, kin.c, kin.d
     m2, m3 = p.rod_mass, slider_total_mass(p)
     i2 = m2 * l * l / 12.0
     # Rod centre velocity per unit crank rate (u, v) and rod rate per unit crank rate w.
@@ -133,7 +136,7 @@ def crank_dynamics(theta: float, theta_dot: float, p: PlantParams) -> CrankDynam
     The controllers' nominal model calls this with the nominal parameters (F_E = 0).
     """
     kin = slider_kinematics(theta, p)
-    inertia = inertia_terms(theta, p, kin)
+    inertia = inertia_terms(p, kin)
     dx_b = kin.dx_b
     n = p.gear_ratio
     bias = 0.5 * inertia.dJ * theta_dot * theta_dot + n * n * p.rotor_damping * theta_dot

@@ -30,12 +30,22 @@ def inverse_clarke(alpha: float, beta: float) -> tuple[float, float, float]:
 @kernel
 def park(alpha: float, beta: float, theta_e: float) -> tuple[float, float]:
     """Stationary (alpha, beta) -> rotor frame (d, q) at electrical angle theta_e [rad]."""
-    c, s = math.cos(theta_e), math.sin(theta_e)
-    return (alpha * c + beta * s, -alpha * s + beta * c)
+    return park_at(alpha, beta, math.cos(theta_e), math.sin(theta_e))
+
+
+@kernel
+def park_at(alpha: float, beta: float, cos_e: float, sin_e: float) -> tuple[float, float]:
+    """:func:`park` given cos theta_e and sin theta_e (a caller turning both ways at one angle computes them once)."""
+    return (alpha * cos_e + beta * sin_e, -alpha * sin_e + beta * cos_e)
 
 
 @kernel
 def inverse_park(d: float, q: float, theta_e: float) -> tuple[float, float]:
     """Rotor frame (d, q) -> stationary (alpha, beta) at electrical angle theta_e [rad]."""
-    c, s = math.cos(theta_e), math.sin(theta_e)
-    return (d * c - q * s, d * s + q * c)
+    return inverse_park_at(d, q, math.cos(theta_e), math.sin(theta_e))
+
+
+@kernel
+def inverse_park_at(d: float, q: float, cos_e: float, sin_e: float) -> tuple[float, float]:
+    """:func:`inverse_park` given cos theta_e and sin theta_e."""
+    return (d * cos_e - q * sin_e, d * sin_e + q * cos_e)

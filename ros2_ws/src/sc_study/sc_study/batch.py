@@ -28,7 +28,7 @@ from sc_model.kernel import pack
 from sc_model.plant import PlantState, advance, initial_state, joints_of, measure_drive, measure_joints
 from sc_model.protection import FAULT_NONE, FAULT_OVERCURRENT, SAFE_DUTIES, overcurrent
 from sc_model.sensors import MODULUS, SpeedSample, measured_drive, measured_joints, speed_from_angle
-from sc_model.timing import seconds
+from sc_model.timing import StepSchedule, seconds
 
 # The columns of a trace, one row per position-loop sample (sc_system.reference_loop.TRACE_FIELDS but time).
 TRACE = ("crank_angle", "crank_speed", "slider_position", "desired_position", "error", "sliding_surface",
@@ -116,10 +116,10 @@ def setpoints(setup, goals: Sequence, duration: float) -> np.ndarray:
     has ended (as when the slider arrives: the setpoint then equals the profile's end to the last bit or two)."""
     from sc_controller.goals import GoalSchedule
 
-    t = times(setup, duration)
     if not goals:
         angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.branch_angle)
-        return np.tile([setup.target_position, angle, 0.0, 0.0], (len(t), 1))
+        return np.tile([setup.target_position, angle, 0.0, 0.0], (sample_count(setup.schedule, duration), 1))
+    t = times(setup, duration)
     joints = measured_joints(joints_of(initial_state(setup.initial_crank_angle), pack(setup.plant)),
                              setup.sensors.encoder_resolution, setup.sensors.linear_scale_resolution)
     schedule = GoalSchedule(setup.nominal, pack(setup.nominal), setup.target_position, setup.branch_angle)
@@ -146,8 +146,7 @@ def simulate(setups: Sequence, duration: float, goals: Sequence[Sequence] | None
             raise ValueError("the scenarios of a batch share the step schedule and the RK4 sub-steps")
     schedule = first.schedule
     steps = schedule.steps_for(duration)
-    samples = steps // schedule.position_divider + 1
-    trace = np.zeros((len(setups), samples, len(TRACE)))
+    trace = np.zeros((len(setups), sample_count(schedule, duration), len(TRACE)))
     goals = goals if goals is not None else [()] * len(setups)
     desired = np.array([setpoints(s, g, duration) for s, g in zip(setups, goals, strict=True)])
     _simulate(_stack([s.plant for s in setups]), _stack([s.nominal for s in setups]),
@@ -159,11 +158,17 @@ def simulate(setups: Sequence, duration: float, goals: Sequence[Sequence] | None
     return trace
 
 
+def sample_count(schedule: StepSchedule, duration: float) -> int:
+    """The position-loop samples of a run of ``duration`` [s], the first at 0 included."""
+    return schedule.steps_for(duration) // schedule.position_divider + 1
+
+
 def times(setup, duration: float) -> np.ndarray:
-    """The position-loop sample times [s] of a trace (the reference loop's)."""
+    """The position-loop sample times [s] of a trace (the reference loop's: the stamps in exact integer ns, then
+    seconds)."""
     schedule = setup.schedule
-    count = schedule.steps_for(duration) // schedule.position_divider + 1
-    return np.array([seconds(schedule.stamp_ns(k * schedule.position_divider)) for k in range(count)])
+    steps = np.arange(sample_count(schedule, duration), dtype=np.int64) * schedule.position_divider
+    return seconds(schedule.stamp_ns(steps))
 
 
 def warm_up() -> None:

@@ -18,7 +18,7 @@ import numpy as np
 from sc_model.inverter import max_voltage
 from sc_model.kernel import kernel
 from sc_model.motor import magnet_flux
-from sc_model.transforms import clarke, inverse_park, park
+from sc_model.transforms import clarke, inverse_park_at, park_at
 
 from sc_controller.laws.svpwm import space_vector_duties
 
@@ -94,7 +94,8 @@ def foc_step(
     """One current-loop sample at ``time`` [s]: phase currents [A], theta_e [rad], omega_r [rad/s], Vdc [V]."""
     # Measure: Clarke and Park into the rotor frame.
     i_alpha, i_beta = clarke(i_abc[0], i_abc[1], i_abc[2])
-    i_d, i_q = park(i_alpha, i_beta, electrical_angle)
+    cos_e, sin_e = math.cos(electrical_angle), math.sin(electrical_angle)  # both ways at one angle
+    i_d, i_q = park_at(i_alpha, i_beta, cos_e, sin_e)
     # PI integrators, forward Euler over the last sample interval, held while saturated.
     integral_d, integral_q = memory.integral_d, memory.integral_q
     if not math.isnan(memory.time) and not memory.saturated:
@@ -113,7 +114,7 @@ def foc_step(
     if saturated:
         v_d, v_q = v_d * limit / magnitude, v_q * limit / magnitude
     # Back to the stator frame and on to the inverter.
-    v_alpha, v_beta = inverse_park(v_d, v_q, electrical_angle)
+    v_alpha, v_beta = inverse_park_at(v_d, v_q, cos_e, sin_e)
     duties = space_vector_duties(v_alpha, v_beta, dc_bus_voltage)
     return (
         FocOutput(duties, i_d, i_q, v_d, v_q, saturated),
