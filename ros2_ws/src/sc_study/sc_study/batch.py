@@ -16,6 +16,7 @@ paper's step, or a MoveSlider motion from the start (:func:`setpoints`: the cont
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -114,27 +115,38 @@ def setpoints(setup, goals: Sequence, duration: float) -> np.ndarray:
     ``setup.target_position``, or the goals (sc_controller.goals.Goal, starting at 0) through the controller's own
     schedule, planned from the measured position at the first sample and held at the target once the profile
     has ended (as when the slider arrives: the setpoint then equals the profile's end to the last bit or two)."""
-    from sc_controller.goals import GoalSchedule
-
     if not goals:
         angle = crank_angle_for_slider(setup.target_position, setup.nominal, setup.branch_angle)
         return np.tile([setup.target_position, angle, 0.0, 0.0], (sample_count(setup.schedule, duration), 1))
-    t = times(setup, duration)
     joints = measured_joints(joints_of(initial_state(setup.initial_crank_angle), pack(setup.plant)),
                              setup.sensors.encoder_resolution, setup.sensors.linear_scale_resolution)
-    schedule = GoalSchedule(setup.nominal, pack(setup.nominal), setup.target_position, setup.branch_angle)
+    return _planned(setup.nominal, setup.target_position, setup.branch_angle, setup.gains, setup.schedule, duration,
+                    tuple(goals), joints.slider_position, joints.crank_angle)
+
+
+@functools.lru_cache(maxsize=256)
+def _planned(nominal, hold: float, branch_angle: float, gains, schedule: StepSchedule, duration: float, goals: tuple,
+             slider: float, angle: float) -> np.ndarray:
+    """:func:`setpoints` of goals from what they depend on (read-only): scenarios that differ in what the planner does
+    not see (the plant's load and forces, the sensors' noise, the FOC) plan once. ``slider`` [m], ``angle`` [rad]:
+    the measured position at the first sample."""
+    from sc_controller.goals import GoalSchedule
+
+    schedule_of_goals = GoalSchedule(nominal, pack(nominal), hold, branch_angle)
     for key, goal in enumerate(goals):
-        refusal = schedule.submit(key, goal, setup.gains, setup.branch_angle, None, None)
+        refusal = schedule_of_goals.submit(key, goal, gains, branch_angle, None, None)
         if refusal is not None:
             raise ValueError(f"the goal {goal} is {refusal.message}")
     rows = []
-    for time in t:
-        point, _ = schedule.step(float(time), joints.slider_position, setup.gains, joints.crank_angle)
+    for time in times(schedule, duration):
+        point, _ = schedule_of_goals.step(float(time), slider, gains, angle)
         rows.append(point)
-        motion = schedule.motion
+        motion = schedule_of_goals.motion
         if motion is not None and time >= motion.motion.end:
-            schedule.observe(float(time), motion.target_position, 0.0, joints.crank_angle)  # arrived: hold there
-    return np.array(rows)
+            schedule_of_goals.observe(float(time), motion.target_position, 0.0, angle)  # arrived: hold there
+    planned = np.array(rows)
+    planned.setflags(write=False)
+    return planned
 
 
 def simulate(setups: Sequence, duration: float, goals: Sequence[Sequence] | None = None) -> np.ndarray:
@@ -163,10 +175,9 @@ def sample_count(schedule: StepSchedule, duration: float) -> int:
     return schedule.steps_for(duration) // schedule.position_divider + 1
 
 
-def times(setup, duration: float) -> np.ndarray:
+def times(schedule: StepSchedule, duration: float) -> np.ndarray:
     """The position-loop sample times [s] of a trace (the reference loop's: the stamps in exact integer ns, then
     seconds)."""
-    schedule = setup.schedule
     steps = np.arange(sample_count(schedule, duration), dtype=np.int64) * schedule.position_divider
     return seconds(schedule.stamp_ns(steps))
 

@@ -81,7 +81,7 @@ def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads:
         built = [scenario_setup(s, case, tables, base) for s in scenarios]
     setups, goals = zip(*built, strict=True)
     traces = simulate(setups, duration, goals)
-    t = times(setups[0], duration)
+    t = times(setups[0].schedule, duration)
     return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup)}
             for s, setup, trace in zip(scenarios, setups, traces, strict=True)]
 

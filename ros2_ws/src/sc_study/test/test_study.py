@@ -30,7 +30,7 @@ def test_the_paper_cases_as_a_study_equal_the_reference_loop_at_every_sample():
                             make_setup(v["controller.mode"], "nominal", {"load_mass": v["plant.load_mass"],
                                                                          "external_force": v["plant.external_force"]}),
                             study.duration)
-        np.testing.assert_array_equal(times(setups[0], study.duration), ref["time"])
+        np.testing.assert_array_equal(times(setups[0].schedule, study.duration), ref["time"])
         assert np.max(np.abs(trace[:, TRACE.index("crank_angle")] - ref["crank_angle"])) <= 1e-9
         for j, name in enumerate(TRACE):
             assert np.max(np.abs(trace[:, j] - ref[name])) <= 1e-9, (v, name)
