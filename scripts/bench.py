@@ -112,7 +112,24 @@ def study_speed() -> dict[str, float]:
     rows = run_study(study)
     whole = time.perf_counter() - start
     return {"sequential_per_second": sequential, "batch_per_second": len(rows) / whole, "whole_1000": whole,
-            "scenarios": len(rows)}
+            "scenarios": len(rows), **engine_speed(setup)}
+
+
+def engine_speed(setup) -> dict[str, float]:
+    """The compiled batch loop alone (no setup, no metrics): 64 scenarios of 3 s on one thread and on every
+    thread, [ms] per scenario."""
+    import numba
+    from sc_study.batch import simulate
+
+    out = {}
+    threads = numba.get_num_threads()
+    for name, count in (("engine_one_thread_ms", 1), ("engine_all_threads_ms", threads)):
+        numba.set_num_threads(count)
+        start = time.perf_counter()
+        simulate([setup] * 64, 3.0)
+        out[name] = (time.perf_counter() - start) / 64 * 1e3
+    numba.set_num_threads(threads)
+    return out
 
 
 def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict:
@@ -202,6 +219,10 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         "study: batch / sequential reference loop [x]": stats(
             [r["batch_per_second"] / r["sequential_per_second"] for r in rows["study"]]),
         "study: 1000 scenarios of 3 s, whole [s]": stats([r["whole_1000"] for r in rows["study"]]),
+        "study: batch loop alone, one thread [ms per 3 s scenario]": stats(
+            [r["engine_one_thread_ms"] for r in rows["study"]]),
+        "study: batch loop alone, every thread [ms per 3 s scenario]": stats(
+            [r["engine_all_threads_ms"] for r in rows["study"]]),
     }
     for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin"):
         label, r = RUNS[key][0], rows[key]
