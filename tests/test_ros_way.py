@@ -4,6 +4,7 @@ labels from what was recorded)."""
 from __future__ import annotations
 
 import json
+import pathlib
 import shutil
 import threading
 import time
@@ -50,6 +51,31 @@ def test_every_node_publishes_its_diagnostics_every_second_with_its_figures(tmp_
     assert controller["mode"] == "robust" and "sliding surface S [1/s]" in controller
 
 
+def _drop_topic(mcap_path: pathlib.Path, topic: str) -> None:
+    """Rewrite an MCAP file without the messages of ``topic``."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    kept = mcap_path.with_suffix(".kept")
+    with open(mcap_path, "rb") as source, open(kept, "wb") as target:
+        writer = Writer(target)
+        writer.start(profile="ros2", library="test_ros_way")
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, message in make_reader(source).iter_messages():
+            if channel.topic == topic:
+                continue
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                               schemas[schema.id], channel.metadata)
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time,
+                               message.sequence)
+        writer.finish()
+    kept.replace(mcap_path)
+
+
 def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut_bag(tmp_path):
     run_dir = tmp_path / "my_experiment"  # a name that says nothing of the case or the controller
     result, _ = run_system(run_dir, "--deployment", "composed", "--case", "load", "--controller", "robust",
@@ -59,6 +85,12 @@ def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut
     assert result.returncode == 3 and "TRIPPED: plant_node at " in result.stdout, result.stdout
     run = load_run(run_dir)
     assert run.case == "load" and run.controller == "robust"  # from /parameter_events and /controller/state
+    # A bag that missed the plant's declarations (one process per node: they may come before the recorder's
+    # subscription is matched) names the case from the plant's first status on /diagnostics.
+    missed = tmp_path / "missed_declarations"
+    shutil.copytree(run_dir, missed, ignore=shutil.ignore_patterns("logs"))
+    _drop_topic(next(missed.glob("*.mcap")), "/parameter_events")
+    assert load_run(missed).case == "load" and not load_run(missed).parameter_changes
     assert len(run.faults) == 1 and run.faults[0][2] == "plant_node: power stage" and run.faults[0][1] is None
     assert "beyond the drive's limit 4 A" in run.faults[0][3]
     metrics = analyze([str(run_dir)], tmp_path / "report")

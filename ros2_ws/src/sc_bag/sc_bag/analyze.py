@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from sc_runtime.cli import OneLineParser, fail
+from sc_runtime.diagnostics import CASE_KEYS
 
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.goals import GoalSpan, goal_metrics, goals_markdown, read_goals
@@ -33,7 +34,7 @@ from sc_bag.metrics import effort_metrics, integral_errors, step_metrics, surfac
 STATE_TOPIC = "/controller/state"
 DRIVE_TOPIC = "/drive/state"
 DIAGNOSTICS_TOPIC = "/diagnostics"
-CASE_PARAMETERS = ("load_mass", "external_force")  # what makes a case: the plant's uncertainties
+CASE_PARAMETERS = tuple(CASE_KEYS)  # what makes a case: the plant's uncertainties
 FIELDS = ("crank_angle", "target_crank_angle", "sliding_surface", "slider_position", "target_position", "error",
           "iq_ref", "iq_ref_unsaturated", "beta_hat", "gamma_hat")
 CONTROLLER_PREFIXES = ("robust_", "adaptive_")
@@ -110,6 +111,18 @@ def _intervals(events: list[tuple[float, bool, str]], node: str) -> list[tuple[f
     return out
 
 
+def _case_from_status(reported: dict[str, str], changed: set[str]) -> dict[str, float]:
+    """The case parameters in the plant's first recorded status (sc_runtime.diagnostics.CASE_KEYS), none when one
+    is missing or in ``changed`` (set during the run before that status: it shows the new value)."""
+    values = {}
+    for name, key in CASE_KEYS.items():
+        try:
+            values[name] = float(reported[key])
+        except (KeyError, ValueError):
+            return {}
+    return {} if changed & set(values) else values
+
+
 def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | None = None) -> Run:
     """Read the series of one bag (of the axis in ``namespace``, None: the bag's only one); BagError when
     it cannot be read or lacks /controller/state."""
@@ -119,7 +132,10 @@ def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | N
     prefix = bag.namespace.rstrip("/")  # the axis's nodes: /diagnostics and /parameter_events hold every axis's
     plant_node = f"{prefix}/plant_node"
     foc_status = f"{prefix}/foc_node".lstrip("/")  # a DiagnosticStatus names its node without the leading slash
+    plant_status = plant_node.lstrip("/")
     rows, modes, changes, plant_values, diagnostics = [], [], [], {}, {}
+    plant_reported: dict[str, str] = {}  # the plant's first status, at plant_reported_at [ns of the bag's log time]
+    plant_reported_at = 0
     for topic, log_time, msg in bag.decoded([STATE_TOPIC, "/parameter_events", DIAGNOSTICS_TOPIC]):
         if topic == STATE_TOPIC:
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -131,6 +147,8 @@ def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | N
                 if status.name.split(":")[0].strip() == foc_status:  # the FOC's watchdog (its own fault)
                     diagnostics.setdefault(status.name.split(":")[0], []).append(
                         (stamp, _level(status) == 2, status.message))
+                elif status.name == plant_status and not plant_reported:
+                    plant_reported, plant_reported_at = {kv.key: kv.value for kv in status.values}, log_time
         else:
             if not msg.node.startswith(f"{prefix}/") or msg.node.count("/") != prefix.count("/") + 1:
                 continue  # another axis's node
@@ -141,6 +159,9 @@ def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | N
                 changes.append((log_time * 1e-9, msg.node, p.name, _parameter_value(p.value)))
     if not rows:
         raise BagError(f"{path}: no {STATE_TOPIC} messages (the analysis needs them)")
+    if not set(CASE_PARAMETERS) <= set(plant_values):
+        changed_before = {name for t, node, name, _ in changes if node == plant_node and t <= plant_reported_at * 1e-9}
+        plant_values.update(_case_from_status(plant_reported, changed_before))
     drive_events = []
     last = 0
     for m in bag.raw([DRIVE_TOPIC]):  # the power stage's fault code in every sample: its transitions

@@ -47,6 +47,7 @@ from sc_model.protection import (
 from sc_model.sensors import initial_noise_state, is_ideal, measured_drive, measured_joints, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
 from sc_runtime.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
+from sc_runtime.diagnostics import CASE_KEYS
 from sc_runtime.faults import FaultChannel
 from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite, to_stamp
@@ -427,7 +428,7 @@ class PlantNode(ManagedComponent):
         values = {**self.fault.diagnostic_values(), "simulated time [s]": seconds(self.schedule.stamp_ns(self.k)),
                   "step rate [1/s]": steps / elapsed, "real-time factor": steps * self.schedule.period / elapsed,
                   "peak phase current [A]": self.peak_current, "drive current limit [A]": self.drive_current_limit,
-                  "load mass [kg]": self.params.load_mass, "external force [N]": self.params.external_force}
+                  **{key: getattr(self.params, name) for name, key in CASE_KEYS.items()}}
         if self.lockstep:
             values["lock-step: longest wait for a PWM command [ms]"] = max(exchanges, default=0.0) * 1e3
         else:

@@ -21,6 +21,9 @@ from sc_runtime.topics import TOPIC_DIAGNOSTICS
 PERIOD = 1.0  # [s] of wall time between two publications
 HARDWARE_ID = "slider_crank_drive"
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+# What makes a run's case (the plant's uncertainties), as the plant's status names them: the analysis of a bag
+# reads the case from there when the bag missed the plant's parameter declarations.
+CASE_KEYS = {"load_mass": "load mass [kg]", "external_force": "external force [N]"}
 
 
 def _text(value) -> str:
