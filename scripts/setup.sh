@@ -74,9 +74,9 @@ if [ ! -f "$stamps/kernels" ]; then
     set +u
     # shellcheck disable=SC1091
     . "$top/env.sh" >/dev/null
-    python -m sc_system.reference_loop --duration 0.002 >/dev/null
+    python -c "from sc_system.reference_loop import warm_up; warm_up()"  # every kernel a node may call
     python -m sc_study.batch  # the studies' batch loop (~20 s the first time)
-  ) || die "compiling the model's kernels failed (run: python -m sc_system.reference_loop; python -m sc_study.batch)"
+  ) || die "compiling the model's kernels failed (run: python -c 'from sc_system.reference_loop import warm_up; warm_up()'; python -m sc_study.batch)"
   touch "$stamps/kernels"
 fi
 echo "setup: ready (source env.sh for an interactive shell)"

@@ -178,6 +178,16 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
     return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
 
 
+def warm_up() -> None:
+    """Compile every kernel a node may call, so that none compiles at a run's first sample (numba caches them
+    beside the installed sources; make setup calls this): the paper's step with ideal sensors, then a move with
+    every sensor and the controller's speed filter on."""
+    run_reference(make_setup(), 0.002)
+    sensors = {"encoder_resolution": 1024, "linear_scale_resolution": 1e-5, "current_noise": 0.01, "noise_seed": 1}
+    moving = held_where_it_starts(make_setup("robust", "nominal", sensors, {"speed_filter_time_constant": 0.002}))
+    run_reference(moving, 0.01, (Goal("point_to_point", 0.40, 0.5),))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line: run one scenario without ROS and print its end state (and its goals' results)."""
     parser = OneLineParser(prog="reference_loop", description=__doc__.splitlines()[0])
