@@ -12,11 +12,12 @@ import time
 
 import numpy as np
 from ament_index_python.packages import get_package_share_directory
-from conftest import ROOT, run_system, start_run_system, stop, wait_for_steps
+from conftest import ROOT, Probe, run_system, start_run_system, stop, wait_for_steps
 from sc_bag.analyze import analyze
 from sc_bag.bag_reader import Bag
 from sc_bag.topics import ACTION_FEEDBACK, ACTION_STATUS
 from sc_controller.goals import load_goals
+from sc_interfaces.msg import ControllerState
 from sc_model.protection import FAULT_NONE
 from sc_runtime.cdr import decode_drive_fault, decode_joint_state
 from sc_system.reference_loop import make_setup, run_reference
@@ -93,6 +94,19 @@ def _param_set(name: str, value: str) -> None:
     assert done.returncode == 0, done.stdout + done.stderr
 
 
+def _wait_for_simulated_time(probe, seconds: float, timeout: float = 120.0) -> None:
+    """Wait until the run's /controller/state has reached ``seconds`` of simulated time."""
+    deadline = time.monotonic() + timeout
+    while True:
+        with probe.lock:
+            states = probe.messages["/controller/state"]
+            last = states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9 if states else -1.0
+        if last >= seconds:
+            return
+        assert time.monotonic() < deadline, f"the run did not reach {seconds} s of simulated time (at {last} s)"
+        time.sleep(0.05)
+
+
 def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_command(tmp_path):
     """Robust -> adaptive -> robust during a reciprocation: the step in iq* at each switch is no larger than twice
     the largest step between the ten samples before it (or a cycle earlier at the same phase, where the trajectory
@@ -100,17 +114,19 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
     goals = tmp_path / "goals.yaml"
     goals.write_text("- {time: 0.2, profile: reciprocate, target_position: 0.40, duration: 1.0}\n")  # until cancelled
     out = tmp_path / "run"
-    run = start_run_system(out, "--deployment", "composed", "--controller", "robust", "--duration", "40",
-                           "--goals", str(goals))
-    try:
-        wait_for_steps(out, process="composed")
-        _param_set("mode", "adaptive")
-        time.sleep(2.0)
-        _param_set("mode", "robust")
-        output = run.communicate(timeout=240)[0]
-        assert run.returncode == 0, output
-    finally:
-        stop(run)
+    with Probe("switch_probe") as probe:
+        probe.record(ControllerState, "/controller/state")
+        run = start_run_system(out, "--deployment", "composed", "--controller", "robust", "--duration", "40",
+                               "--goals", str(goals))
+        try:
+            _wait_for_simulated_time(probe, 1.5)  # a cycle of the motion behind it, whatever the machine's speed
+            _param_set("mode", "adaptive")
+            time.sleep(2.0)
+            _param_set("mode", "robust")
+            output = run.communicate(timeout=240)[0]
+            assert run.returncode == 0, output
+        finally:
+            stop(run)
     s = _states(out)
     switches = [k for k in range(1, len(s["mode"])) if s["mode"][k] != s["mode"][k - 1]]
     assert [s["mode"][k] for k in switches] == ["adaptive", "robust"]
