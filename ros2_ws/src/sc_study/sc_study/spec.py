@@ -229,13 +229,14 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
             raise SpecError(f"scenario {scenario.index} ({scenario.values}): {node}: {error}") from None
     mode = overrides["controller"].pop("mode", base["controller.mode"])
     motion = {name: overrides["motion"].get(name, base[f"motion.{name}"]) for name in tables["motion"][0]}
+    setup = make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"])
     if motion["profile"] == "step":
-        return make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"]), ()
+        return setup, ()
     from sc_controller.goals import Goal
 
     from sc_study.batch import setpoints
 
-    setup = held_where_it_starts(make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"]))
+    setup = held_where_it_starts(setup)
     goals = (Goal(motion["profile"], motion["target_position"], motion["duration"], motion["cycles"], 0.0, 0.0),)
     try:
         setpoints(setup, goals, 0.0)  # planned and checked (the stroke, the predicted peak current)

@@ -93,16 +93,18 @@ def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk:
     tables = study_tables()
     base = base_values(study.case, tables)
     built = [scenario_setup(scenario, study.case, tables, base) for scenario in study.scenarios]
-    chunks = [study.scenarios[i:i + chunk] for i in range(0, len(study.scenarios), chunk)]
     total, rows = len(study.scenarios), []
+    starts = range(0, total, chunk)
     if client is None:  # in this process: the setups made here (a worker makes its own)
-        for start, part in zip(range(0, total, chunk), chunks, strict=True):
-            rows += run_chunk(part, study.case, study.duration, study.keys, built=built[start:start + chunk])
+        for start in starts:
+            rows += run_chunk(study.scenarios[start:start + chunk], study.case, study.duration, study.keys,
+                              built=built[start:start + chunk])
             if progress is not None:
                 progress(len(rows), total)
         return rows
     from distributed import as_completed
 
+    chunks = [study.scenarios[start:start + chunk] for start in starts]
     futures = client.map(run_chunk, chunks, case=study.case, duration=study.duration, keys=study.keys,
                          threads=threads, pure=False)
     for future in as_completed(futures):
