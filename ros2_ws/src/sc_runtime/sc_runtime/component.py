@@ -222,6 +222,7 @@ class Component(Node):
         self.started = False  # set by the runtime when the node is ready and has started
         self.finished_hook: Callable[[Component], None] | None = None  # set by the runtime
         self.cpu_at_first_message: float | None = None  # process CPU time [s], set by the runtime
+        self.refused_requests = 0  # service requests that raised, answered as failures (sc_runtime.guards)
 
     # -- ports -----------------------------------------------------------------------------------
     def create_hot_subscription(self, msg_type, topic: str, callback: Callable[[bytes], None], qos,

@@ -64,6 +64,7 @@ class Diagnostics:
             values[f"{name} rate [1/s]"] = (received - self._last_received.get(topic, 0)) / elapsed
             dropped_lately |= dropped > self._last_dropped.get(topic, 0)
             self._last_received[topic], self._last_dropped[topic] = received, dropped
+        values["requests refused"] = component.refused_requests
         values.update(component.diagnostic_values(elapsed))
         if hasattr(component, "lifecycle_values"):  # a managed component (sc_runtime.managed)
             values.update(component.lifecycle_values())

@@ -30,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from sc_runtime.component import Component, HotSubscription
+from sc_runtime.guards import guard_services
 
 # The longest single wait [s]. The middleware's wait set now and then misses the wake-up of a sample
 # that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
@@ -63,6 +64,7 @@ class HotExecutor:
         self.components = list(components)
         self.executor = SingleThreadedExecutor(context=context)
         for component in self.components:
+            guard_services(component)  # a request the node did not expect is refused, never fatal
             self.executor.add_node(component)
             component.finished_hook = self._on_finished
             for publisher in component.hot_publishers:
