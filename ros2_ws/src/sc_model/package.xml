@@ -9,6 +9,9 @@
 
   <exec_depend>python3-numba</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- The tests also take the plant's shipped parameters (sc_plant's config/plant.yaml): sc_plant depends on this
+       package, so it is not declared here (a cycle for colcon); the workspace builds both. -->
+  <test_depend>sc_interfaces</test_depend>  <!-- the fault codes are the messages' -->
 
   <export>
     <build_type>ament_python</build_type>
