@@ -15,7 +15,22 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RUN_SYSTEM = ROOT / "launch_scripts" / "run_system.py"
-DOMAIN_ID = str(101 + os.getpid() % 100)  # one domain per test session; Fast DDS allows 0-232
+
+
+def _domain_ids() -> tuple[str, str]:
+    """(this test process's ROS domain, a second one for two systems side by side).
+
+    One pair per pytest worker (``make test`` runs two, pytest-xdist), drawn per test session from 12 blocks
+    of ten (101-220; Fast DDS allows 0-232), so that neither two workers nor two sessions share a domain.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    index = int(worker[2:]) % 5 if worker[2:].isdigit() else 0
+    session = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    base = 101 + 10 * ((int(session, 16) if session else os.getpid()) % 12)
+    return str(base + index), str(base + 5 + index)
+
+
+DOMAIN_ID, OTHER_DOMAIN_ID = _domain_ids()
 
 
 def _processes_in_domain(domain: str) -> list[int]:

@@ -11,7 +11,16 @@ import sys
 import time
 
 import numpy as np
-from conftest import DOMAIN_ID, RUN_SYSTEM, _processes_in_domain, pid_of, reap_domain, start_run_system, wait_for_steps
+from conftest import (
+    DOMAIN_ID,
+    OTHER_DOMAIN_ID,
+    RUN_SYSTEM,
+    _processes_in_domain,
+    pid_of,
+    reap_domain,
+    start_run_system,
+    wait_for_steps,
+)
 from mcap.stream_reader import StreamReader
 from sc_bag.analyze import load_run
 from sc_bag.bag_reader import Bag
@@ -27,7 +36,7 @@ def _start_in_domain(domain: str, out: pathlib.Path, *args: str) -> subprocess.P
 
 
 def test_two_systems_on_two_domains_do_not_cross_talk(tmp_path):
-    other = str(int(DOMAIN_ID) + 30)
+    other = OTHER_DOMAIN_ID
     runs = {"a": (DOMAIN_ID, ("adaptive", "nominal")), "b": (other, ("robust", "load_disturbance"))}
     procs = {}
     try:
@@ -71,11 +80,13 @@ def test_sigkill_of_the_recorder_at_random_moments_loses_at_most_the_last_chunk(
     rng = random.Random(20261212)
     for attempt in range(10):
         out = tmp_path / f"kill_{attempt}"
-        run = start_run_system(out, "--duration", "3.0", "--compression", rng.choice(["zstd", "lz4", "none"]),
-                               "--deployment", "processes")
+        # The recorder in a process of its own beside the composed nodes (the run ends when it dies: the long
+        # duration only keeps it going past the kill whatever the machine's speed).
+        run = start_run_system(out, "--duration", "30.0", "--compression", rng.choice(["zstd", "lz4", "none"]),
+                               "--deployment", "composed", "--recorder-placement", "own")
         try:
             recorder = pid_of("recorder")
-            wait_for_steps(out)
+            wait_for_steps(out, process="composed")
             time.sleep(rng.uniform(0.2, 2.5))
             os.killpg(os.getpgid(recorder), signal.SIGKILL)  # the recorder and its bag writer: a crash of both
             run.communicate(timeout=90)

@@ -1,11 +1,12 @@
 """Soak: 20 lock-step runs back to back (composed, every fifth one process per node). Every run passes and
-equals the first bit for bit, no process is
-left behind, no shared-memory segment piles up, and neither a node that stays up through all of them
-(a monitor taking every /drive/state and /joint_states sample) nor any node's peak memory grows."""
+equals the first bit for bit, no process is left behind, no shared-memory segment that a run's processes mapped
+is left behind, and neither a node that stays up through all of them (a monitor taking every /drive/state and
+/joint_states sample) nor any node's peak memory grows."""
 
 from __future__ import annotations
 
 import pathlib
+import threading
 
 from conftest import DOMAIN_ID, Probe, _processes_in_domain, run_system
 from sc_interfaces.msg import DriveState
@@ -23,12 +24,25 @@ def _rss_mib() -> float:
     raise AssertionError("no VmRSS")
 
 
-def _shm_entries() -> set[str]:
-    return {p.name for p in pathlib.Path("/dev/shm").iterdir()}
+def _shm_mapped_by_the_runs(seen: set[str], running: threading.Event) -> None:
+    """Collect, while ``running``, the /dev/shm files mapped by this test domain's processes (Fast DDS's segments
+    and port files: a run's own, whatever another test session or worker maps beside it)."""
+    while running.is_set():
+        for pid in _processes_in_domain(DOMAIN_ID):
+            try:
+                maps = pathlib.Path(f"/proc/{pid}/maps").read_text()
+            except OSError:
+                continue
+            seen.update(line.split()[-1] for line in maps.splitlines() if " /dev/shm/" in line)
+        running.wait(0.2)
 
 
 def test_twenty_runs_back_to_back(tmp_path):
-    shm_before = _shm_entries()
+    mapped: set[str] = set()
+    sampling = threading.Event()
+    sampling.set()
+    sampler = threading.Thread(target=_shm_mapped_by_the_runs, args=(mapped, sampling), daemon=True)
+    sampler.start()
     taken = {"/drive/state": 0, "/joint_states": 0}
     finals, peaks, monitor_rss = [], {}, []
     with Probe("soak_monitor") as monitor:  # a node that stays up through every run
@@ -47,6 +61,8 @@ def test_twenty_runs_back_to_back(tmp_path):
             for node, report in run["reports"].items():
                 peaks.setdefault(node, []).append(report["metrics"]["max_rss_mb"])
             monitor_rss.append(_rss_mib())
+    sampling.clear()
+    sampler.join(timeout=5)
     assert finals == [finals[0]] * RUNS  # deterministic, run after run
     assert taken["/drive/state"] >= RUNS * 2000 and taken["/joint_states"] >= RUNS * 400  # the monitor took them
     # The monitor's memory after the warm-up runs stays flat (a leak of 1 kB per sample would add ~50 MB).
@@ -54,4 +70,5 @@ def test_twenty_runs_back_to_back(tmp_path):
     for node, values in peaks.items():  # each node's peak memory: the same in run 20 as in run 2 (composed runs)
         composed = [v for i, v in enumerate(values) if i % 5 != 4]
         assert max(composed[1:]) - min(composed[1:]) < 8.0, (node, values)
-    assert _shm_entries() - shm_before == set()  # every run cleaned up its shared memory
+    assert len(mapped) >= RUNS, mapped  # the sampler saw the runs' segments (each run maps its own)
+    assert {path for path in mapped if pathlib.Path(path).exists()} == set()  # every run cleaned up its shared memory
