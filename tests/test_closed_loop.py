@@ -128,3 +128,33 @@ def test_the_optional_actuation_delay_matches_its_reference_loop(tmp_path):
     assert np.max(np.abs(joints[:, 1] - delayed["crank_angle"])) <= 1e-9
     assert np.max(np.abs(joints[:, 2] - delayed["slider_position"])) <= 1e-9
     assert np.max(np.abs(delayed["crank_angle"] - undelayed["crank_angle"])) > 1e-7  # it is another loop
+
+
+def test_every_node_publishes_its_diagnostics_with_its_figures(paper_runs):
+    """/diagnostics of a lock-step run (robust, nominal; recorded): every node's status, at the start and at the
+    end, with what it received and dropped and its own figures (the 1 Hz wall-clock rate and a real-time run's
+    figures are make test-realtime's: tests/test_ros_way.py)."""
+    from sc_bag.bag_reader import Bag
+
+    statuses: dict[str, list] = {}
+    for _, _, array in Bag(paper_runs[("robust", "nominal")][3]).decoded(["/diagnostics"]):
+        for status in array.status:
+            statuses.setdefault(status.name, []).append({kv.key: kv.value for kv in status.values} |
+                                                        {"hardware_id": status.hardware_id})
+    assert {"plant_node", "foc_node", "position_controller_node", "recorder"} <= set(statuses), statuses.keys()
+    for node, published in statuses.items():
+        assert len(published) >= 2, (node, published)  # at the start and at the end, at least
+        assert published[-1]["state"] == "finished" and published[-1]["hardware_id"] == "slider_crank_drive"
+        if node != "recorder":
+            assert any(key.endswith(" received") for key in published[-1]), (node, published[-1])
+            assert any(key.endswith(" dropped") for key in published[-1]), (node, published[-1])
+    plant = statuses["plant_node"][-1]
+    for key in ("fault", "fault reason", "step rate [1/s]", "peak phase current [A]",
+                "lock-step: longest wait for a PWM command [ms]", "/drive/pwm_command received"):
+        assert key in plant, plant
+    assert plant["fault"] == "0" and float(plant["peak phase current [A]"]) > 1.0
+    assert int(plant["/drive/pwm_command received"]) == 15001 and plant["/drive/pwm_command dropped"] == "0"
+    foc = statuses["foc_node"][-1]
+    assert foc["fault"] == "0" and "current bandwidth [Hz]" in foc
+    controller = statuses["position_controller_node"][-1]
+    assert controller["mode"] == "robust" and "sliding surface S [1/s]" in controller

@@ -45,6 +45,8 @@ def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     assert final == pytest.approx(ref["slider_position"][-1], abs=1e-12)
 
 
+# How soon the controller hears of a trip depends on the scheduling of 5 kHz Python processes (make test-realtime).
+@pytest.mark.realtime_timing
 def test_in_real_time_the_adaptation_holds_while_the_drive_is_tripped(tmp_path):
     """The controller learns of the trip from /diagnostics (at once on the trip, not from a 5 kHz topic) and its
     estimates stop integrating: no wind-up while the drive applies nothing (they moved freely before)."""

@@ -161,11 +161,11 @@ def test_open_loop_replay_reproduces_the_recorded_current_commands(recorded):
 
 def _kill_recorder_mid_run(out: pathlib.Path, sig: int, compression: str, group: bool = False) -> str:
     """Signal the recorder (a process of its own) mid-run; ``group``: with its bag writer (a crash of both)."""
-    run = start_run_system(out, "--duration", str(2 * DURATION), "--compression", compression,
-                           "--deployment", "processes")  # (long enough to go on well after the signal)
+    run = start_run_system(out, "--duration", "30.0", "--compression", compression, "--deployment", "composed",
+                           "--recorder-placement", "own")  # (long enough to go on well after the signal)
     try:
         recorder = pid_of("recorder")
-        wait_for_steps(out)
+        wait_for_steps(out, process="composed")
         time.sleep(3.0)  # several chunks into the run
         if group:
             os.killpg(os.getpgid(recorder), sig)

@@ -6,15 +6,11 @@ from __future__ import annotations
 import json
 import pathlib
 import shutil
-import threading
-import time
 
-from conftest import Probe, run_system
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
+import pytest
+from conftest import run_system
 from sc_bag.analyze import analyze, load_run
 from sc_bag.bag_reader import Bag
-from sensor_msgs.msg import JointState
 
 NODES = ("plant_node", "foc_node", "position_controller_node", "recorder")
 
@@ -27,6 +23,9 @@ def _statuses(bag: Bag) -> dict[str, list]:
     return out
 
 
+# A real-time step rate and a 1 Hz wall-clock rate (make test-realtime); the figures of a lock-step run's
+# diagnostics are checked in make test (test_closed_loop.py).
+@pytest.mark.realtime_timing
 def test_every_node_publishes_its_diagnostics_every_second_with_its_figures(tmp_path):
     result, run = run_system(tmp_path, "--deployment", "composed", "--mode", "realtime", "--duration", "3.0",
                              "--controller", "robust")
@@ -104,30 +103,3 @@ def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut
     metrics = analyze([str(cut)], tmp_path / "cut_report", recover=True)
     assert metrics["cut_run"]["truncated"] and metrics["cut_run"]["duration"] < 0.9
     assert "**cut_run: the bag is cut short**" in (tmp_path / "cut_report" / "summary.md").read_text()
-
-
-def test_a_mode_change_during_a_run_is_shown_as_one(tmp_path):
-    answers = []
-
-    def switch() -> None:  # another process's parameter client, 0.5 s of wall time into a real-time run
-        with Probe("mode_switcher") as probe:
-            probe.record(JointState, "/joint_states", lockstep=False)
-            client = AsyncParameterClient(probe.node, "position_controller_node")
-            assert client.wait_for_services(timeout_sec=30)
-            deadline = time.monotonic() + 60
-            while not probe.messages["/joint_states"]:  # the run has begun (its services come up before it)
-                assert time.monotonic() < deadline, "the run did not begin"
-                time.sleep(0.05)
-            time.sleep(0.5)
-            answers.append(probe.call(client.set_parameters([Parameter("mode", value="adaptive")])).results[0])
-
-    thread = threading.Thread(target=switch)
-    thread.start()
-    result, _ = run_system(tmp_path, "--deployment", "composed", "--controller", "robust", "--duration", "6.0",
-                           "--mode", "realtime")
-    thread.join(timeout=60)
-    assert result.returncode == 0, result.stdout
-    assert answers and answers[0].successful
-    run = load_run(tmp_path)
-    assert run.mode == "robust" and [mode for _, mode in run.mode_changes] == ["adaptive"]
-    assert run.controller.startswith("robust -> adaptive at ")

@@ -11,9 +11,10 @@ import sys
 import time
 
 import numpy as np
+import pytest
 from ament_index_python.packages import get_package_share_directory
 from conftest import ROOT, Probe, run_system, start_run_system, stop, wait_for_steps
-from sc_bag.analyze import analyze
+from sc_bag.analyze import analyze, load_run
 from sc_bag.bag_reader import Bag
 from sc_bag.topics import ACTION_FEEDBACK, ACTION_STATUS
 from sc_controller.goals import load_goals
@@ -107,6 +108,21 @@ def _wait_for_simulated_time(probe, seconds: float, timeout: float = 120.0) -> N
         time.sleep(0.05)
 
 
+SWITCH_RUN = 15.0  # [s] of simulated time: room for two switches, each a param_set.py process's start apart
+
+
+def _simulated_time_of_mode(probe, mode: str, timeout: float = 120.0) -> float:
+    """The simulated time [s] of the first /controller/state in ``mode`` (waits for it)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        with probe.lock:
+            first = next((m.header.stamp for m in probe.messages["/controller/state"] if m.mode == mode), None)
+        if first is not None:
+            return first.sec + first.nanosec * 1e-9
+        assert time.monotonic() < deadline, f"the controller did not switch to {mode}"
+        time.sleep(0.05)
+
+
 def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_command(tmp_path):
     """Robust -> adaptive -> robust during a reciprocation: the step in iq* at each switch is no larger than twice
     the largest step between the ten samples before it (or a cycle earlier at the same phase, where the trajectory
@@ -116,12 +132,12 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
     out = tmp_path / "run"
     with Probe("switch_probe") as probe:
         probe.record(ControllerState, "/controller/state")
-        run = start_run_system(out, "--deployment", "composed", "--controller", "robust", "--duration", "40",
-                               "--goals", str(goals))
+        run = start_run_system(out, "--deployment", "composed", "--controller", "robust",
+                               "--duration", str(SWITCH_RUN), "--goals", str(goals))
         try:
             _wait_for_simulated_time(probe, 1.5)  # a cycle of the motion behind it, whatever the machine's speed
             _param_set("mode", "adaptive")
-            time.sleep(2.0)
+            _wait_for_simulated_time(probe, _simulated_time_of_mode(probe, "adaptive") + 1.0)
             _param_set("mode", "robust")
             output = run.communicate(timeout=240)[0]
             assert run.returncode == 0, output
@@ -130,9 +146,13 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
     s = _states(out)
     switches = [k for k in range(1, len(s["mode"])) if s["mode"][k] != s["mode"][k - 1]]
     assert [s["mode"][k] for k in switches] == ["adaptive", "robust"]
+    # The analysis of the bag shows the switches as such (from /parameter_events and /controller/state).
+    analysed = load_run(out)
+    assert analysed.mode == "robust" and [mode for _, mode in analysed.mode_changes] == ["adaptive", "robust"]
+    assert analysed.controller.startswith("robust -> adaptive at ")
     steps = np.abs(np.diff(s["iq_ref"]))  # steps[k - 1]: from sample k - 1 to k
     for k in switches:
-        assert 1.3 < s["time"][k] < 39.0  # while the slider moves, a cycle after it started
+        assert 1.3 < s["time"][k] < SWITCH_RUN - 1.0  # while the slider moves, a cycle after it started
         # Reference: the largest step among the ten before the switch, or around the same phase a cycle (1000
         # samples) earlier: at a turn of the reciprocation the jerk jumps and iq* steps more by itself.
         before = max(steps[k - 11:k - 1].max(), steps[k - 1006:k - 995].max())
@@ -157,6 +177,8 @@ def test_a_saturating_run_holds_the_estimates_while_the_command_is_at_its_limit(
     assert run["reports"]["plant_node"]["metrics"]["fault"] == FAULT_NONE
 
 
+# A real-time run of 14 s whose trip, reset and settling depend on the machine's scheduling (make test-realtime).
+@pytest.mark.realtime_timing
 def test_in_real_time_a_trip_then_a_reset_recovers_without_a_second_trip(tmp_path):
     """A controller allowed more than the drive takes trips it at the start; the user lowers current_limit and
     resets the power stage: the estimates held over the trip, so the slider settles and the drive does not trip
