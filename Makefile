@@ -11,17 +11,23 @@ demo: setup
 	@$(RUN) python launch_scripts/run_paper_cases.py --out runs/paper
 	@$(RUN) python launch_scripts/study.py ros2_ws/src/sc_study/config/load_force.yaml --out runs/study/load_force
 
+# make test: every test but the real-time ones, on TEST_WORKERS pytest workers (pytest-xdist; a test file
+# stays on one worker, so the runs a file shares are made once). docs/testing.md says where the time goes.
+TEST_WORKERS ?= 2
+PYTEST := python -m pytest -q -p no:cacheprovider
+PARALLEL := -n $(TEST_WORKERS) --dist loadfile
+
 test: setup lint
-	@$(RUN) python -m pytest -q -m "not realtime_timing" ros2_ws/src tests
+	@$(RUN) $(PYTEST) $(PARALLEL) --durations=15 -m "not realtime_timing" ros2_ws/src tests
 
 test-realtime: setup
-	@$(RUN) python -m pytest -q -m realtime_timing tests
+	@$(RUN) $(PYTEST) -m realtime_timing tests
 
 test-unit: setup
-	@$(RUN) python -m pytest -q ros2_ws/src
+	@$(RUN) $(PYTEST) -m "not realtime_timing" ros2_ws/src
 
 test-system: setup
-	@$(RUN) python -m pytest -q tests
+	@$(RUN) $(PYTEST) $(PARALLEL) -m "not realtime_timing" tests
 
 bench: setup
 	@$(RUN) python scripts/bench.py
