@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sc_interfaces</exec_depend>
+  <exec_depend>sc_model</exec_depend>
   <exec_depend>sc_runtime</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -3,11 +3,12 @@
 <package format="3">
   <name>sc_model</name>
   <version>0.1.0</version>
-  <description>The pure model of the slider-crank drive (Lin, Lin, Chiu 1998): PM synchronous motor, inverter, slider-crank mechanism, their RK4 integration, the drive's protection and the step schedule. No ROS; the per-step functions are compiled with numba.</description>
+  <description>The pure model of the slider-crank drive (Lin, Lin, Chiu 1998): PM synchronous motor, inverter, slider-crank mechanism, their RK4 integration, the drive's protection, the step schedule and the metrics of a run (sc_model.metrics). No ROS; the per-step functions are compiled with numba.</description>
   <maintainer email="maintainers@slider-crank.example.org">slider-crank maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

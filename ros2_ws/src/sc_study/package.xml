@@ -12,7 +12,6 @@
   <exec_depend>sc_controller</exec_depend>
   <exec_depend>sc_system</exec_depend>
   <exec_depend>sc_runtime</exec_depend>
-  <exec_depend>sc_bag</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -24,12 +24,12 @@ import sys
 from dataclasses import dataclass, field
 
 import numpy as np
+from sc_model.metrics import effort_metrics, final_error, integral_errors, step_metrics, surface_settle_time
 from sc_runtime.cli import OneLineParser, fail
 from sc_runtime.diagnostics import CASE_KEYS
 
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.goals import GoalSpan, goal_metrics, goals_markdown, read_goals
-from sc_bag.metrics import effort_metrics, integral_errors, step_metrics, surface_settle_time
 
 STATE_TOPIC = "/controller/state"
 DRIVE_TOPIC = "/drive/state"
@@ -194,7 +194,7 @@ def run_metrics(run: Run) -> dict[str, float | str | bool]:
                                           "faults": [{"from": a, "to": b, "node": node, "reason": reason}
                                                      for a, b, node, reason in run.faults]}
     out["final_slider_position"] = float(s["slider_position"][-1])
-    out["final_slider_error"] = float(s["slider_position"][-1] - target)
+    out["final_slider_error"] = final_error(s["slider_position"], s["target_position"])
     out.update(step_metrics(run.time, s["slider_position"], target))
     out.update(integral_errors(run.time, s["error"]))
     out.update(effort_metrics(s["iq_ref"]))

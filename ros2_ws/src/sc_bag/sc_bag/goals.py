@@ -4,8 +4,8 @@ From the bag alone: the action's feedback (position_controller_node publishes on
 sample, every 10 samples and at its last, each with the sample's stamp and the goal's id) gives each
 goal's start and end; its status topic how it ended; /controller/state at every sample in between the
 desired (target_position) and measured slider position and iq*. The metrics are those of the action's
-result: over the samples from the first to the last, the RMS and largest |X - X_d|, the peak |iq*|,
-and the final error X - X_d at the last sample.
+result, by the same definitions (sc_model.metrics): over the samples from the first to the last, the RMS
+and largest |X - X_d|, the peak |iq*|, and the final error X - X_d at the last sample.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from sc_model.metrics import TrackingErrors, final_error
 
 from sc_bag.topics import ACTION_FEEDBACK, ACTION_STATUS
 
@@ -48,14 +49,14 @@ def read_goals(bag, t0: float) -> list[GoalSpan]:
 def goal_metrics(goal: GoalSpan, time: np.ndarray, series: dict[str, np.ndarray]) -> dict[str, float | str]:
     """The goal's tracking over its samples [m, A] (the action result's definitions)."""
     inside = (time >= goal.start - 1e-9) & (time <= goal.end + 1e-9)
-    error = series["slider_position"][inside] - series["target_position"][inside]
-    if error.size == 0:
-        return {"goal_id": goal.goal_id, "start": goal.start, "end": goal.end, "status": goal.status}
-    return {"goal_id": goal.goal_id, "start": goal.start, "end": goal.end, "status": goal.status,
-            "final_error": float(error[-1]), "rms_tracking_error": float(np.sqrt(np.mean(error ** 2))),
-            "max_tracking_error": float(np.max(np.abs(error))),
-            "peak_current": float(np.max(np.abs(series["iq_ref"][inside]))),
-            "end_position": float(series["target_position"][inside][-1])}
+    position, desired = series["slider_position"][inside], series["target_position"][inside]
+    out: dict[str, float | str] = {"goal_id": goal.goal_id, "start": goal.start, "end": goal.end,
+                                   "status": goal.status}
+    if position.size == 0:
+        return out
+    return {**out, "final_error": final_error(position, desired),
+            **TrackingErrors.of(position - desired, series["iq_ref"][inside]).metrics(),
+            "end_position": float(desired[-1])}
 
 
 def goals_markdown(name: str, goals: list[dict]) -> list[str]:

@@ -15,9 +15,9 @@ from rclpy.serialization import serialize_message
 from sc_bag.analyze import analyze
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.bag_writer import BagWriter, qos_dict
-from sc_bag.metrics import step_metrics
 from sc_bag.msgdef import message_definition
 from sc_interfaces.msg import ControllerState
+from sc_model.metrics import step_metrics
 from sc_runtime.messages import to_stamp
 
 TAU = 0.2  # time constant of the synthetic first-order step [s]

@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 from sc_model.inverse_kinematics import slider_stroke
+from sc_model.metrics import TrackingErrors, final_error
 from sc_model.trajectory import (
     STROKE_MARGIN,
     CrankSetpoint,
@@ -38,7 +39,7 @@ FOREVER = 10**9  # reciprocation cycles "until cancelled"
 
 
 class MotionResult(NamedTuple):
-    """What a motion ends with (MoveSlider's result)."""
+    """What a motion ends with (MoveSlider's result; the metrics of sc_model.metrics, over the motion's samples)."""
 
     succeeded: bool
     final_error: float  # [m]
@@ -95,7 +96,7 @@ class Motion:
     def __init__(self, motion, tolerance: float, model, branch_angle: float) -> None:
         self.motion, self.model, self.branch_angle = motion, model, branch_angle
         self.tolerance = tolerance if tolerance > 0.0 else DEFAULT_TOLERANCE
-        self.squared, self.samples, self.max_error, self.peak_current = 0.0, 0, 0.0, 0.0
+        self.tracking = TrackingErrors()  # over the samples from the motion's start to its result
         self.desired = SliderSetpoint(motion.start_position, 0.0, 0.0)
         self.cancelled = False
 
@@ -123,13 +124,10 @@ class Motion:
         """The slider's position [m] and the command [A] at ``time`` [s]; the result once the motion is over."""
         error = position - self.desired.position
         if time >= self.motion.start:
-            self.squared += error * error
-            self.samples += 1
-            self.max_error = max(self.max_error, abs(error))
-            self.peak_current = max(self.peak_current, abs(iq_ref))
+            self.tracking.add(error, iq_ref)
         if time < self.motion.end:
             return None
-        final = position - self.target_position
+        final = final_error(position, self.target_position)
         if abs(final) <= self.tolerance:
             how = f"cancelled: held at {self.target_position:.4f} m" if self.cancelled else "arrived"
             return self._result(True, final, how)
@@ -150,12 +148,12 @@ class Motion:
 
     def abort(self, position: float, reason: str) -> MotionResult:
         """The result of a motion ended from outside (preempted by a new goal)."""
-        return self._result(False, position - self.desired.position, reason)
+        return self._result(False, final_error(position, self.desired.position), reason)
 
     def _stroke(self) -> tuple[float, float]:
         lo, hi = slider_stroke(self.model)
         return lo + STROKE_MARGIN, hi - STROKE_MARGIN
 
     def _result(self, succeeded: bool, final: float, message: str) -> MotionResult:
-        rms = math.sqrt(self.squared / self.samples) if self.samples else 0.0
-        return MotionResult(succeeded, final, rms, self.max_error, self.peak_current, message)
+        t = self.tracking
+        return MotionResult(succeeded, final, t.rms_tracking_error, t.max_tracking_error, t.peak_current, message)

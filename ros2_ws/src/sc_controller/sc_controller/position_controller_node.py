@@ -28,6 +28,7 @@ from rclpy.task import Future
 from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
+from sc_model.metrics import TrackingErrors, final_error
 from sc_model.sensors import NO_SPEED_SAMPLE, speed_from_angle
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
@@ -118,7 +119,7 @@ class PositionControllerNode(Component):
         self.speed = NO_SPEED_SAMPLE  # the speed filter's last sample
         self.last_stamp: int | None = None
         self.final: dict[str, float] = {}
-        self.peak_iq_ref = 0.0
+        self.tracking = TrackingErrors()  # of the run: X - X_d and iq* at every sample
         self.runs += 1
 
     def _on_diagnostics_data(self, data: bytes) -> None:
@@ -269,15 +270,19 @@ class PositionControllerNode(Component):
             out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref, g.lambda_e, g.k_gain, g.eta_beta,
             g.eta_gamma, g.current_limit)))
         self.counts.published[TOPIC_CONTROLLER_STATE] += 1
-        self.peak_iq_ref = max(self.peak_iq_ref, abs(out.iq_ref))
+        self.tracking.add(slider - target, out.iq_ref)
         self.final = {"final_time": seconds(stamp), "final_slider_position": slider,
-                      "final_slider_error": slider - target,
+                      "final_slider_error": final_error(slider, target),
                       "final_crank_angle": theta, "final_sliding_surface": out.sliding_surface,
-                      "peak_iq_ref": self.peak_iq_ref, "final_beta_hat": out.beta_hat,
-                      "final_gamma_hat": out.gamma_hat}
+                      "final_beta_hat": out.beta_hat, "final_gamma_hat": out.gamma_hat}
 
     def metrics(self) -> dict[str, float]:
-        return dict(self.final)
+        """The run's final values, and its tracking over every sample (sc_model.metrics: the studies' too)."""
+        if not self.final:
+            return {}
+        t = self.tracking
+        return {**self.final, "peak_iq_ref": t.peak_current, "rms_tracking_error": t.rms_tracking_error,
+                "max_tracking_error": t.max_tracking_error}
 
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
         final = self.final
@@ -288,7 +293,7 @@ class PositionControllerNode(Component):
                 "goals waiting": len(self.goals.pending),
                 "slider error [mm]": final.get("final_slider_error", 0.0) * 1e3,
                 "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),
-                "peak iq* [A]": self.peak_iq_ref, "beta_hat": final.get("final_beta_hat", 0.0),
+                "peak iq* [A]": self.tracking.peak_current, "beta_hat": final.get("final_beta_hat", 0.0),
                 "gamma_hat [A]": final.get("final_gamma_hat", 0.0)}
 
 

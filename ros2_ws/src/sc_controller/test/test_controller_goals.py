@@ -1,12 +1,17 @@
 """The goals of a run in time (sc_controller.goals): a goal waits for its start time, starts from where the slider
 is then and preempts the running one; a goal refused at its start leaves the running one be; cancels; the
-scripted goals file."""
+scripted goals file; a motion's result is its samples' tracking by the metrics' one definition (sc_model.metrics)."""
 
+import math
+
+import numpy as np
 import pytest
 from sc_controller.config import CONTROLLER_KEY, computed_torque_gains, load_config, nominal_params
 from sc_controller.goals import Goal, GoalSchedule, load_goals
+from sc_controller.motion import Motion, plan
 from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
+from sc_model.metrics import TrackingErrors
 
 CONFIG = load_config(CONTROLLER_KEY)
 MODEL = nominal_params(CONFIG)
@@ -82,3 +87,29 @@ def test_the_scripted_goals_file(tmp_path):
     path.write_text("- {time: 0.5, target_position: 0.4425, cycles: -1}\n")
     with pytest.raises(ValueError, match="goal 1: cycles and tolerance must be >= 0"):
         load_goals(path, MODEL)
+
+
+def test_a_motions_result_is_the_tracking_of_its_samples_as_the_recorded_series_give_it():
+    """Sample by sample in the controller, from the series in analyze and the studies: the same numbers."""
+    two = TrackingErrors.of(np.array([3e-3, -4e-3]), np.array([1.0, -2.5]))
+    assert two.rms_tracking_error == math.sqrt((9e-6 + 16e-6) / 2) and two.max_tracking_error == 4e-3
+    assert two.peak_current == 2.5 and TrackingErrors.of(np.array([]), np.array([])).rms_tracking_error == 0.0
+    motion = Motion(plan("point_to_point", START, 0.40, 1.0, 0, 0.2, MODEL), 0.0, MODEL, BRANCH)
+    errors, currents, result, k = [], [], None, 0
+    while result is None:  # 1 kHz; the motion starts at 0.2 s: the samples before it are not its own
+        time = k * 1e-3
+        motion.setpoint(time)
+        desired = motion.desired.position
+        position, iq_ref = desired + 1e-4 * math.sin(0.37 * k), 3.0 * math.cos(0.011 * k)
+        result = motion.observe(time, position, iq_ref)
+        if time >= 0.2:
+            errors.append(position - desired)
+            currents.append(iq_ref)
+        k += 1
+    assert result.succeeded and result.message == "arrived" and len(errors) == 1001  # 0.2 s ... 1.2 s
+    series = TrackingErrors.of(np.array(errors), np.array(currents))
+    assert result.rms_tracking_error == pytest.approx(series.rms_tracking_error, rel=1e-15, abs=0.0)
+    assert series.rms_tracking_error == pytest.approx(1e-4 / math.sqrt(2.0), rel=0.02)
+    assert result.max_tracking_error == series.max_tracking_error == max(abs(e) for e in errors)
+    assert result.peak_current == series.peak_current == max(abs(i) for i in currents)
+    assert result.final_error == errors[-1]  # at its end X_d is the target

@@ -2,10 +2,10 @@
 
 Writes DIR/scenarios.csv (one row per scenario: its varied values, then the metrics), DIR/summary.json
 (the spec, the project's version, the counts, the wall time, the share of scenarios within 0.5 mm per
-mode) and the one-page report DIR/summary.md with its maps (sc_study.maps). Metrics (sc_bag.metrics,
-the definitions `sc_bag analyze` uses): final slider error [m], overshoot [%], rise and settling time
-[s], IAE and ISE of the crank-angle error, peak and RMS iq* [A], the current ripple (standard deviation of
-i_q over the last second) [A], time in current saturation [s], final
+mode) and the one-page report DIR/summary.md with its maps (sc_study.maps). Metrics (sc_model.metrics,
+the definitions `sc_bag analyze` and the controller's goal results use): final error [m], tracking RMS and
+max [m], overshoot [%], rise and settling time [s], IAE and ISE of the crank-angle error, peak and RMS iq*
+[A], the current ripple (standard deviation of i_q over the last second) [A], time in current saturation [s], final
 beta_hat and gamma_hat, and flags for a run that tripped the drive, went non-finite or left the stroke.
 A bad spec: one line naming the key, exit code 2, nothing written.
 """
@@ -32,22 +32,30 @@ TOLERANCE = 0.5e-3  # [m] "within its promise": the paper's adaptive controller'
 METRICS = ("final_error", "rms_tracking_error", "max_tracking_error", "overshoot_percent", "rise_time",
            "settling_time", "iae", "ise", "peak_iq_ref", "rms_iq_ref", "current_ripple", "saturation_time",
            "final_beta_hat", "final_gamma_hat", "tripped", "diverged")
-RIPPLE_WINDOW = 1.0  # [s] at the end of a run over which current_ripple is taken
 COLUMN = {name: i for i, name in enumerate(TRACE)}
 
 
 def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float | bool]:
-    """The metrics of one scenario's trace (rows: samples, columns: :data:`TRACE`)."""
-    from sc_bag.metrics import effort_metrics, integral_errors, step_metrics
+    """The metrics of one scenario's trace (rows: samples, columns: :data:`TRACE`), by sc_model.metrics."""
     from sc_model.inverse_kinematics import slider_stroke
+    from sc_model.metrics import (
+        TrackingErrors,
+        current_ripple,
+        effort_metrics,
+        final_error,
+        integral_errors,
+        saturation_time,
+        step_metrics,
+    )
 
-    x, target = trace[:, COLUMN["slider_position"]], float(trace[-1, COLUMN["desired_position"]])
+    x, desired = trace[:, COLUMN["slider_position"]], trace[:, COLUMN["desired_position"]]
+    target = float(desired[-1])
     low, high = slider_stroke(setup.plant)
     finite = bool(np.all(np.isfinite(trace)))
-    out: dict[str, float | bool] = {"final_error": float(x[-1] - target)}
-    tracking = x - trace[:, COLUMN["desired_position"]]
-    out["rms_tracking_error"] = float(np.sqrt(np.mean(tracking * tracking)))
-    out["max_tracking_error"] = float(np.max(np.abs(tracking)))
+    out: dict[str, float | bool] = {"final_error": final_error(x, desired)}
+    tracking = TrackingErrors.of(x - desired, trace[:, COLUMN["iq_ref"]])
+    out["rms_tracking_error"] = tracking.rms_tracking_error
+    out["max_tracking_error"] = tracking.max_tracking_error
     if finite:
         out.update(step_metrics(t, x, target))
         out.update(integral_errors(t, trace[:, COLUMN["error"]]))
@@ -55,10 +63,8 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     else:
         out.update(dict.fromkeys(("overshoot_percent", "rise_time", "settling_time", "iae", "ise", "peak_iq_ref",
                                   "rms_iq_ref"), math.nan))
-    saturated = np.abs(trace[:, COLUMN["iq_ref_unsaturated"]]) > setup.gains.current_limit
-    last = t >= t[-1] - RIPPLE_WINDOW
-    out["current_ripple"] = float(np.std(trace[last, COLUMN["i_q"]])) if finite else math.nan
-    out["saturation_time"] = float(np.count_nonzero(saturated) * (t[1] - t[0])) if len(t) > 1 else 0.0
+    out["current_ripple"] = current_ripple(t, trace[:, COLUMN["i_q"]]) if finite else math.nan
+    out["saturation_time"] = saturation_time(t, trace[:, COLUMN["iq_ref_unsaturated"]], setup.gains.current_limit)
     out["final_beta_hat"] = float(trace[-1, COLUMN["beta_hat"]])
     out["final_gamma_hat"] = float(trace[-1, COLUMN["gamma_hat"]])
     out["tripped"] = bool(np.any(trace[:, COLUMN["fault"]] != 0.0))

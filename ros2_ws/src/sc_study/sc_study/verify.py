@@ -3,9 +3,10 @@ nodes over DDS), compared with the batch engine's results.
 
 Each scenario becomes one ``run_system.py --controller MODE --case CASE --duration D --param NODE.NAME=VALUE
 ...`` run (composed deployment: the three nodes and the recorder in one process, every message over DDS),
-recorded into DIR/verify/scenario_N. The run's final slider error, peak |iq*| and final estimates must equal
-the batch's to MATCH (they are the same computation: the reference loop's, which the distributed run equals
-bit for bit).
+recorded into DIR/verify/scenario_N. The run's final error, tracking RMS and max, peak |iq*| and final
+estimates (its controller's report: the metrics of sc_model.metrics under their names in scenarios.csv) must
+equal the batch's to MATCH (they are the same computation: the reference loop's, which the distributed run
+equals bit for bit).
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ import numpy as np
 import yaml
 
 MATCH = 1e-9  # [m], [A]: the largest difference that counts as equal
-COMPARED = {"final_error": "final_slider_error", "peak_iq_ref": "peak_iq_ref", "final_beta_hat": "final_beta_hat",
-            "final_gamma_hat": "final_gamma_hat"}
+COMPARED = {"final_error": "final_slider_error", "rms_tracking_error": "rms_tracking_error",
+            "max_tracking_error": "max_tracking_error", "peak_iq_ref": "peak_iq_ref",
+            "final_beta_hat": "final_beta_hat", "final_gamma_hat": "final_gamma_hat"}
 
 
 def chosen(count: int, total: int, seed: int = 0) -> list[int]:
@@ -72,7 +74,8 @@ def markdown(results: list[dict]) -> list[str]:
     """The report's section on the cross-check."""
     lines = ["", f"Cross-check on the distributed system (`--verify {len(results)}`): each scenario again as a "
              "lock-step run of the nodes over DDS (run_system.py, composed).", "",
-             "| scenario | values | largest difference (final error, peak iq*, final estimates) | match |",
+             "| scenario | values | largest difference (final error, tracking RMS and max, peak iq*, final estimates) "
+             "| match |",
              "|---|---|---|---|"]
     for r in results:
         largest = max(r["differences"].values()) if "differences" in r else float("nan")
