@@ -27,7 +27,7 @@ def table(rows: list[dict]) -> str:
              "real-time factor | result |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['controller']} | {r['case']} | {r['final_slider_position']:.5f} | "
-                     f"{r['final_slider_error_mm']:+.3f} | {r['final_sliding_surface']:+.4f} | "
+                     f"{r['final_error_mm']:+.3f} | {r['final_sliding_surface']:+.4f} | "
                      f"{r['peak_iq_ref']:.3f} | {r['real_time_factor']:.2f} | {r['result']} |")
     return "\n".join(lines)
 
@@ -54,13 +54,13 @@ def main(argv: list[str] | None = None) -> int:
         failed |= not result.ok
         row = {"controller": controller, "case": case,
                "final_slider_position": ctrl.get("final_slider_position", float("nan")),
-               "final_slider_error_mm": ctrl.get("final_slider_error", float("nan")) * 1e3,
+               "final_error_mm": ctrl.get("final_error", float("nan")) * 1e3,
                "final_sliding_surface": ctrl.get("final_sliding_surface", float("nan")),
                "peak_iq_ref": ctrl.get("peak_iq_ref", float("nan")),
                "real_time_factor": plant.get("real_time_factor", float("nan")),
                "result": "ok" if result.ok else "FAILED: " + "; ".join(result.failures)}
         rows.append(row)
-        print(f"      error {row['final_slider_error_mm']:+.3f} mm, peak |iq*| {row['peak_iq_ref']:.2f} A, "
+        print(f"      error {row['final_error_mm']:+.3f} mm, peak |iq*| {row['peak_iq_ref']:.2f} A, "
               f"{time.monotonic() - start:.1f} s, {row['result']}", flush=True)
     text = table(rows)
     (out / "runs.md").write_text(text + "\n")

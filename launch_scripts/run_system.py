@@ -555,7 +555,7 @@ def summary(args: argparse.Namespace, result: RunResult) -> str:
              f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"]
     if "final_slider_position" in ctrl:
         lines.append(f"  final slider position  {ctrl['final_slider_position']:.5f} m "
-                     f"(error {ctrl['final_slider_error'] * 1e3:+.3f} mm)")
+                     f"(error {ctrl['final_error'] * 1e3:+.3f} mm)")
         lines.append(f"  final S                {ctrl['final_sliding_surface']:+.4f} 1/s")
         lines.append(f"  peak |iq*|             {ctrl['peak_iq_ref']:.3f} A")
     if "simulated_time" in plant:

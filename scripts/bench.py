@@ -164,7 +164,7 @@ def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict
     if "recorder" in reports:
         recorded = reports["recorder"]["received"]
         lost = sum(n - recorded.get(topic, 0) for node in CHAIN for topic, n in reports[node]["published"].items())
-    return {**plant, "final_slider_error": reports["position_controller_node"]["metrics"]["final_slider_error"],
+    return {**plant, "final_error": reports["position_controller_node"]["metrics"]["final_error"],
             "lost": lost, "cpu_per_step": cpu, "trips": len(report.get("trips", [])), "whole": whole, "out": str(out)}
 
 
@@ -259,8 +259,7 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
             [100 * x["commands_late"] / x["steps"] for x in r])
         table[f"{label}: trips and watchdogs (0 = none)"] = stats([float(x["trips"]) for x in r])
         table[f"{label} - lock-step: final error [mm]"] = stats(
-            [(a["final_slider_error"] - b["final_slider_error"]) * 1e3 for a, b in zip(r, rows["composed_10s"],
-                                                                                     strict=True)])
+            [(a["final_error"] - b["final_error"]) * 1e3 for a, b in zip(r, rows["composed_10s"], strict=True)])
     return table
 
 

@@ -50,7 +50,7 @@ def test_paper_claims_on_the_distributed_system(paper_runs, case):
     for controller in ("robust", "adaptive"):
         messages, run, stdout, _ = paper_runs[(controller, case)]
         metrics = run["reports"]["position_controller_node"]["metrics"]
-        errors[controller] = metrics["final_slider_error"]
+        errors[controller] = metrics["final_error"]
         joints = _joints(messages)
         assert len(joints) == 3001  # every position-loop sample of the 3 s run, t = 0 ... 3 s
         assert joints[-1, 2] == pytest.approx(metrics["final_slider_position"], abs=0)

@@ -21,5 +21,5 @@ def test_composed_real_time_holds_5_khz_with_the_default_drive_parameters(tmp_pa
     assert plant["fault"] == 0.0 and plant["faults"] == 0.0 and rt_run["trips"] == []
     assert plant["achieved_rate"] >= 0.99 * 5000.0, plant
     assert plant["latency_p99"] < 200e-6, plant  # each step integrates with the duties of its own sample
-    errors = [run["reports"]["position_controller_node"]["metrics"]["final_slider_error"] for run in (lock_run, rt_run)]
+    errors = [run["reports"]["position_controller_node"]["metrics"]["final_error"] for run in (lock_run, rt_run)]
     assert abs(errors[1] - errors[0]) <= 1e-3, errors

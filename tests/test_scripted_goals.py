@@ -153,7 +153,7 @@ def test_a_saturating_run_holds_the_estimates_while_the_command_is_at_its_limit(
     assert np.array_equal(s["beta_hat"][held], s["beta_hat"][held - 1])
     assert np.array_equal(s["gamma_hat"][held], s["gamma_hat"][held - 1])
     assert np.max(np.abs(s["gamma_hat"])) < 1.0 and np.max(np.abs(s["beta_hat"])) < 1.0
-    assert abs(run["reports"]["position_controller_node"]["metrics"]["final_slider_error"]) < 0.5e-3
+    assert abs(run["reports"]["position_controller_node"]["metrics"]["final_error"]) < 0.5e-3
     assert run["reports"]["plant_node"]["metrics"]["fault"] == FAULT_NONE
 
 

@@ -194,7 +194,7 @@ def run_metrics(run: Run) -> dict[str, float | str | bool]:
                                           "faults": [{"from": a, "to": b, "node": node, "reason": reason}
                                                      for a, b, node, reason in run.faults]}
     out["final_slider_position"] = float(s["slider_position"][-1])
-    out["final_slider_error"] = final_error(s["slider_position"], s["target_position"])
+    out["final_error"] = final_error(s["slider_position"], s["target_position"])
     out.update(step_metrics(run.time, s["slider_position"], target))
     out.update(integral_errors(run.time, s["error"]))
     out.update(effort_metrics(s["iq_ref"]))
@@ -267,7 +267,7 @@ def plot_runs(runs: list[Run], path: pathlib.Path, title: str) -> None:
 
 
 SUMMARY_COLUMNS = (("mode", "controller", "{}"), ("case", "case", "{}"),
-                   ("final_slider_error", "final error [mm]", "{:+.3f}", 1e3),
+                   ("final_error", "final error [mm]", "{:+.3f}", 1e3),
                    ("rise_time", "rise [s]", "{:.3f}"), ("settling_time", "settling 2% [s]", "{:.3f}"),
                    ("overshoot_percent", "overshoot [%]", "{:.2f}"), ("iae", "IAE [rad s]", "{:.4f}"),
                    ("ise", "ISE [rad² s]", "{:.5f}"), ("peak_iq_ref", "peak iq* [A]", "{:.3f}"),

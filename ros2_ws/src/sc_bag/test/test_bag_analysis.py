@@ -75,7 +75,7 @@ def test_metrics_match_the_closed_form_first_order_step(synthetic, tmp_path):
     rms = math.sqrt(IQ0**2 * TAU / (2 * T_END) * (1 - math.exp(-2 * T_END / TAU)))
     assert m["rms_iq_ref"] == pytest.approx(rms, rel=5e-3)  # mean of the samples vs the integral
     assert m["sliding_surface_settle_time"] == pytest.approx(TAU_S * math.log(100), abs=DT)
-    assert m["final_slider_error"] == pytest.approx(-DX * math.exp(-T_END / TAU), abs=1e-12)
+    assert m["final_error"] == pytest.approx(-DX * math.exp(-T_END / TAU), abs=1e-12)
     assert m["final_beta_hat"] == -0.25 and m["final_gamma_hat"] == -0.1
     assert m["parameter_changes"] == 1
     assert (tmp_path / "summary.md").read_text().count("adaptive_synthetic") == 1

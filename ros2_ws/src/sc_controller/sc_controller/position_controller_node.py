@@ -272,7 +272,7 @@ class PositionControllerNode(Component):
         self.counts.published[TOPIC_CONTROLLER_STATE] += 1
         self.tracking.add(slider - target, out.iq_ref)
         self.final = {"final_time": seconds(stamp), "final_slider_position": slider,
-                      "final_slider_error": final_error(slider, target),
+                      "final_error": final_error(slider, target),
                       "final_crank_angle": theta, "final_sliding_surface": out.sliding_surface,
                       "final_beta_hat": out.beta_hat, "final_gamma_hat": out.gamma_hat}
 
@@ -291,7 +291,7 @@ class PositionControllerNode(Component):
                 "target position [m]": self._desired if self.goals.motion is not None else self.goals.hold_position,
                 "motion": "none" if self.goals.motion is None else type(self.goals.motion.motion).__name__,
                 "goals waiting": len(self.goals.pending),
-                "slider error [mm]": final.get("final_slider_error", 0.0) * 1e3,
+                "slider error [mm]": final.get("final_error", 0.0) * 1e3,
                 "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),
                 "peak iq* [A]": self.tracking.peak_current, "beta_hat": final.get("final_beta_hat", 0.0),
                 "gamma_hat [A]": final.get("final_gamma_hat", 0.0)}

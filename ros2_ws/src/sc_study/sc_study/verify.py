@@ -20,9 +20,8 @@ import numpy as np
 import yaml
 
 MATCH = 1e-9  # [m], [A]: the largest difference that counts as equal
-COMPARED = {"final_error": "final_slider_error", "rms_tracking_error": "rms_tracking_error",
-            "max_tracking_error": "max_tracking_error", "peak_iq_ref": "peak_iq_ref",
-            "final_beta_hat": "final_beta_hat", "final_gamma_hat": "final_gamma_hat"}
+COMPARED = ("final_error", "rms_tracking_error", "max_tracking_error", "peak_iq_ref", "final_beta_hat",
+            "final_gamma_hat")  # a scenario's metrics and the run report's, by the same names
 
 
 def chosen(count: int, total: int, seed: int = 0) -> list[int]:
@@ -61,7 +60,7 @@ def verify(study, rows: list[dict], count: int, out: pathlib.Path, run_system: p
         report = directory / "run.json"
         if done.returncode in (0, 3) and report.exists():
             metrics = json.loads(report.read_text())["reports"]["position_controller_node"]["metrics"]
-            entry["differences"] = {name: abs(float(row[name]) - metrics[remote]) for name, remote in COMPARED.items()}
+            entry["differences"] = {name: abs(float(row[name]) - metrics[name]) for name in COMPARED}
             entry["match"] = max(entry["differences"].values()) <= MATCH
         else:
             entry["match"] = False
