@@ -133,6 +133,8 @@ CASES = [
     (RECORDER + ["-p", "compression:=rar", "-p", "output:={out}"], "compression must be one of"),
     (RECORDER + ["-p", "output:={bag}"], "holds a bag already"),
     (RECORDER + ["-p", "chunk_size:=10", "-p", "output:={out}"], "chunk_size must be >= 1024"),
+    (RECORDER + ["-p", "run_metadata:=a run", "-p", "output:={out}"],
+     "recorder: run_metadata must be a mapping of names to values (JSON or YAML), got 'a run'"),
     (REFERENCE + ["--duration", "0"], "--duration must be a finite number > 0"),
     (RUN + ["--out", "{out}", "--goals", "{empty}/none.yaml"], "none.yaml: cannot read it"),
     (RUN + ["--out", "{out}", "--goals", "{goals_not_a_list}"], "a list of goals expected"),

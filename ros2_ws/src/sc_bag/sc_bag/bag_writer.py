@@ -4,7 +4,8 @@ MCAP profile "ros2", schemas "ros2msg" (full definitions), messages "cdr" as rec
 chunked with optional zstd / lz4 chunk compression. Chunks go to the file as they fill, so
 a file cut short by a crash stays readable up to its last complete chunk; ``metadata.yaml``
 (rosbag2 format version 9) is written when the bag opens and rewritten with the final
-counts when it closes. No ROS import: the recorder node feeds it.
+counts when it closes; its ``custom_data`` holds ``closed_cleanly`` and the entries the writer
+is given (the run's own account: sc_bag.run_metadata). No ROS import: the recorder node feeds it.
 """
 
 from __future__ import annotations
@@ -18,6 +19,17 @@ from mcap.writer import CompressionType, Writer
 
 COMPRESSION = {"none": CompressionType.NONE, "lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD}
 METADATA_VERSION = 9
+CLOSED_CLEANLY = "closed_cleanly"  # the writer's own entry of custom_data: "true" once the file has its index
+
+
+def check_custom_data(entries: dict) -> None:
+    """ValueError unless ``entries`` can go into rosbag2's custom_data beside the writer's own: strings to
+    strings, no CLOSED_CLEANLY."""
+    for key, value in entries.items():
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise ValueError(f"custom_data maps strings to strings, got {key!r}: {value!r}")
+    if CLOSED_CLEANLY in entries:
+        raise ValueError(f"{CLOSED_CLEANLY} is the bag writer's own entry")
 
 
 class _DirectFile:
@@ -61,9 +73,11 @@ class BagWriter:
     """Write messages of known topics into DIR/metadata.yaml + DIR/DIR-name_0.mcap."""
 
     def __init__(self, directory: str | pathlib.Path, compression: str = "zstd", chunk_size: int = 1 << 20,
-                 library: str = "sc_bag recorder") -> None:
+                 library: str = "sc_bag recorder", custom_data: dict[str, str] | None = None) -> None:
         if compression not in COMPRESSION:
             raise ValueError(f"compression must be one of {', '.join(COMPRESSION)}, got {compression!r}")
+        self.custom_data = dict(custom_data or {})  # beside closed_cleanly in metadata.yaml
+        check_custom_data(self.custom_data)
         self.directory = pathlib.Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
         self.mcap_name = f"{self.directory.name}_0.mcap"
@@ -129,7 +143,7 @@ class BagWriter:
             "relative_file_paths": [self.mcap_name],
             "files": [{"path": self.mcap_name, "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration}, "message_count": count}],
-            "custom_data": {"closed_cleanly": "true" if self.closed else "false"},
+            "custom_data": {CLOSED_CLEANLY: "true" if self.closed else "false", **self.custom_data},
             "ros_distro": "jazzy",
         }}
 

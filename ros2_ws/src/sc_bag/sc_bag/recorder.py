@@ -1,7 +1,9 @@
 """recorder: writes every topic of a run, raw, into a rosbag2-layout MCAP bag.
 
     parameters  output (bag directory), compression (none|lz4|zstd), chunk_size [bytes],
-                lockstep (QoS of the hot topics), all read-only
+                lockstep (QoS of the hot topics), run_metadata (what the run is: a JSON/YAML
+                mapping, written into the bag's metadata.yaml custom_data; sc_bag.run_metadata),
+                all read-only
     subscribes  every topic of ``sc_bag.topics.RUN_TOPICS``, raw (the CDR bytes as received)
     publishes   /run_report at the end (messages written per topic)
 Log time = simulated time: the sample's stamp on the loop topics, the latest such stamp on
@@ -29,6 +31,7 @@ from sc_runtime.qos import LOCKSTEP_QOS, REALTIME_RECORDER_QOS, REPORT_QOS
 
 from sc_bag.bag_writer import COMPRESSION, qos_dict
 from sc_bag.msgdef import message_definition
+from sc_bag.run_metadata import parse_run_metadata
 from sc_bag.topics import (
     ACTION_FEEDBACK,
     ACTION_STATUS,
@@ -73,14 +76,17 @@ class Recorder(Component):
                              read_only=True, low=1024)
         lockstep = declare(self, "lockstep", True, "the run's mode (QoS of the loop topics)", read_only=True)
         overwrite = declare(self, "overwrite", False, "replace a bag already in output", read_only=True)
+        run_metadata = declare(self, "run_metadata", "", "what the run is (case, controller, ...): a JSON or YAML "
+                               "mapping, written into the bag's metadata (custom_data)", read_only=True)
         if compression not in COMPRESSION:
             raise ValueError(f"compression must be one of {', '.join(COMPRESSION)}, got {compression!r}")
+        custom_data = parse_run_metadata(run_metadata)
         held = [p.name for p in (pathlib.Path(output) / "metadata.yaml", *pathlib.Path(output).glob("*.mcap"))
                 if p.exists()]
         if held and not overwrite:
             raise ValueError(f"{output} holds a bag already ({', '.join(held)}): another output, or "
                              f"-p overwrite:=true")
-        self.writer = BagWriterClient(output, compression, chunk_size)  # the writing in a process of its own
+        self.writer = BagWriterClient(output, compression, chunk_size, custom_data)  # writing in its own process
         self.sim_time = 0
         loop_qos = LOCKSTEP_QOS if lockstep else REALTIME_RECORDER_QOS
         qos = {**dict.fromkeys(SIM_STAMPED, loop_qos), RUN_REPORT: REPORT_QOS,

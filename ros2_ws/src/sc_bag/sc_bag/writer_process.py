@@ -42,10 +42,12 @@ class _Topic:
 class BagWriterClient:
     """The recorder's side: the interface of BagWriter, the work in a child process."""
 
-    def __init__(self, directory: str, compression: str = "zstd", chunk_size: int = 1 << 20) -> None:
+    def __init__(self, directory: str, compression: str = "zstd", chunk_size: int = 1 << 20,
+                 custom_data: dict[str, str] | None = None) -> None:
         self.directory = directory
         self._proc = subprocess.Popen([sys.executable, "-m", "sc_bag.writer_process", str(directory), compression,
-                                       str(chunk_size)], stdin=subprocess.PIPE, bufsize=0)
+                                       str(chunk_size), json.dumps(custom_data or {})], stdin=subprocess.PIPE,
+                                      bufsize=0)
         self._fd = self._proc.stdin.fileno()
         _beside(self._proc.pid)
         try:
@@ -129,9 +131,10 @@ def _read_exactly(stream, n: int) -> bytes | None:
     return data if data is not None and len(data) == n else None
 
 
-def serve(directory: str, compression: str, chunk_size: int, stream) -> int:
-    """The child: write what comes on ``stream`` into the bag until it ends; 0 when the recorder closed it."""
-    writer = BagWriter(directory, compression, chunk_size)
+def serve(directory: str, compression: str, chunk_size: int, stream, custom_data: dict[str, str] | None = None) -> int:
+    """The child: write what comes on ``stream`` into the bag (``custom_data``: the entries of its metadata's
+    custom_data, sc_bag.run_metadata) until it ends; 0 when the recorder closed it."""
+    writer = BagWriter(directory, compression, chunk_size, custom_data=custom_data)
     names: list[str] = []
     closed = False
     try:
@@ -162,11 +165,12 @@ def serve(directory: str, compression: str, chunk_size: int, stream) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sc_bag.writer_process DIRECTORY COMPRESSION CHUNK_SIZE`` (the recorder starts it)."""
-    directory, compression, chunk_size = (sys.argv[1:] if argv is None else argv)
+    """``python -m sc_bag.writer_process DIRECTORY COMPRESSION CHUNK_SIZE [CUSTOM_DATA_JSON]`` (the recorder
+    starts it)."""
+    directory, compression, chunk_size, *custom = (sys.argv[1:] if argv is None else argv)
     for signum in (signal.SIGINT, signal.SIGTERM):  # the recorder decides the end (by closing the pipe),
         signal.signal(signum, signal.SIG_IGN)        # not a Ctrl-C that reaches its whole process group
-    return serve(directory, compression, int(chunk_size), sys.stdin.buffer)
+    return serve(directory, compression, int(chunk_size), sys.stdin.buffer, json.loads(custom[0]) if custom else {})
 
 
 if __name__ == "__main__":
