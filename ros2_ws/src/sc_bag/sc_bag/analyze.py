@@ -1,17 +1,19 @@
 """sc_bag analyze BAG [BAG ...] --out DIR: metrics, the paper's four panels and overlays of runs.
 
-Reads only topic data (/controller/state, /parameter_events, /drive/state, /diagnostics), so a
-bag made by ``ros2 bag record`` of the same topics works too. Per run: final slider error, rise
-time (10-90 %), settling time (2 % band), overshoot, IAE and ISE of the crank-angle error, peak
-and RMS iq*, the time |S| stays below 1 % of |S(0)|, final beta_hat and gamma_hat. Writes
-<run>.png (crank angle, S, slider position, iq* against time), case_<case>.png (runs of one
-case overlaid), summary.json and summary.md. Labels come from the recorded data: the controller
-from /controller/state's mode (a change during the run is shown as one), the case from the
-plant's recorded load_mass and external_force (named after the paper's case they match), else
-from the directory's name. Fault intervals (the power stage's from /drive/state, the FOC's
-watchdog from /diagnostics) are shaded on every figure and listed in summary.md; a bag cut short
-is flagged there beside its figures. A run with MoveSlider goals (sc_bag.goals): the desired and measured
-X, the tracking error in a fifth panel, each goal's start and end marked, per-goal metrics in
+Reads only topic data (/controller/state, /parameter_events, /drive/state, /diagnostics) and the
+bag's metadata, so a bag made by ``ros2 bag record`` of the same topics works too. Per run
+(sc_model.metrics): final error, rise time (10-90 %), settling time (2 % band), overshoot, IAE and
+ISE of the crank-angle error, peak and RMS iq*, the time |S| stays below 1 % of |S(0)|, final
+beta_hat and gamma_hat. Writes <run>.png (crank angle, S, slider position, iq* against time),
+case_<case>.png (runs of one case overlaid), summary.json and summary.md. Labels: the case and the
+starting controller from the bag's metadata (custom_data: what run_system recorded,
+sc_bag.run_metadata) when it has them, else from the recorded data: the controller from
+/controller/state's mode, the case from the plant's recorded load_mass and external_force (named
+after the paper's case they match), else from the directory's name; a change of mode during the
+run is shown as one. Fault intervals (the power stage's from /drive/state, the FOC's watchdog from
+/diagnostics) are shaded on every figure and listed in summary.md; a bag cut short is flagged there
+beside its figures. A run with MoveSlider goals (sc_bag.goals): the desired and measured X, the
+tracking error in a fifth panel, each goal's start and end marked, per-goal metrics in
 summary.json ("goals") and summary.md. Bad input: one line on stderr, exit code 2.
 """
 
@@ -30,6 +32,7 @@ from sc_runtime.diagnostics import CASE_KEYS
 
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.goals import GoalSpan, goal_metrics, goals_markdown, read_goals
+from sc_bag.run_metadata import run_parameters
 
 STATE_TOPIC = "/controller/state"
 DRIVE_TOPIC = "/drive/state"
@@ -54,16 +57,16 @@ class Run:
     mode_changes: list[tuple[float, str]] = field(default_factory=list)  # (time [s], the new mode)
     plant_values: dict[str, float] = field(default_factory=dict)  # the plant's recorded case parameters
     goals: list[GoalSpan] = field(default_factory=list)  # the MoveSlider goals that moved the slider
+    recorded_case: str | None = None  # the case the bag's metadata gives (recorded_case())
 
     @property
     def case(self) -> str:
-        """The case of the run: named after the paper's case its recorded load and force match, or those values;
-        without them, the directory's name without the controller prefix."""
+        """The case of the run: the one its bag's metadata gives; else named after the paper's case its recorded
+        load and force match, or those values; without them, the directory's name without the controller prefix."""
+        if self.recorded_case:
+            return self.recorded_case
         if set(CASE_PARAMETERS) <= set(self.plant_values):
-            for name, values in paper_cases().items():
-                if all(abs(float(values.get(p, 0.0)) - self.plant_values[p]) < 1e-12 for p in CASE_PARAMETERS):
-                    return name
-            return ", ".join(f"{p}={self.plant_values[p]:g}" for p in CASE_PARAMETERS)
+            return case_name(self.plant_values)
         for prefix in CONTROLLER_PREFIXES:
             if self.name.startswith(prefix):
                 return self.name[len(prefix):]
@@ -85,6 +88,34 @@ def paper_cases() -> dict[str, dict]:
         return {name: dict(values) for name, values in yaml.safe_load(path.read_text()).items()}
     except (ImportError, LookupError, OSError, ValueError):
         return {}
+
+
+def case_name(values: dict[str, float]) -> str:
+    """The paper's case whose parameters (CASE_PARAMETERS) ``values`` are, or those values."""
+    for name, case in paper_cases().items():
+        if all(abs(float(case.get(p, 0.0)) - values[p]) < 1e-12 for p in CASE_PARAMETERS):
+            return name
+    return ", ".join(f"{p}={values[p]:g}" for p in CASE_PARAMETERS)
+
+
+def recorded_case(metadata: dict[str, str]) -> str | None:
+    """The case a bag's metadata gives (None: it gives none): its ``case``, or, where the run's parameters set
+    one of the plant's CASE_PARAMETERS, the case those make (``--case nominal --param plant.load_mass=1.4`` is the
+    load case)."""
+    case = metadata.get("case")
+    if not case:
+        return None
+    plant = run_parameters(metadata).get("plant_node", {})
+    try:
+        changed = {p: float(plant[p]) for p in CASE_PARAMETERS if p in plant}
+    except (TypeError, ValueError):
+        return case
+    if not changed:
+        return case
+    values = paper_cases().get(case)
+    if values is None:
+        return f"{case}, " + ", ".join(f"{p}={v:g}" for p, v in changed.items())
+    return case_name({**{p: float(values.get(p, 0.0)) for p in CASE_PARAMETERS}, **changed})
 
 
 def _parameter_value(value) -> object:
@@ -180,9 +211,12 @@ def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | N
     for node, events in diagnostics.items():
         faults += _intervals([(t - t0, f, r) for t, f, r in sorted(events, key=lambda e: e[0])], node)
     mode_changes = [(float(data[i, 0] - t0), modes[i]) for i in range(1, len(modes)) if modes[i] != modes[i - 1]]
+    started = bag.custom_data.get("controller") or modes[0]  # the controller the run was started with
+    if started != modes[0]:  # not the first sample's: a change before it
+        mode_changes.insert(0, (0.0, modes[0]))
     goals = read_goals(bag, t0)
-    return Run(name, modes[0], data[:, 0] - t0, {f: data[:, i + 1] for i, f in enumerate(FIELDS)}, changes,
-               bag.truncated, sorted(faults), mode_changes, plant_values, goals)
+    return Run(name, started, data[:, 0] - t0, {f: data[:, i + 1] for i, f in enumerate(FIELDS)}, changes,
+               bag.truncated, sorted(faults), mode_changes, plant_values, goals, recorded_case(bag.custom_data))
 
 
 def run_metrics(run: Run) -> dict[str, float | str | bool]:

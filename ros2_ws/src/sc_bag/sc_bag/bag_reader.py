@@ -41,13 +41,10 @@ def mcap_path(path: str | pathlib.Path) -> pathlib.Path:
         if path.suffix != ".mcap":
             raise BagError(f"{path}: not a bag (neither a rosbag2 directory nor a .mcap file)")
         return path
-    meta = path / "metadata.yaml"
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            files = [path / pathlib.PurePath(p).name for p in info["relative_file_paths"]]
-        except (yaml.YAMLError, KeyError, TypeError) as error:
-            raise BagError(f"{meta}: not rosbag2 metadata ({type(error).__name__})") from None
+    meta = _metadata(path)
+    if meta is not None:
+        info, names = meta
+        files = [path / name for name in names]
         if info.get("storage_identifier") != "mcap":
             raise BagError(f"{path}: storage {info.get('storage_identifier')!r} is not mcap")
         if not files or not files[0].is_file():
@@ -57,6 +54,33 @@ def mcap_path(path: str | pathlib.Path) -> pathlib.Path:
     if not found:
         raise BagError(f"{path}: not a bag (no metadata.yaml and no .mcap file)")
     return found[0]
+
+
+def _metadata(directory: pathlib.Path) -> tuple[dict, list[str]] | None:
+    """The rosbag2 information of ``directory``/metadata.yaml and the names of the files it lists; None without
+    one; BagError when it is not rosbag2 metadata."""
+    meta = directory / "metadata.yaml"
+    if not meta.is_file():
+        return None
+    try:
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        return info, [pathlib.PurePath(p).name for p in info["relative_file_paths"]]
+    except (yaml.YAMLError, KeyError, TypeError) as error:
+        raise BagError(f"{meta}: not rosbag2 metadata ({type(error).__name__})") from None
+
+
+def custom_data(path: str | pathlib.Path) -> dict[str, str]:
+    """The custom_data of a bag's metadata.yaml (a bag directory, or a .mcap file that the metadata.yaml beside it
+    names); {} without a readable one."""
+    path = pathlib.Path(path)
+    try:
+        meta = _metadata(path if path.is_dir() else path.parent)
+    except BagError:
+        return {}
+    if meta is None or (path.is_file() and path.name not in meta[1]):
+        return {}
+    data = meta[0].get("custom_data")
+    return {str(key): str(value) for key, value in data.items()} if isinstance(data, dict) else {}
 
 
 def axis_namespace(topics: Iterable[str]) -> set[str]:
@@ -72,6 +96,7 @@ class Bag:
 
     def __init__(self, path: str | pathlib.Path, recover: bool = False, namespace: str | None = None) -> None:
         self.path = mcap_path(path)
+        self.custom_data = custom_data(path)  # metadata.yaml's: closed_cleanly, the run's own account
         self.recover = recover
         self.truncated = False
         summary = None

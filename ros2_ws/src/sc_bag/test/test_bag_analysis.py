@@ -1,7 +1,9 @@
-"""Analysis metrics on a synthetic bag with closed-form answers; figures read back; bad input."""
+"""Analysis metrics on a synthetic bag with closed-form answers; figures read back; bad input; labels from the bag's
+metadata (the recorder's run_metadata), else from the recorded data."""
 
 from __future__ import annotations
 
+import json
 import math
 import pathlib
 import shutil
@@ -12,10 +14,11 @@ import pytest
 from ament_index_python.packages import get_package_prefix
 from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
 from rclpy.serialization import serialize_message
-from sc_bag.analyze import analyze
+from sc_bag.analyze import analyze, load_run
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.bag_writer import BagWriter, qos_dict
 from sc_bag.msgdef import message_definition
+from sc_bag.run_metadata import parse_run_metadata
 from sc_interfaces.msg import ControllerState
 from sc_model.metrics import step_metrics
 from sc_runtime.messages import to_stamp
@@ -29,8 +32,11 @@ T_END, DT = 3.0, 0.001
 QOS = [qos_dict("keep_last", 1000, "reliable", "transient_local")]
 
 
-def _write_synthetic_bag(directory: pathlib.Path, chunk_size: int = 1 << 20) -> pathlib.Path:
-    writer = BagWriter(directory, "zstd", chunk_size)
+def _write_synthetic_bag(directory: pathlib.Path, chunk_size: int = 1 << 20, custom_data: dict | None = None,
+                         switch_at: int | None = None, plant_declares: dict | None = None) -> pathlib.Path:
+    """A 3 s first-order step of the adaptive controller (robust from sample ``switch_at`` on), with ``custom_data``
+    in its metadata and the plant's declarations of ``plant_declares`` on /parameter_events."""
+    writer = BagWriter(directory, "zstd", chunk_size, custom_data=custom_data)
     writer.add_topic("/controller/state", "sc_interfaces/msg/ControllerState",
                      message_definition("sc_interfaces/msg/ControllerState"), QOS)
     writer.add_topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent",
@@ -41,7 +47,7 @@ def _write_synthetic_bag(directory: pathlib.Path, chunk_size: int = 1 << 20) -> 
         decay = math.exp(-t / TAU)
         msg = ControllerState()
         msg.header.stamp = to_stamp(t_ns)
-        msg.mode = "adaptive"
+        msg.mode = "robust" if switch_at is not None and k >= switch_at else "adaptive"
         msg.target_position = X0 + DX
         msg.slider_position = X0 + DX * (1.0 - decay)
         msg.target_crank_angle = 5.76
@@ -51,6 +57,11 @@ def _write_synthetic_bag(directory: pathlib.Path, chunk_size: int = 1 << 20) -> 
         msg.iq_ref = IQ0 * decay
         msg.beta_hat, msg.gamma_hat = -0.25, -0.1
         writer.write("/controller/state", t_ns, serialize_message(msg))
+        if k == 0 and plant_declares:
+            event = ParameterEvent(node="/plant_node")
+            event.new_parameters = [Parameter(name=name, value=ParameterValue(type=3, double_value=value))
+                                    for name, value in plant_declares.items()]
+            writer.write("/parameter_events", t_ns, serialize_message(event))
         if k == 1000:
             event = ParameterEvent(node="/position_controller_node")
             event.changed_parameters = [Parameter(name="k_gain", value=ParameterValue(type=3, double_value=0.8))]
@@ -158,3 +169,60 @@ def test_recover_reads_a_cut_short_file_up_to_its_last_chunk(tmp_path):
     result = _bad(_tool("analyze"), str(bag), "--recover", "--out", str(tmp_path / "report"))
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "report" / "adaptive_small_chunks.png").is_file()
+
+
+def test_labels_come_from_the_bags_metadata_when_it_has_them(tmp_path):
+    """The recorder's run_metadata in custom_data names the case and the starting controller; a mode change in
+    /controller/state is still shown as one; parameters that change the case's load or force name the case they
+    make."""
+    metadata = parse_run_metadata(json.dumps({"case": "load_disturbance", "controller": "adaptive",
+                                              "deployment": "composed", "mode": "lockstep", "duration": 3.0,
+                                              "parameters": {"position_controller_node": {"k_gain": 0.8}}}))
+    assert metadata["duration"] == "3.0" and json.loads(metadata["parameters"]) == {
+        "position_controller_node": {"k_gain": 0.8}}
+    bag = _write_synthetic_bag(tmp_path / "adaptive_synthetic", custom_data=metadata, switch_at=1500)
+    assert Bag(bag).custom_data == {"closed_cleanly": "true", **metadata}
+    run = load_run(bag)
+    assert run.case == "load_disturbance" and run.controller == "adaptive -> robust at 1.500 s"
+    m = analyze([str(bag)], tmp_path / "report")["adaptive_synthetic"]
+    assert (m["case"], m["mode"]) == ("load_disturbance", "adaptive -> robust at 1.500 s")
+    nominal_loaded = parse_run_metadata('{"case": "nominal", "parameters": {"plant_node": {"load_mass": 1.4}}}')
+    assert load_run(_write_synthetic_bag(tmp_path / "a", custom_data=nominal_loaded)).case == "load"
+    unknown = parse_run_metadata("{case: bench, parameters: '{\"plant_node\": {\"load_mass\": 2.0}}'}")  # YAML
+    assert load_run(_write_synthetic_bag(tmp_path / "b", custom_data=unknown)).case == "bench, load_mass=2"
+    started_robust = parse_run_metadata('{"controller": "robust"}')  # the first sample's mode differs: a change
+    assert load_run(_write_synthetic_bag(tmp_path / "c", custom_data=started_robust)).controller == \
+        "robust -> adaptive at 0.000 s"
+
+
+def test_without_metadata_the_labels_come_from_the_recorded_data_else_the_directory(synthetic, tmp_path):
+    """A bag without run_metadata (nodes started by hand, ros2 bag record): the controller from /controller/state,
+    the case from the plant's declared load and force, else from the directory's name."""
+    assert Bag(synthetic).custom_data == {"closed_cleanly": "true"}
+    run = load_run(synthetic)
+    assert (run.case, run.controller) == ("synthetic", "adaptive")  # the directory's name, adaptive_synthetic
+    declared = _write_synthetic_bag(tmp_path / "adaptive_synthetic", switch_at=2000,
+                                    plant_declares={"load_mass": 1.4, "external_force": 5.0})
+    run = load_run(declared)
+    assert (run.case, run.controller) == ("load_disturbance", "adaptive -> robust at 2.000 s")
+
+
+@pytest.mark.parametrize(("value", "reason"), [
+    ("[1, 2]", "run_metadata must be a mapping of names to values (JSON or YAML), got '[1, 2]'"),
+    ("a run", "run_metadata must be a mapping of names to values"),
+    ("{case: load", "run_metadata is neither JSON nor YAML (expected ',' or '}', but got '<stream end>' at line 1"),
+    ('{"case": null}', "run_metadata: case has no value"),
+    ("{1: load}", "run_metadata: the key 1 is not a name"),
+    ('{"closed_cleanly": "true"}', "run_metadata: closed_cleanly is the bag writer's own entry"),
+    ("{when: 2024-01-01}", "run_metadata: when's value datetime.date(2024, 1, 1) is not a string, number"),
+])
+def test_a_malformed_run_metadata_is_refused_in_one_line(value, reason):
+    with pytest.raises(ValueError) as refused:
+        parse_run_metadata(value)
+    assert reason in str(refused.value) and "\n" not in str(refused.value)
+
+
+def test_the_bag_writer_takes_strings_only_into_custom_data(tmp_path):
+    assert parse_run_metadata("") == parse_run_metadata("  ") == {}
+    with pytest.raises(ValueError, match="custom_data maps strings to strings"):
+        BagWriter(tmp_path / "bag", custom_data={"duration": 3.0})
