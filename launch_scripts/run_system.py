@@ -195,9 +195,15 @@ def node_parameters(args: argparse.Namespace, tables: dict) -> dict[str, dict[st
         params["recorder"] = {"output": str(pathlib.Path(args.out).resolve()), "compression": args.compression,
                               "lockstep": lockstep,
                               "expected_report_subscribers": 2}  # run_system and its own subscription
+    overrides: dict[str, dict[str, object]] = {}
     for text in args.param:
         node, name, value = parse_param(text, tables)
         params[node][name] = value
+        overrides.setdefault(NODE_NAMES[node], {})[name] = value
+    if not args.no_record:  # what the run is, into the bag's metadata (custom_data), for sc_bag analyze
+        params["recorder"]["run_metadata"] = json.dumps({
+            "case": args.case, "controller": params["controller"]["mode"], "deployment": args.deployment,
+            "mode": args.mode, "duration": float(args.duration), "parameters": overrides})
     # One value for the run: the controller keeps its current limit below the power stage's trip of this run.
     params["controller"].setdefault("drive_current_limit", params["plant"].get(
         "drive_current_limit", tables["plant"][0]["drive_current_limit"].default))

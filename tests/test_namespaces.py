@@ -52,7 +52,7 @@ def test_two_axes_side_by_side_each_equal_to_its_solo_run(tmp_path):
         ref = run_reference(make_setup(controller, case), DURATION)
         np.testing.assert_array_equal(joints[:, 0], ref["time"])
         assert np.array_equal(joints[:, 1], ref["crank_angle"]) and np.array_equal(joints[:, 2], ref["slider_position"])
-        analysed = load_run(out)  # labels from the axis's own recorded parameters, not the other axis's
+        analysed = load_run(out)  # labels from the axis's own bag (its metadata), not the other axis's
         assert (analysed.controller, analysed.case) == (controller, case)
 
 

@@ -9,6 +9,7 @@ import shutil
 import threading
 import time
 
+import yaml
 from conftest import Probe, run_system
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -76,6 +77,14 @@ def _drop_topic(mcap_path: pathlib.Path, topic: str) -> None:
     kept.replace(mcap_path)
 
 
+def _without_run_metadata(bag: pathlib.Path) -> None:
+    """Rewrite a bag's metadata.yaml as a recorder given no run_metadata writes it (custom_data: closed_cleanly)."""
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    info["custom_data"] = {"closed_cleanly": info["custom_data"]["closed_cleanly"]}
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+
+
 def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut_bag(tmp_path):
     run_dir = tmp_path / "my_experiment"  # a name that says nothing of the case or the controller
     result, _ = run_system(run_dir, "--deployment", "composed", "--case", "load", "--controller", "robust",
@@ -83,12 +92,25 @@ def test_the_analysis_shows_a_trip_labels_from_the_recorded_data_and_flags_a_cut
                            "--param", "controller.current_limit=20.0",
                            "--param", "controller.drive_current_limit=25.0")  # a controller told a wrong trip
     assert result.returncode == 3 and "TRIPPED: plant_node at " in result.stdout, result.stdout
+    custom = Bag(run_dir).custom_data  # what run_system told the recorder of the run, in the bag's metadata.yaml
+    assert {key: custom[key] for key in ("closed_cleanly", "case", "controller", "deployment", "mode", "duration")} \
+        == {"closed_cleanly": "true", "case": "load", "controller": "robust", "deployment": "composed",
+            "mode": "lockstep", "duration": "1.0"}
+    assert json.loads(custom["parameters"]) == {"plant_node": {"drive_current_limit": 4.0}, "position_controller_node":
+                                                {"current_limit": 20.0, "drive_current_limit": 25.0}}
     run = load_run(run_dir)
-    assert run.case == "load" and run.controller == "robust"  # from /parameter_events and /controller/state
-    # A bag that missed the plant's declarations (one process per node: they may come before the recorder's
+    assert run.case == "load" and run.controller == "robust"  # from the bag's metadata
+    # Without it (a bag recorded without run_metadata), from the recorded data: /parameter_events and
+    # /controller/state.
+    plain = tmp_path / "plain"
+    shutil.copytree(run_dir, plain, ignore=shutil.ignore_patterns("logs"))
+    _without_run_metadata(plain)
+    assert Bag(plain).custom_data == {"closed_cleanly": "true"}
+    assert load_run(plain).case == "load" and load_run(plain).controller == "robust"
+    # A bag that missed the plant's declarations too (one process per node: they may come before the recorder's
     # subscription is matched) names the case from the plant's first status on /diagnostics.
     missed = tmp_path / "missed_declarations"
-    shutil.copytree(run_dir, missed, ignore=shutil.ignore_patterns("logs"))
+    shutil.copytree(plain, missed)
     _drop_topic(next(missed.glob("*.mcap")), "/parameter_events")
     assert load_run(missed).case == "load" and not load_run(missed).parameter_changes
     assert len(run.faults) == 1 and run.faults[0][2] == "plant_node: power stage" and run.faults[0][1] is None
