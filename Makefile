@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 RUN := source ./env.sh &&
 
-.PHONY: setup demo test test-realtime test-unit test-system lint bench profile clean
+.PHONY: setup demo test test-realtime test-unit test-system test-durations lint bench profile clean
 
 setup:
 	@bash scripts/setup.sh
@@ -19,6 +19,12 @@ PARALLEL := -n $(TEST_WORKERS) --dist loadfile
 
 test: setup lint
 	@$(RUN) $(PYTEST) $(PARALLEL) --durations=15 -m "not realtime_timing" ros2_ws/src tests
+
+# make test with every test's duration, summed per file (docs/testing.md's table): runs/tests/durations.txt.
+test-durations: setup
+	@mkdir -p runs/tests
+	@set -o pipefail; $(RUN) $(PYTEST) $(PARALLEL) --durations=0 -m "not realtime_timing" ros2_ws/src tests | tee runs/tests/durations.txt
+	@python3 scripts/test_durations.py runs/tests/durations.txt
 
 test-realtime: setup
 	@$(RUN) $(PYTEST) -m realtime_timing tests

@@ -17,31 +17,48 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 RUN_SYSTEM = ROOT / "launch_scripts" / "run_system.py"
 
 
-def _domain_ids() -> tuple[str, str]:
-    """(this test process's ROS domain, a second one for two systems side by side).
+_DOMAIN_LOCKS: list[int] = []  # open while this test process runs: its domains are taken
 
-    One pair per pytest worker (``make test`` runs two, pytest-xdist), drawn per test session from 12 blocks
-    of ten (101-220; Fast DDS allows 0-232), so that neither two workers nor two sessions share a domain.
+
+def _take_domain() -> str:
+    """A ROS domain (101-220; Fast DDS allows 0-232) that no other test process on this machine has taken.
+
+    Each pytest process (``make test`` runs two workers, pytest-xdist; a developer may run another suite
+    beside it) takes its domains with a lock file each, held until it exits: two suites never share a domain,
+    so never each other's DDS traffic.
     """
-    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
-    index = int(worker[2:]) % 5 if worker[2:].isdigit() else 0
-    session = os.environ.get("PYTEST_XDIST_TESTRUNUID")
-    base = 101 + 10 * ((int(session, 16) if session else os.getpid()) % 12)
-    return str(base + index), str(base + 5 + index)
+    import fcntl
+    import tempfile
+
+    for domain in range(101, 221):
+        fd = os.open(os.path.join(tempfile.gettempdir(), f"sc-test-ros-domain-{domain}.lock"),
+                     os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _DOMAIN_LOCKS.append(fd)
+        return str(domain)
+    raise RuntimeError("no free ROS domain between 101 and 220 for the tests")
 
 
-DOMAIN_ID, OTHER_DOMAIN_ID = _domain_ids()
+# This test process's ROS domain, and a second one for two systems side by side.
+DOMAIN_ID, OTHER_DOMAIN_ID = _take_domain(), _take_domain()
+# Every process a test starts carries this mark in its environment (inherited, also by a process whose parent
+# died): what a test left behind is found, and killed, by it, never another suite's processes.
+RUN_MARK = f"SC_TEST_RUN={os.getpid()}-{time.time_ns()}"
 
 
 def _processes_in_domain(domain: str) -> list[int]:
-    """PIDs (other than this one) whose environment has ROS_DOMAIN_ID=domain."""
-    marker = f"ROS_DOMAIN_ID={domain}".encode()
+    """PIDs (other than this one) of this test process's runs whose environment has ROS_DOMAIN_ID=domain."""
+    markers = {f"ROS_DOMAIN_ID={domain}".encode(), RUN_MARK.encode()}
     pids = []
     for entry in pathlib.Path("/proc").iterdir():
         if not entry.name.isdigit() or int(entry.name) == os.getpid():
             continue
         try:
-            if marker in (entry / "environ").read_bytes().split(b"\0"):
+            if markers <= set((entry / "environ").read_bytes().split(b"\0")):
                 pids.append(int(entry.name))
         except OSError:
             continue
@@ -49,7 +66,7 @@ def _processes_in_domain(domain: str) -> list[int]:
 
 
 def reap_domain(domain: str = DOMAIN_ID) -> list[int]:
-    """Kill every process left in the test domain; return their PIDs."""
+    """Kill every process this test process left in ``domain``; return their PIDs."""
     left = _processes_in_domain(domain)
     for pid in left:
         try:
@@ -63,6 +80,7 @@ def reap_domain(domain: str = DOMAIN_ID) -> list[int]:
 def ros_domain():
     """Every process of this test session runs in its own ROS domain, discovery on localhost only."""
     os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    os.environ[RUN_MARK.split("=")[0]] = RUN_MARK.split("=", 1)[1]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     yield DOMAIN_ID
