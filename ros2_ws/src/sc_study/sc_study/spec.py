@@ -210,6 +210,7 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
     for the paper's step), every node's whole setting checked as the node checks it and the motion planned as
     the controller plans it (SpecError naming the scenario when it is not usable). ``tables``, ``base``: the
     tables of :func:`study_tables` and :func:`base_values`, when the caller has them."""
+    from sc_system.parameters import couple
     from sc_system.reference_loop import held_where_it_starts, make_setup
 
     tables = study_tables() if tables is None else tables
@@ -218,8 +219,7 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
     for key, value in scenario.values.items():
         node, name = key.split(".", 1)
         overrides[node][name] = value
-    if "drive_current_limit" in overrides["plant"]:  # one trip for the run, as run_system passes it
-        overrides["controller"].setdefault("drive_current_limit", overrides["plant"]["drive_current_limit"])
+    couple(overrides, lambda node, name: base[f"{node}.{name}"])  # one trip for the run, as the launcher's
     for node, (specs, check) in tables.items():
         values = {name: base[f"{node}.{name}"] for name in specs}
         values.update(overrides[node])
