@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 
 import pytest
 from conftest import RUN_SYSTEM
-
-
-def _run_system_module():
-    """launch_scripts/run_system.py as a module (it is a script, not a package)."""
-    if "run_system" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("run_system", RUN_SYSTEM)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["run_system"] = module  # its dataclasses look their module up
-        spec.loader.exec_module(module)
-    return sys.modules["run_system"]
+from sc_launch.deployment import pinned_cpus
 
 
 @pytest.mark.parametrize(("available", "chain", "recorder"), [
@@ -26,7 +16,7 @@ def _run_system_module():
     ({4}, {4}, {4}),  # one CPU: everything shares it
 ])
 def test_pin_puts_the_chain_on_one_cpu_and_the_recorder_on_the_others(available, chain, recorder):
-    cpus = _run_system_module().pinned_cpus(available)
+    cpus = pinned_cpus(available)
     assert cpus == {"plant": chain, "foc": chain, "controller": chain, "composed": chain, "recorder": recorder}
 
 

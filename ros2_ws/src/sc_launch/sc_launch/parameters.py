@@ -1,0 +1,114 @@
+"""The parameter compiler: a run's case, controller and ``--param`` overrides -> each node's ROS parameters,
+checked as the nodes check them, with the subscriber counts of the run's topology (sc_launch.topology) and the
+values one node takes from another's (sc_system.parameters.couple); and the run's parameter file."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import pathlib
+from typing import TYPE_CHECKING
+
+import yaml
+
+from sc_launch.deployment import NODE_NAMES
+from sc_launch.errors import BadArgumentError
+from sc_launch.topology import listeners, participants, subscriber_counts
+
+if TYPE_CHECKING:
+    from sc_launch.options import RunOptions
+
+START_TIMEOUT = 30.0  # [s] the plant waits for every peer of a launched run before it fails the run
+
+
+def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
+    """'NODE.NAME=VALUE' -> (node, name, value of the parameter's type), or BadArgumentError with the reason."""
+    from sc_runtime.parameters import check_value
+
+    try:
+        target, raw = text.split("=", 1)
+        node, name = target.split(".", 1)
+    except ValueError:
+        raise BadArgumentError(f"--param {text!r} is not NODE.NAME=VALUE") from None
+    if node not in tables:
+        raise BadArgumentError(f"--param {text!r}: NODE must be one of plant, foc, controller")
+    specs = tables[node][0]
+    if name not in specs:
+        raise BadArgumentError(f"--param {text!r}: {NODE_NAMES[node]} has no parameter {name!r}")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        value = raw
+    if specs[name].type is float and isinstance(value, str):
+        with contextlib.suppress(ValueError):
+            value = float(value)  # nan, inf
+    if specs[name].type is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if specs[name].type is str and value is not None and not isinstance(value, str):
+        value = raw
+    reason = check_value(specs[name], value)
+    if reason:
+        raise BadArgumentError(f"--param {text!r}: {name} {reason}")
+    return node, name, value
+
+
+def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, object]]:
+    """The ROS parameters each node is started with (the recorder's too, when recording), checked; ``tables``:
+    sc_launch.names.node_parameter_tables()."""
+    from sc_plant.config import load_cases
+    from sc_system.parameters import couple
+
+    lockstep = options.lockstep
+    counts = subscriber_counts(participants(options.recording, bool(options.goals)),
+                               listeners(options.extra_listeners, options.namespace))
+    params: dict[str, dict[str, object]] = {
+        "plant": {**load_cases()[options.case], "duration": float(options.duration), "lockstep": lockstep,
+                  "start_timeout": START_TIMEOUT, "autostart": False,  # the launcher drives the transitions
+                  **counts["plant"]},
+        "foc": {"lockstep": lockstep, "use_sim_time": True, "autostart": False, **counts["foc"]},
+        "controller": {"mode": options.controller, "lockstep": lockstep, "use_sim_time": True,
+                       **counts["controller"]},
+    }
+    if options.recording:
+        params["recorder"] = {"output": str(pathlib.Path(options.out).resolve()), "compression": options.compression,
+                              "lockstep": lockstep,
+                              **counts["recorder"]}
+    for text in options.param:
+        node, name, value = parse_param(text, tables)
+        params[node][name] = value
+    couple(params, lambda node, name: tables[node][0][name].default)
+    if options.goals and not any(text.startswith("controller.target_position=") for text in options.param):
+        params["controller"]["target_position"] = initial_slider_position(params["plant"], tables["plant"][0])
+    for node, (specs, check) in tables.items():  # the whole setting of each node, as the node will check it
+        values = {name: spec.default for name, spec in specs.items()}
+        values.update(params[node])
+        try:
+            check(values)
+        except ValueError as error:
+            given = [text for text in options.param if text.startswith(f"{node}.")]
+            raise BadArgumentError(f"{NODE_NAMES[node]}: {error}" + (f" (with {' '.join(given)})" if given else "")) \
+                from None
+    return params
+
+
+def initial_slider_position(plant: dict[str, object], specs: dict) -> float:
+    """--goals: the slider's position at the plant's initial crank angle [m] (it holds there until a goal)."""
+    from sc_model.mechanism import slider_position
+    from sc_model.params import params_from_mapping
+
+    values = {**{name: spec.default for name, spec in specs.items()}, **plant}
+    try:
+        return slider_position(float(values["initial_crank_angle"]), params_from_mapping(values))
+    except (ValueError, TypeError, KeyError):
+        return math.nan  # a bad plant setting: the plant's own check (before the controller's) says what is wrong
+
+
+def write_params_file(params: dict[str, dict[str, object]], path: pathlib.Path,
+                      namespace: str = "/") -> pathlib.Path:
+    """The run's parameters as one ROS 2 parameter file, a section per node by its fully qualified name
+    (what every process loads)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    prefix = namespace.rstrip("/")
+    path.write_text(yaml.safe_dump({f"{prefix}/{NODE_NAMES[short]}": {"ros__parameters": values}
+                                    for short, values in params.items()}, sort_keys=False))
+    return path

@@ -1,0 +1,98 @@
+"""What a run produced (:class:`RunResult`), its exit code, its record ``run.json`` and its one-screen
+summary."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from sc_launch.options import RunOptions
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGUMENT, EXIT_TRIPPED = 0, 1, 2, 3
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the nodes' reports, exit codes, failures and the drive's trips; ``wall_time`` [s]
+    of the whole run."""
+
+    reports: dict[str, dict] = field(default_factory=dict)
+    exit_codes: dict[str, int | None] = field(default_factory=dict)
+    failures: list[str] = field(default_factory=list)
+    wall_time: float = 0.0
+    goals: list[dict] = field(default_factory=list)  # --goals: each goal and its result (goals.goal_outcomes)
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+    @property
+    def trips(self) -> list[str]:
+        """Every trip or watchdog of the run: "<node> at <t> s: <reason>"."""
+        return [f"{node} at {line}" for node, report in self.reports.items() for line in report.get("faults", [])]
+
+    @property
+    def exit_code(self) -> int:
+        """0 ok, 1 a node failed, 3 the run went through but the drive tripped or a watchdog fired."""
+        if self.failures:
+            return EXIT_FAILED
+        return EXIT_TRIPPED if self.trips else EXIT_OK
+
+
+def write_run_json(path: pathlib.Path, options: RunOptions, params: dict, result: RunResult) -> None:
+    """The run's record: its options, every node's parameters, the reports, exit codes, failures, trips and
+    goals."""
+    path.write_text(json.dumps(
+        {"args": dataclasses.asdict(options), "parameters": params, "reports": result.reports,
+         "exit_codes": result.exit_codes, "failures": result.failures, "trips": result.trips,
+         "wall_time": result.wall_time, "goals": result.goals}, indent=2, default=str))
+
+
+def summary(options: RunOptions, result: RunResult) -> str:
+    """The one-screen summary of a run."""
+    plant = result.reports.get("plant_node", {}).get("metrics", {})
+    ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})
+    lines = [f"run: {options.controller} controller, case {options.case}, {options.mode}, {options.deployment}, "
+             f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"]
+    if "final_slider_position" in ctrl:
+        lines.append(f"  final slider position  {ctrl['final_slider_position']:.5f} m "
+                     f"(error {ctrl['final_slider_error'] * 1e3:+.3f} mm)")
+        lines.append(f"  final S                {ctrl['final_sliding_surface']:+.4f} 1/s")
+        lines.append(f"  peak |iq*|             {ctrl['peak_iq_ref']:.3f} A")
+    if "simulated_time" in plant:
+        lines.append(f"  simulated / wall time  {plant['simulated_time']:.3f} s / {plant['wall_time']:.2f} s "
+                     f"(real-time factor {plant['real_time_factor']:.2f}; whole run {result.wall_time:.1f} s)")
+        if "missed_deadlines" in plant:
+            steps = max(plant["steps"], 1.0)
+            missed, stalls = plant["missed_deadlines"], plant["missed_deadlines_in_stalls"]
+            lines.append(f"  real time: rate {plant['achieved_rate']:.0f} Hz, missed deadlines "
+                         f"{100 * missed / steps:.1f} % ({stalls:.0f} of {missed:.0f} after stalls of the process), "
+                         f"commands late "
+                         f"{100 * plant['commands_late'] / steps:.1f} %, latency p50 "
+                         f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
+    for number, outcome in enumerate(result.goals, 1):
+        g = outcome["goal"]
+        what = f"{g['profile'] or 'point_to_point'} to {g['target_position']:.4f} m at {g['start_time']:g} s"
+        line = f"  goal {number}  {what}: {outcome['status']}, {outcome['message']}"
+        if "rms_tracking_error" in outcome and not outcome["message"].startswith("refused"):
+            line += (f" (tracking RMS {outcome['rms_tracking_error'] * 1e3:.3f} mm, max "
+                     f"{outcome['max_tracking_error'] * 1e3:.3f} mm, peak |iq*| {outcome['peak_current']:.2f} A)")
+        lines.append(line)
+    dropped = {f"{n}:{t}": c for n, r in result.reports.items() for t, c in r["dropped"].items() if c}
+    if dropped:
+        lines.append(f"  dropped messages       {dropped}")
+    if result.failures:
+        verdict = "FAILED: " + "; ".join(result.failures)
+    elif result.trips:
+        verdict = "TRIPPED: " + "; ".join(result.trips)
+    else:
+        verdict = "ok"
+    lines.append("  result                 " + verdict)
+    if result.failures and result.trips:
+        lines.append("  trips                  " + "; ".join(result.trips))
+    return "\n".join(lines)
