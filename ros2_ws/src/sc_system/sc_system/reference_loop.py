@@ -27,7 +27,7 @@ from sc_controller.config import (
     nominal_params,
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
-from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step
+from sc_controller.laws.computed_torque import MODES, ComputedTorqueGains, computed_torque_step
 from sc_controller.laws.foc import FocGains, FocMemory, foc_step_packed
 from sc_model.kernel import pack
 from sc_model.mechanism import slider_position
@@ -191,7 +191,7 @@ def warm_up() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Command line: run one scenario without ROS and print its end state (and its goals' results)."""
     parser = OneLineParser(prog="reference_loop", description=__doc__.splitlines()[0])
-    parser.add_argument("--controller", choices=("robust", "adaptive"), default="adaptive")
+    parser.add_argument("--controller", choices=MODES, default="adaptive")
     parser.add_argument("--case", choices=tuple(load_cases()), default="nominal")
     parser.add_argument("--duration", type=float, default=3.0)
     parser.add_argument("--goals", metavar="FILE.yaml",
