@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Run the paper's six cases (robust and adaptive x nominal, load, load_disturbance) as recorded runs.
 
-Each case is one recorded lock-step run_system.py run (composed: the same bits as one process per
-node) into OUT/<controller>_<case>/ (a rosbag2 directory). Then ``sc_bag analyze`` of the six bags
+Each case is one recorded lock-step run of the launcher (sc_launch.run; composed: the same bits as one process
+per node) into OUT/<controller>_<case>/ (a rosbag2 directory); the controllers and the cases are those of
+their YAML (sc_launch.names). Then ``sc_bag analyze`` of the six bags
 writes the report into OUT/report/ (metrics, the paper's four panels per run, robust-vs-adaptive overlays per case)
 and the summary table is printed.
 """
@@ -14,11 +15,8 @@ import pathlib
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import run_system  # noqa: E402
-
-CONTROLLERS = ("robust", "adaptive")
-CASES = ("nominal", "load", "load_disturbance")
+import sc_launch
+from sc_launch import names
 
 
 def table(rows: list[dict]) -> str:
@@ -41,14 +39,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     rows, failed = [], False
-    cases = [(c, k) for k in CASES for c in CONTROLLERS]
+    cases = [(c, k) for k in names.cases() for c in names.controllers()]
     for i, (controller, case) in enumerate(cases, 1):
         print(f"[{i}/{len(cases)}] {controller} / {case}: running {args.duration:g} s ...", flush=True)
-        run_args = run_system.build_parser().parse_args(
-            ["--controller", controller, "--case", case, "--duration", str(args.duration),
-             "--out", str(out / f"{controller}_{case}"), "--deployment", "composed", "--overwrite"])
         start = time.monotonic()
-        result = run_system.run(run_args)
+        try:
+            result = sc_launch.run(controller=controller, case=case, duration=args.duration,
+                                   out=str(out / f"{controller}_{case}"), deployment="composed", overwrite=True)
+        except sc_launch.BadArgumentError as error:
+            print(f"run_paper_cases: {error}", file=sys.stderr)
+            return 2
         ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})
         plant = result.reports.get("plant_node", {}).get("metrics", {})
         failed |= not result.ok

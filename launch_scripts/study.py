@@ -4,10 +4,9 @@
     study.py ros2_ws/src/sc_study/config/load_force.yaml --out runs/study/load_force [--workers 2] [--verify 3]
 """
 
-import pathlib
 import sys
 
 from sc_study.study import main
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:], run_system=pathlib.Path(__file__).resolve().with_name("run_system.py")))
+    sys.exit(main(sys.argv[1:]))

@@ -29,7 +29,7 @@ for round in $(seq "$rounds"); do
   for tree in "$old/tree" "$here"; do
     label=$([ "$tree" = "$here" ] && echo "this checkout" || echo "$rev")
     if [ "$what" = study ]; then
-      (cd "$tree" && source env.sh && python -c "import sys; sys.path.insert(0, 'scripts'); from bench import study_speed; \
+      (cd "$tree/scripts" && source ../env.sh && python -c "import sys; from bench import study_speed; \
 r = study_speed(); print(f'{sys.argv[1]:>14}  round {sys.argv[2]}: sequential {r[\"sequential_per_second\"]:.2f}/s, batch \
 {r[\"batch_per_second\"]:.1f}/s ({r[\"batch_per_second\"] / r[\"sequential_per_second\"]:.1f}x), 1000 scenarios in \
 {r[\"whole_1000\"]:.1f} s')" "$label" "$round")

@@ -13,6 +13,7 @@
   <exec_depend>sc_system</exec_depend>
   <exec_depend>sc_runtime</exec_depend>
   <exec_depend>sc_bag</exec_depend>
+  <exec_depend>sc_launch</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -196,8 +196,8 @@ def _progress_bar(started: float):
     return show
 
 
-def main(argv: list[str] | None = None, run_system: pathlib.Path | None = None) -> int:
-    """The command line; ``run_system``: launch_scripts/run_system.py, for --verify."""
+def main(argv: list[str] | None = None) -> int:
+    """The command line (launch_scripts/study.py)."""
     from sc_runtime.cli import OneLineParser
 
     parser = OneLineParser(prog="study", description=__doc__.splitlines()[0])
@@ -217,9 +217,8 @@ def main(argv: list[str] | None = None, run_system: pathlib.Path | None = None) 
     if out.exists() and not out.is_dir():
         print(f"study: --out {out} is a file, not a directory", file=sys.stderr)
         return 2
-    if args.verify < 0 or (args.verify and run_system is None):
-        print("study: --verify K needs K >= 0 and launch_scripts/run_system.py (run launch_scripts/study.py)",
-              file=sys.stderr)
+    if args.verify < 0:
+        print("study: --verify K needs K >= 0", file=sys.stderr)
         return 2
     if args.workers < 0 or (args.workers and args.scheduler):
         print("study: --workers must be >= 0, and not given with --scheduler", file=sys.stderr)
@@ -246,7 +245,7 @@ def main(argv: list[str] | None = None, run_system: pathlib.Path | None = None) 
     if args.verify:
         from sc_study.verify import markdown, verify
 
-        checked = verify(study, rows, args.verify, out, run_system)
+        checked = verify(study, rows, args.verify, out)
         summary["verify"] = checked
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         with open(out / "summary.md", "a") as stream:
