@@ -120,8 +120,7 @@ def test_right_stamped_commands_from_an_unexpected_node_are_dropped(tmp_path):
         probe.node.create_subscription(JointState, "/joint_states", answer_joints, LOCKSTEP_QOS, raw=True)
         # The plant waits for the impostor's subscriptions too, so that it answers from the first sample.
         result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "3.0",
-                                 "--param", "plant.expected_state_subscribers=3",
-                                 "--param", "plant.expected_joint_subscribers=3")
+                                 "--listen", "/drive/state", "--listen", "/joint_states")
     assert result.returncode == 0, result.stdout
     assert sent == {"/drive/pwm_command": 5001, "/drive/current_command": 1001}
     reports = run["reports"]

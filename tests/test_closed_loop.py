@@ -25,9 +25,8 @@ def _recorded_run(out, controller, case, *extra, deployment="composed"):
         probe.record(JointState, "/joint_states")
         probe.record(ControllerState, "/controller/state")
         result, run = run_system(out, "--controller", controller, "--case", case, "--duration", str(DURATION),
-                                 "--param", "plant.expected_joint_subscribers=3",
-                                 "--param", "controller.expected_state_subscribers=2", "--deployment", deployment,
-                                 *extra)
+                                 "--listen", "/joint_states", "--listen", "/controller/state",
+                                 "--deployment", deployment, *extra)
     assert result.returncode == 0, result.stdout
     return probe.messages, run, result.stdout, out
 

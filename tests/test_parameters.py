@@ -59,8 +59,7 @@ def test_gain_and_load_changes_take_effect_and_bad_values_are_refused(tmp_path):
         clients = {name: AsyncParameterClient(probe.node, name)
                    for name in ("plant_node", "position_controller_node", "foc_node")}
         run = start_run_system(tmp_path, "--controller", "adaptive", "--case", "nominal", "--duration", "4.0",
-                               "--param", "plant.expected_joint_subscribers=3",
-                               "--param", "controller.expected_state_subscribers=2")
+                               "--listen", "/joint_states", "--listen", "/controller/state")
         try:
             for client in clients.values():
                 assert client.wait_for_services(timeout_sec=30.0)

@@ -43,9 +43,8 @@ def recorded(tmp_path_factory):
         probe.record(CurrentCommand, "/drive/current_command")
         result, run = run_system(out, "--controller", "adaptive", "--case", "load_disturbance",
                                  "--duration", str(DURATION),
-                                 "--param", "plant.expected_joint_subscribers=3",
-                                 "--param", "controller.expected_state_subscribers=2",
-                                 "--param", "controller.expected_command_subscribers=3")
+                                 "--listen", "/joint_states", "--listen", "/controller/state",
+                                 "--listen", "/drive/current_command")
     assert result.returncode == 0, result.stdout
     return out, run, probe.messages
 
