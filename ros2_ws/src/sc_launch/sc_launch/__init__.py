@@ -2,9 +2,11 @@
 ``ros2 run sc_launch run_system ...`` on the command line.
 
     import sc_launch
-    result = sc_launch.run(controller="robust", case="load", duration=1.0, out="runs/robust_load",
-                           extra_listeners={"/joint_states": 1})   # + a probe of the caller's on /joint_states
+    result = sc_launch.run(controller="robust", case="load", duration=1.0, out="runs/robust_load")
     result.exit_code, result.trips, result.reports["position_controller_node"]["metrics"]
+
+(``extra_listeners={"/joint_states": 1}``: the caller subscribes to /joint_states itself, and the plant waits
+for that subscriber too.)
 
 Modules, one job each: ``names`` (the controllers and cases, from their YAML), ``options`` (RunOptions and
 their checks), ``deployment`` (which node runs in which process, the start order, where each runs),
