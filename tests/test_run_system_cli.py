@@ -1,7 +1,9 @@
-"""run_system.py's CPU placement options: what --pin chooses, and one clear line for a bad --cpus."""
+"""run_system.py's CPU placement options: what --pin chooses, and one clear line for a bad --cpus; the installed
+``ros2 run sc_launch run_system`` is the same command line."""
 
 from __future__ import annotations
 
+import pathlib
 import subprocess
 import sys
 
@@ -34,3 +36,19 @@ def test_a_bad_cpus_option_gives_one_line_and_starts_nothing(tmp_path, value, me
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"run_system: --cpus {value!r}") and message in lines[0]
     assert not out.exists()  # nothing was started or written
+
+
+def test_ros2_run_sc_launch_run_system_is_the_same_command_line(tmp_path):
+    from ament_index_python.packages import get_package_prefix
+
+    installed = str(pathlib.Path(get_package_prefix("sc_launch")) / "lib" / "sc_launch" / "run_system")
+    outputs = []
+    for command in ([installed], [sys.executable, str(RUN_SYSTEM)]):
+        for argv in (["--help"], ["--duration", "0", "--out", str(tmp_path / "run")]):
+            done = subprocess.run([*command, *argv], capture_output=True, text=True, timeout=60)
+            outputs.append((done.returncode, done.stdout, done.stderr))
+    assert outputs[:2] == outputs[2:]
+    (help_code, help_text, _), (code, _, error) = outputs[:2]
+    assert help_code == 0 and "--controller {robust,adaptive}" in help_text and "--listen TOPIC" in help_text
+    assert code == 2 and error == "run_system: --duration must be a finite number > 0, got 0.0\n"
+    assert not (tmp_path / "run").exists()
