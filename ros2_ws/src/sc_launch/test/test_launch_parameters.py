@@ -63,7 +63,7 @@ def test_goals_hold_the_slider_where_it_starts(tmp_path):
     ("controller.target_position=0.9", "position_controller_node: "),
 ])
 def test_a_bad_parameter_is_refused_with_its_reason(tmp_path, param, reason):
-    with pytest.raises(BadArgumentError, match=None) as refused:
+    with pytest.raises(BadArgumentError) as refused:
         _params(tmp_path, param=[param])
     assert reason in str(refused.value) and "\n" not in str(refused.value)
 
