@@ -24,8 +24,8 @@ from sc_launch.result import EXIT_BAD_ARGUMENT
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The command line of run_system (a bad one: one line, exit code 2); the controllers and cases from their
-    YAML."""
+    """The command line of run_system (a bad one: one line, exit code 2): RunOptions' fields, their defaults and
+    choices (the controllers and cases from their YAML)."""
     from sc_runtime.cli import OneLineParser
 
     allowed = choices()
@@ -33,18 +33,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="run_system", description=__doc__.split("\n\n")[0])
     parser.add_argument("--controller", choices=allowed["controller"], default=defaults.controller)
     parser.add_argument("--case", choices=allowed["case"], default=defaults.case)
-    parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds (default 3.0)")
-    parser.add_argument("--mode", choices=allowed["mode"], default="lockstep")
-    parser.add_argument("--deployment", choices=allowed["deployment"], default="processes",
+    parser.add_argument("--duration", type=float, default=defaults.duration,
+                        help=f"simulated seconds (default {defaults.duration})")
+    parser.add_argument("--mode", choices=allowed["mode"], default=defaults.mode)
+    parser.add_argument("--deployment", choices=allowed["deployment"], default=defaults.deployment,
                         help="processes: one process per node; composed: plant, FOC and controller in one")
-    parser.add_argument("--out", default="runs/latest",
+    parser.add_argument("--out", default=defaults.out,
                         help="run directory: the bag (metadata.yaml + .mcap), logs/, params.yaml and run.json")
     parser.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
-    parser.add_argument("--recorder-placement", choices=allowed["recorder_placement"], default="composed",
+    parser.add_argument("--recorder-placement", choices=allowed["recorder_placement"],
+                        default=defaults.recorder_placement,
                         help="composed deployment: the recorder in its own process or in the nodes' process "
                              "(one process per node: its own)")
-    parser.add_argument("--compression", choices=allowed["compression"], default="zstd",
+    parser.add_argument("--compression", choices=allowed["compression"], default=defaults.compression,
                         help="MCAP chunk compression of the recording")
     parser.add_argument("--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                         help="node parameter (NODE: plant, foc or controller); repeatable")
@@ -57,12 +59,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="run NODE (plant, foc, controller, composed, recorder) on these CPUs only; repeatable")
     parser.add_argument("--pin", action="store_true",
                         help="plant, FOC and controller on one CPU, the recorder on the others (--cpus overrides)")
-    parser.add_argument("--timeout", type=float, default=0.0, help="wall-clock limit of the whole run [s], 0 = none")
+    parser.add_argument("--timeout", type=float, default=defaults.timeout,
+                        help="wall-clock limit of the whole run [s], 0 = none")
     parser.add_argument("--goals", metavar="FILE.yaml",
                         help="scripted MoveSlider goals (a list: time [s], then the goal's fields; example: "
                              "share/sc_controller/config/goals_example.yaml); the slider holds at its initial "
                              "position until the first (no file: the paper's step)")
-    parser.add_argument("--namespace", default="/",
+    parser.add_argument("--namespace", default=defaults.namespace,
                         help="the axis's namespace (e.g. /axis1): every node, topic and the bag move into it, "
                              "so that several axes run side by side in one domain")
     parser.add_argument("--listen", action="append", default=[], metavar="TOPIC",
