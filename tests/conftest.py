@@ -103,6 +103,22 @@ def wait_for_subscribers(publisher, count: int, timeout: float) -> None:
         time.sleep(0.005)
 
 
+def call_main(module: str, args: list[str]) -> subprocess.CompletedProcess:
+    """A tool's ``module.main(args)`` called in this process: its exit code, stdout and stderr, as a process of
+    it would give them (for the command lines that start nothing: no interpreter to start for each)."""
+    import contextlib
+    import importlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = importlib.import_module(module).main(args)
+        except SystemExit as done:
+            code = done.code
+    return subprocess.CompletedProcess([module, *args], code, out.getvalue(), err.getvalue())
+
+
 def run_system(out: pathlib.Path, *args: str, timeout: float = 240.0) -> tuple[subprocess.CompletedProcess, dict]:
     """Run launch_scripts/run_system.py to completion; return the process result and its run.json."""
     proc = subprocess.Popen([sys.executable, str(RUN_SYSTEM), "--out", str(out), *args],
@@ -128,14 +144,17 @@ def start_run_system(out: pathlib.Path, *args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def pid_of(executable: str, timeout: float = 30.0) -> int:
-    """PID of the process of this test domain running ``executable`` (waits for it to start)."""
+def pid_of(executable: str, timeout: float = 30.0, run: pathlib.Path | None = None) -> int:
+    """PID of the process of this test domain running ``executable`` (waits for it to start); with ``run``, the
+    one of the run in that directory (its parameter file is there)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         for pid in _processes_in_domain(DOMAIN_ID):
             try:
                 cmdline = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
             except OSError:
+                continue
+            if run is not None and f"{run}/params.yaml".encode() not in cmdline:
                 continue
             if f"/{executable}".encode() in cmdline.split(b"\0")[0] + b"\0" + cmdline:
                 return pid
@@ -219,7 +238,22 @@ class Probe:
             time.sleep(0.01)
         return future.result()
 
+    def drain(self, quiet: float = 0.3, limit: float = 30.0) -> None:
+        """Until the recorded topics have had nothing new for ``quiet`` [s] (``limit`` at most): what the readers
+        still hold is taken (a probe on a loaded machine lags a fast lock-step run by hundreds of samples)."""
+        deadline = time.monotonic() + limit
+        last = -1
+        while time.monotonic() < deadline:
+            with self.lock:
+                count = sum(len(messages) for messages in self.messages.values())
+            if count == last:
+                return
+            last = count
+            time.sleep(quiet)
+
     def __exit__(self, *exc) -> None:
+        if exc[0] is None:
+            self.drain()
         self._running = False
         if self._thread is not None:
             self._thread.join(timeout=5)

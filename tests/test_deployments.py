@@ -13,7 +13,7 @@ import time
 
 import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-from conftest import RUN_SYSTEM, Probe, run_system
+from conftest import Probe, call_main, run_system
 
 SRC = pathlib.Path(__file__).resolve().parents[1] / "ros2_ws" / "src"
 CHAIN = {"plant_node", "foc_node", "position_controller_node"}
@@ -118,8 +118,7 @@ BAD_PARAMS = [
 @pytest.mark.parametrize(("param", "reason"), BAD_PARAMS)
 def test_a_bad_param_gives_one_line_and_exit_code_2_before_any_node_starts(tmp_path, param, reason):
     out = tmp_path / "run"
-    result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--out", str(out), "--param", param],
-                            capture_output=True, text=True, timeout=60)
+    result = call_main("sc_launch.cli", ["--out", str(out), "--param", param])  # run_system.py, in this process
     assert result.returncode == 2, result.stdout + result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("run_system: ") and reason in lines[0], lines

@@ -11,6 +11,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 from conftest import (
     DOMAIN_ID,
     OTHER_DOMAIN_ID,
@@ -76,24 +77,37 @@ def _complete_prefix(path: pathlib.Path) -> tuple[int, int]:
     return end, chunks
 
 
+def _kill_the_recorder_at_random(out: pathlib.Path, namespace: str, compression: str, delay: float) -> None:
+    """A run in ``namespace`` whose recorder and bag writer are killed ``delay`` [s] after it began stepping (the
+    run ends when its recorder dies)."""
+    # The recorder in a process of its own beside the composed nodes (the long duration only keeps the run going
+    # past the kill whatever the machine's speed).
+    run = start_run_system(out, "--duration", "30.0", "--compression", compression, "--namespace", namespace,
+                           "--deployment", "composed", "--recorder-placement", "own")
+    try:
+        recorder = pid_of("recorder", run=out)
+        wait_for_steps(out, process="composed")
+        time.sleep(delay)
+        os.killpg(os.getpgid(recorder), signal.SIGKILL)  # the recorder and its bag writer: a crash of both
+        run.communicate(timeout=90)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+
+
+@pytest.mark.timeout(900)  # ten runs, each killed at a random moment
 def test_sigkill_of_the_recorder_at_random_moments_loses_at_most_the_last_chunk(tmp_path):
+    """Ten runs, two at a time (each in a namespace of its own: two axes of one domain), each recorder killed
+    at a random moment: every bag is readable up to its last complete chunk, a gap-free prefix of the run."""
+    from concurrent.futures import ThreadPoolExecutor
+
     rng = random.Random(20261212)
-    for attempt in range(10):
-        out = tmp_path / f"kill_{attempt}"
-        # The recorder in a process of its own beside the composed nodes (the run ends when it dies: the long
-        # duration only keeps it going past the kill whatever the machine's speed).
-        run = start_run_system(out, "--duration", "30.0", "--compression", rng.choice(["zstd", "lz4", "none"]),
-                               "--deployment", "composed", "--recorder-placement", "own")
-        try:
-            recorder = pid_of("recorder")
-            wait_for_steps(out, process="composed")
-            time.sleep(rng.uniform(0.2, 2.5))
-            os.killpg(os.getpgid(recorder), signal.SIGKILL)  # the recorder and its bag writer: a crash of both
-            run.communicate(timeout=90)
-        finally:
-            if run.poll() is None:
-                run.kill()
-                run.communicate()
+    attempts = [(tmp_path / f"kill_{attempt}", f"/kill{attempt}", rng.choice(["zstd", "lz4", "none"]),
+                 rng.uniform(0.2, 2.5)) for attempt in range(10)]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(lambda a: _kill_the_recorder_at_random(*a), attempts))
+    for attempt, (out, *_) in enumerate(attempts):
         path = next(out.glob("*.mcap"))
         end, chunks = _complete_prefix(path)
         assert path.stat().st_size - end < CHUNK + 4096, attempt  # only a chunk being written can be lost
@@ -104,4 +118,4 @@ def test_sigkill_of_the_recorder_at_random_moments_loses_at_most_the_last_chunk(
             assert stamps == [k * period for k in range(len(stamps))], (attempt, topic)  # a gap-free prefix
             recovered[topic] = len(stamps)
         assert chunks == 0 or recovered["/drive/state"] > 0, attempt  # what is in complete chunks is read
-        assert _processes_in_domain(DOMAIN_ID) == []
+    assert _processes_in_domain(DOMAIN_ID) == []

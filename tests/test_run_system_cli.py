@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import RUN_SYSTEM
+from conftest import RUN_SYSTEM, call_main
 from sc_launch.deployment import pinned_cpus
 
 
@@ -30,8 +30,7 @@ def test_pin_puts_the_chain_on_one_cpu_and_the_recorder_on_the_others(available,
 ])
 def test_a_bad_cpus_option_gives_one_line_and_starts_nothing(tmp_path, value, message):
     out = tmp_path / "run"
-    result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--cpus", value, "--out", str(out)],
-                            capture_output=True, text=True, timeout=60)
+    result = call_main("sc_launch.cli", ["--cpus", value, "--out", str(out)])  # run_system.py, in this process
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"run_system: --cpus {value!r}") and message in lines[0]

@@ -8,6 +8,7 @@ from __future__ import annotations
 import pathlib
 import threading
 
+import pytest
 from conftest import DOMAIN_ID, Probe, _processes_in_domain, run_system
 from sc_interfaces.msg import DriveState
 from sc_runtime.qos import LOCKSTEP_QOS
@@ -37,7 +38,22 @@ def _shm_mapped_by_the_runs(seen: set[str], running: threading.Event) -> None:
         running.wait(0.2)
 
 
+@pytest.mark.timeout(900)  # 20 runs: about 2 min alone, 5 min on a loaded machine
+def _mapped_by_any_process() -> set[str]:
+    """The /dev/shm files some live process maps now (another session's, say)."""
+    live: set[str] = set()
+    for entry in pathlib.Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                maps = (entry / "maps").read_text()
+            except OSError:
+                continue
+            live.update(line.split()[-1] for line in maps.splitlines() if " /dev/shm/" in line)
+    return live
+
+
 def test_twenty_runs_back_to_back(tmp_path):
+    before = {str(path) for path in pathlib.Path("/dev/shm").iterdir()}
     mapped: set[str] = set()
     sampling = threading.Event()
     sampling.set()
@@ -71,4 +87,7 @@ def test_twenty_runs_back_to_back(tmp_path):
         composed = [v for i, v in enumerate(values) if i % 5 != 4]
         assert max(composed[1:]) - min(composed[1:]) < 8.0, (node, values)
     assert len(mapped) >= RUNS, mapped  # the sampler saw the runs' segments (each run maps its own)
-    assert {path for path in mapped if pathlib.Path(path).exists()} == set()  # every run cleaned up its shared memory
+    # Every run cleaned up its shared memory: none that the runs mapped is left, unless it was there before them or
+    # a live process (another test session's) still uses it.
+    left = {path for path in mapped if pathlib.Path(path).exists()} - before
+    assert left - _mapped_by_any_process() == set()

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 from ament_index_python.packages import get_package_prefix
-from conftest import ROOT, RUN_SYSTEM
+from conftest import ROOT, RUN_SYSTEM, call_main
 from rclpy.serialization import serialize_message
 from sc_bag.bag_writer import BagWriter, qos_dict
 from sc_bag.msgdef import message_definition
@@ -157,15 +157,42 @@ def _case_id(command: list[str]) -> str:
     return " ".join([pathlib.Path(tool).name, *command[2 if command[0] == PYTHON else 1:]])
 
 
+# The tools whose command line is a package's main(argv): called in this process (no interpreter to start);
+# test_the_packaged_tools_exit_2_as_processes holds the process's own exit code and output for each of them.
+IN_PROCESS = {str(RUN_SYSTEM): "sc_launch.cli", SC_BAG[0]: "sc_bag.cli", REFERENCE[0]: "sc_system.reference_loop"}
+
+
+def _run_tool(argv: list[str]) -> subprocess.CompletedProcess:
+    """The tool's exit code, stdout and stderr: in this process when IN_PROCESS has it, else as a process."""
+    tool, args = (argv[1], argv[2:]) if argv[0] == PYTHON else (argv[0], argv[1:])
+    if tool in IN_PROCESS:
+        return call_main(IN_PROCESS[tool], args)
+    return subprocess.run(argv, capture_output=True, text=True, timeout=60)
+
+
 @pytest.mark.parametrize(("command", "reason"), CASES, ids=[_case_id(command) for command, _ in CASES])
 def test_a_bad_argument_gives_one_line_and_exit_code_2(places, command, reason):
     argv = [arg.format(**places) for arg in command]
-    result = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    result = _run_tool(argv)
     assert result.returncode == 2, (argv, result.stdout, result.stderr)
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and reason.format(**places) in lines[0], (argv, result.stderr)
     assert "Traceback" not in result.stdout + result.stderr
     assert not pathlib.Path(places["out"]).exists() or command[0] != RUN[0]  # nothing written
+
+
+@pytest.mark.parametrize(("command", "reason"), [
+    (RUN + ["--duration", "-1"], "run_system: --duration must be a finite number > 0"),
+    (SC_BAG + ["play", "{file}"], "not a bag"),
+    (REFERENCE + ["--case", "heavy"], "reference_loop: argument --case: invalid choice"),
+], ids=["run_system", "sc_bag", "reference_loop"])
+def test_the_packaged_tools_exit_2_as_processes(places, command, reason):
+    """What the in-process calls stand for: the tool as a process, one line on stderr, exit code 2."""
+    argv = [arg.format(**places) for arg in command]
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and result.stdout == "", (argv, result.stdout, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and reason.format(**places) in lines[0] and "Traceback" not in result.stderr, lines
 
 
 def test_only_sc_bag_of_the_project_tools_is_on_path():
