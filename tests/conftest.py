@@ -259,3 +259,22 @@ class Probe:
             self._thread.join(timeout=5)
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+# The test files that take longest (make test-durations), started first: with a file per worker the suite ends
+# when its last file does, so the long ones go first and the short ones fill in after them, the unit tests of
+# ros2_ws/src last.
+LONGEST_FIRST = ("test_isolation_and_crashes.py", "test_soak.py", "test_recording.py", "test_closed_loop.py",
+                 "test_scripted_goals.py", "test_by_hand.py", "test_failures.py", "test_lifecycle.py",
+                 "test_motion.py", "test_multihost.py")
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG001
+    """The collected tests in the order above (stable within a file, and among the others)."""
+    def rank(item) -> int:
+        name = item.path.name
+        if name in LONGEST_FIRST:
+            return LONGEST_FIRST.index(name)
+        return len(LONGEST_FIRST) + ("ros2_ws" in item.path.parts)
+
+    items.sort(key=rank)

@@ -5,11 +5,13 @@ is left behind, and neither a node that stays up through all of them (a monitor 
 
 from __future__ import annotations
 
+import os
 import pathlib
-import threading
+import subprocess
+import sys
 
 import pytest
-from conftest import DOMAIN_ID, Probe, _processes_in_domain, run_system
+from conftest import DOMAIN_ID, RUN_MARK, Probe, _processes_in_domain, run_system
 from sc_interfaces.msg import DriveState
 from sc_runtime.qos import LOCKSTEP_QOS
 from sensor_msgs.msg import JointState
@@ -25,20 +27,25 @@ def _rss_mib() -> float:
     raise AssertionError("no VmRSS")
 
 
-def _shm_mapped_by_the_runs(seen: set[str], running: threading.Event) -> None:
-    """Collect, while ``running``, the /dev/shm files mapped by this test domain's processes (Fast DDS's segments
-    and port files: a run's own, whatever another test session or worker maps beside it)."""
-    while running.is_set():
-        for pid in _processes_in_domain(DOMAIN_ID):
-            try:
-                maps = pathlib.Path(f"/proc/{pid}/maps").read_text()
-            except OSError:
-                continue
-            seen.update(line.split()[-1] for line in maps.splitlines() if " /dev/shm/" in line)
-        running.wait(0.2)
+# Collects, until killed, the /dev/shm files mapped by the processes whose environment holds every mark given
+# (this test's runs: Fast DDS's segments and port files), into the file named first. A process of its own, so that
+# reading every /proc/PID/maps five times a second does not weigh on the memory of the monitor this test measures.
+SAMPLER = """
+import pathlib, sys, time
+out, marks, seen = pathlib.Path(sys.argv[1]), {m.encode() for m in sys.argv[2:]}, set()
+while True:
+    for entry in pathlib.Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and marks <= set((entry / "environ").read_bytes().split(b"\\0")):
+                maps = (entry / "maps").read_text().splitlines()
+                seen.update(line.split()[-1] for line in maps if " /dev/shm/" in line)
+        except OSError:
+            continue
+    out.write_text("\\n".join(sorted(seen)))
+    time.sleep(0.2)
+"""
 
 
-@pytest.mark.timeout(900)  # 20 runs: about 2 min alone, 5 min on a loaded machine
 def _mapped_by_any_process() -> set[str]:
     """The /dev/shm files some live process maps now (another session's, say)."""
     live: set[str] = set()
@@ -52,13 +59,12 @@ def _mapped_by_any_process() -> set[str]:
     return live
 
 
+@pytest.mark.timeout(900)  # 20 runs: about 2 min alone, 5 min on a loaded machine
 def test_twenty_runs_back_to_back(tmp_path):
     before = {str(path) for path in pathlib.Path("/dev/shm").iterdir()}
-    mapped: set[str] = set()
-    sampling = threading.Event()
-    sampling.set()
-    sampler = threading.Thread(target=_shm_mapped_by_the_runs, args=(mapped, sampling), daemon=True)
-    sampler.start()
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", RUN_MARK.split("=")[0])}
+    sampler = subprocess.Popen([sys.executable, "-c", SAMPLER, str(tmp_path / "mapped.txt"),
+                                f"ROS_DOMAIN_ID={DOMAIN_ID}", RUN_MARK], env=env)  # (not one of the runs)
     taken = {"/drive/state": 0, "/joint_states": 0}
     finals, peaks, monitor_rss = [], {}, []
     with Probe("soak_monitor") as monitor:  # a node that stays up through every run
@@ -77,8 +83,9 @@ def test_twenty_runs_back_to_back(tmp_path):
             for node, report in run["reports"].items():
                 peaks.setdefault(node, []).append(report["metrics"]["max_rss_mb"])
             monitor_rss.append(_rss_mib())
-    sampling.clear()
-    sampler.join(timeout=5)
+    sampler.kill()
+    sampler.wait()
+    mapped = set((tmp_path / "mapped.txt").read_text().split()) if (tmp_path / "mapped.txt").exists() else set()
     assert finals == [finals[0]] * RUNS  # deterministic, run after run
     assert taken["/drive/state"] >= RUNS * 2000 and taken["/joint_states"] >= RUNS * 400  # the monitor took them
     # The monitor's memory after the warm-up runs stays flat (a leak of 1 kB per sample would add ~50 MB).
