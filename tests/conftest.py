@@ -47,7 +47,8 @@ def _take_domain() -> str:
 DOMAIN_ID, OTHER_DOMAIN_ID = _take_domain(), _take_domain()
 # Every process a test starts carries this mark in its environment (inherited, also by a process whose parent
 # died): what a test left behind is found, and killed, by it, never another suite's processes.
-RUN_MARK = f"SC_TEST_RUN={os.getpid()}-{time.time_ns()}"
+RUN_MARK_NAME, RUN_MARK_VALUE = "SC_TEST_RUN", f"{os.getpid()}-{time.time_ns()}"
+RUN_MARK = f"{RUN_MARK_NAME}={RUN_MARK_VALUE}"
 
 
 def _processes_in_domain(domain: str) -> list[int]:
@@ -80,7 +81,7 @@ def reap_domain(domain: str = DOMAIN_ID) -> list[int]:
 def ros_domain():
     """Every process of this test session runs in its own ROS domain, discovery on localhost only."""
     os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
-    os.environ[RUN_MARK.split("=")[0]] = RUN_MARK.split("=", 1)[1]
+    os.environ[RUN_MARK_NAME] = RUN_MARK_VALUE
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     yield DOMAIN_ID

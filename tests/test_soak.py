@@ -11,7 +11,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import DOMAIN_ID, RUN_MARK, Probe, _processes_in_domain, run_system
+from conftest import DOMAIN_ID, RUN_MARK, RUN_MARK_NAME, Probe, _processes_in_domain, run_system
 from sc_interfaces.msg import DriveState
 from sc_runtime.qos import LOCKSTEP_QOS
 from sensor_msgs.msg import JointState
@@ -62,7 +62,7 @@ def _mapped_by_any_process() -> set[str]:
 @pytest.mark.timeout(900)  # 20 runs: about 2 min alone, 5 min on a loaded machine
 def test_twenty_runs_back_to_back(tmp_path):
     before = {str(path) for path in pathlib.Path("/dev/shm").iterdir()}
-    env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", RUN_MARK.split("=")[0])}
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", RUN_MARK_NAME)}
     sampler = subprocess.Popen([sys.executable, "-c", SAMPLER, str(tmp_path / "mapped.txt"),
                                 f"ROS_DOMAIN_ID={DOMAIN_ID}", RUN_MARK], env=env)  # (not one of the runs)
     taken = {"/drive/state": 0, "/joint_states": 0}

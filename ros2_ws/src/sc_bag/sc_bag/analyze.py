@@ -228,7 +228,7 @@ def run_metrics(run: Run) -> dict[str, float | str | bool]:
                                           "faults": [{"from": a, "to": b, "node": node, "reason": reason}
                                                      for a, b, node, reason in run.faults]}
     out["final_slider_position"] = float(s["slider_position"][-1])
-    out["final_error"] = final_error(s["slider_position"], s["target_position"])
+    out["final_error"] = final_error(s["slider_position"][-1], s["target_position"][-1])
     out.update(step_metrics(run.time, s["slider_position"], target))
     out.update(integral_errors(run.time, s["error"]))
     out.update(effort_metrics(s["iq_ref"]))

@@ -54,7 +54,7 @@ def goal_metrics(goal: GoalSpan, time: np.ndarray, series: dict[str, np.ndarray]
                                    "status": goal.status}
     if position.size == 0:
         return out
-    return {**out, "final_error": final_error(position, desired),
+    return {**out, "final_error": final_error(position[-1], desired[-1]),
             **TrackingErrors.of(position - desired, series["iq_ref"][inside]).metrics(),
             "end_position": float(desired[-1])}
 

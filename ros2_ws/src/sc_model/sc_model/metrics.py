@@ -30,14 +30,9 @@ import numpy as np
 RIPPLE_WINDOW = 1.0  # [s] at the end of a run over which current_ripple is taken
 
 
-def final_error(position, target) -> float:
-    """The slider's final error [m]: its position minus its target [m] at the last sample. Each of ``position``
-    and ``target`` is a series (its last sample is taken) or the last sample's value."""
-    return float(_last(position) - _last(target))
-
-
-def _last(value):
-    return value[-1] if isinstance(value, np.ndarray | list | tuple) else value
+def final_error(position: float, target: float) -> float:
+    """The slider's final error [m]: its position minus its target [m], both at the last sample."""
+    return float(position - target)
 
 
 def root_mean_square(sum_of_squares: float, samples: int) -> float:

@@ -52,7 +52,7 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     target = float(desired[-1])
     low, high = slider_stroke(setup.plant)
     finite = bool(np.all(np.isfinite(trace)))
-    out: dict[str, float | bool] = {"final_error": final_error(x, desired)}
+    out: dict[str, float | bool] = {"final_error": final_error(x[-1], desired[-1])}
     tracking = TrackingErrors.of(x - desired, trace[:, COLUMN["iq_ref"]])
     out["rms_tracking_error"] = tracking.rms_tracking_error
     out["max_tracking_error"] = tracking.max_tracking_error
