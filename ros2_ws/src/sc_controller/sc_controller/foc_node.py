@@ -44,7 +44,7 @@ from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PW
 from sc_runtime.writer_filter import WriterFilter
 
 from sc_controller.config import foc_gains, motor_model
-from sc_controller.laws.foc import FocMemory, foc_step_packed
+from sc_controller.laws.foc import FocMemory, current_loop
 from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
 
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
@@ -82,7 +82,7 @@ class FocNode(ManagedComponent):
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
         for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
-            foc_step_packed((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, self.gains_packed, memory)
+            current_loop((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, False, self.gains_packed, memory)
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
         self.command_waits, self.longest_wait = 0, 0.0  # lock-step waits for a current command, the longest [s]
@@ -105,10 +105,9 @@ class FocNode(ManagedComponent):
         """Zero voltage from the next sample on (and for the one waiting for its command, now)."""
         self.controlling = False
         if self.waiting is not None:
-            stamp, sample = self.waiting
-            self.waiting = None
+            waiting, self.waiting = self.waiting, None
             self.command_wait.disarm()
-            self._answer(stamp, sample)
+            self._answer(*waiting)
 
     def cleanup(self) -> None:
         self.configured = False  # (the runtime has started it: it answers with zero voltage until configured)
@@ -120,7 +119,7 @@ class FocNode(ManagedComponent):
         self.memory = FocMemory()
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
         self.command_stamp: int | None = None
-        self.waiting: tuple[int, DriveSample] | None = None  # lock-step: the sample waiting for its command
+        self.waiting: tuple[int, DriveSample, bool] | None = None  # lock-step: the sample waiting for its command
         self.last_stamp: int | None = None
         self.last_stamp_applied: int | None = None
         self.command_wait.disarm()
@@ -176,11 +175,10 @@ class FocNode(ManagedComponent):
         self.command = (iq_ref, id_ref)
         self.command_stamp = stamp
         if self.waiting is not None and self.waiting[0] == stamp:
-            stamp, sample = self.waiting
-            self.waiting = None
+            waiting, self.waiting = self.waiting, None
             self.longest_wait = max(self.longest_wait, time.monotonic() - self.command_wait.since)
             self.command_wait.disarm()
-            self._answer(stamp, sample)
+            self._answer(*waiting)
 
     def _on_state(self, data: bytes) -> None:
         try:
@@ -198,17 +196,16 @@ class FocNode(ManagedComponent):
             self._start_run()  # the first sample of a new run (a restarted plant)
         self.counts.received[TOPIC_DRIVE_STATE] += 1
         self.last_stamp = stamp
-        if power_stage_fault:
-            self.memory = FocMemory()  # the power stage is off: hold the PI at zero (no wind-up for the restart)
         if self.lockstep and position_tick and self.command_stamp != stamp and self.controlling:
-            self.waiting = (stamp, sample)
+            self.waiting = (stamp, sample, bool(power_stage_fault))
             self.command_wait.arm()
             self.command_waits += 1
             return
-        self._answer(stamp, sample)
+        self._answer(stamp, sample, bool(power_stage_fault))
 
-    def _answer(self, stamp: int, sample: DriveSample) -> None:
-        """PWM duties for the drive's ``sample`` taken at ``stamp`` [ns]."""
+    def _answer(self, stamp: int, sample: DriveSample, power_stage_fault: bool) -> None:
+        """PWM duties for the drive's ``sample`` taken at ``stamp`` [ns] (sc_controller.laws.foc.current_loop: its
+        PI at rest while the sample says the power stage is off)."""
         if not self.controlling:  # not active: zero voltage, the PI at rest
             self.memory = FocMemory()
             self.pwm_pub.publish(encode_pwm(stamp, *SAFE_DUTIES))
@@ -218,9 +215,9 @@ class FocNode(ManagedComponent):
         if not self.lockstep:
             iq_ref = self._watchdog(stamp)
             id_ref = 0.0 if self.fault.latch.active else id_ref
-        out, self.memory = foc_step_packed(
+        out, self.memory = current_loop(
             (sample.i_a, sample.i_b, sample.i_c), sample.electrical_angle, sample.rotor_speed, sample.dc_bus_voltage,
-            iq_ref, id_ref, seconds(stamp), self.gains_packed, self.memory,
+            iq_ref, id_ref, seconds(stamp), power_stage_fault, self.gains_packed, self.memory,
         )
         self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
         self.counts.published[TOPIC_PWM] += 1

@@ -29,7 +29,7 @@ from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
 from sc_model.metrics import TrackingErrors, final_error
-from sc_model.sensors import NO_SPEED_SAMPLE, speed_from_angle
+from sc_model.sensors import NO_SPEED_SAMPLE, crank_speed_estimate
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
     CdrError,
@@ -245,9 +245,8 @@ class PositionControllerNode(Component):
         self.last_stamp = stamp
         self.branch_angle = theta
         time_s = seconds(stamp)
-        if self.speed_filter > 0.0:  # the speed from the measured angle (sc_model.sensors)
-            self.speed = speed_from_angle(self.speed, time_s, theta, self.speed_filter)
-            theta_dot = self.speed.speed
+        self.speed = crank_speed_estimate(self.speed, time_s, theta, theta_dot, self.speed_filter)  # the law's speed
+        theta_dot = self.speed.speed
         setpoint, ended = self.goals.step(time_s, slider, self.gains, theta)
         if ended:
             self._finish(ended)

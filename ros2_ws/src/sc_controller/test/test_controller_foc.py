@@ -65,3 +65,15 @@ def test_svpwm_duties_reproduce_the_voltage_vector(angle):
     duties = space_vector_duties(v_alpha, v_beta, P.dc_bus_voltage)
     assert all(0.0 <= d <= 1.0 for d in duties)
     assert clarke(*phase_voltages(*duties, P.dc_bus_voltage)) == pytest.approx((v_alpha, v_beta), abs=1e-9)
+
+
+def test_the_current_loop_holds_its_pi_at_rest_while_the_power_stage_is_off():
+    from sc_controller.laws.foc import AT_REST, current_loop
+    from sc_model.kernel import pack
+
+    config = load_config("foc_node")
+    gains = foc_gains(config, motor_model(config))
+    wound = FocMemory(3.0, -2.0, 0.5, 0.25, False, 0.0)
+    args = ((1.0, -0.5, -0.5), 0.3, 40.0, 300.0, 2.0, 0.0, 2e-4)
+    assert current_loop(*args, False, pack(gains), wound) == foc_step(*args, gains, wound)
+    assert current_loop(*args, True, pack(gains), wound) == foc_step(*args, gains, AT_REST)

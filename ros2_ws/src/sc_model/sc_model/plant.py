@@ -134,16 +134,6 @@ def measure_joints(state: PlantState, p: PlantParams) -> JointMeasurement:
 
 
 @kernel
-def step(state: PlantState, duties: tuple[float, float, float], period: float, substeps: int,
-         packed: np.ndarray) -> tuple[PlantState, tuple[float, float, float], DriveMeasurement]:
-    """:func:`advance` over one period, then :func:`measure_drive` of the new state, in one compiled call
-    (``packed``: the parameters as sc_model.kernel.pack gives them)."""
-    p = packed[0]
-    new_state, v_abc = advance(state, duties, period, substeps, p)
-    return new_state, v_abc, measure_drive(new_state, p)
-
-
-@kernel
 def drive_of(state: PlantState, packed: np.ndarray) -> DriveMeasurement:
     """:func:`measure_drive` with packed parameters."""
     return measure_drive(state, packed[0])

@@ -76,7 +76,3 @@ def ramp_to_zero(value: float, rate: float, dt: float) -> float:
     """``value`` moved toward zero by ``rate`` [units/s] over ``dt`` [s], never past zero."""
     return math.copysign(max(abs(value) - rate * max(dt, 0.0), 0.0), value)
 
-
-def applied_duties(duties: tuple[float, float, float], latch: FaultLatch) -> tuple[float, float, float]:
-    """What the power stage applies: the commanded duties, or SAFE_DUTIES while a fault is latched."""
-    return SAFE_DUTIES if latch.active else duties

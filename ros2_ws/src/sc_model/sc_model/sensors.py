@@ -131,3 +131,14 @@ def speed_from_angle(previous: SpeedSample, time: float, angle: float, time_cons
         return SpeedSample(time, angle, 0.0)
     return SpeedSample(time, angle, filtered_speed(angle, previous.angle, previous.speed, time - previous.time,
                                                    time_constant))
+
+
+@kernel
+def crank_speed_estimate(previous: SpeedSample, time: float, angle: float, joint_speed: float,
+                         time_constant: float) -> SpeedSample:
+    """The crank speed the position law uses at ``time`` [s], as the filter's new sample: the joint's measured
+    velocity ``joint_speed`` [rad/s] when ``time_constant`` is 0, else :func:`speed_from_angle` of the measured
+    ``angle`` [rad]. position_controller_node and the closed loop's composition (sc_system.loop) call it."""
+    if time_constant <= 0.0:
+        return SpeedSample(time, angle, joint_speed)
+    return speed_from_angle(previous, time, angle, time_constant)

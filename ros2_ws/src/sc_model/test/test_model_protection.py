@@ -11,7 +11,6 @@ from sc_model.protection import (
     FAULT_OVERCURRENT,
     SAFE_DUTIES,
     FaultLatch,
-    applied_duties,
     command_overdue,
     overcurrent,
     ramp_to_zero,
@@ -25,11 +24,10 @@ def test_fault_codes_are_the_messages():
 
 def test_latch_keeps_the_first_fault_until_cleared():
     latch = FaultLatch()
-    assert not latch.active and applied_duties((0.9, 0.1, 0.5), latch) == (0.9, 0.1, 0.5)
+    assert not latch.active
     assert latch.trip(FAULT_OVERCURRENT, "i > limit", 1_000)
     assert not latch.trip(FAULT_COMMAND_TIMEOUT, "later", 2_000)  # the first cause stays
     assert (latch.code, latch.reason, latch.tripped_at) == (FAULT_OVERCURRENT, "i > limit", 1_000)
-    assert applied_duties((0.9, 0.1, 0.5), latch) == SAFE_DUTIES
     latch.clear()
     assert not latch.active and latch.reason == "" and latch.tripped_at is None
 

@@ -72,3 +72,13 @@ def test_the_filtered_difference_speed_follows_a_constant_speed():
             assert sample == (0.0, 0.0, 0.0)  # a run's first sample: at rest
     assert abs(sample.speed - 2.0) < 1e-9 and sample.time == t
     assert filtered_speed(1.0, 0.0, 0.0, 1.0, 0.0) == 1.0  # no filter: the difference
+
+
+def test_the_law_takes_the_joint_speed_without_a_filter_and_the_filtered_difference_with_one():
+    from sc_model.sensors import NO_SPEED_SAMPLE, crank_speed_estimate, speed_from_angle
+
+    assert crank_speed_estimate(NO_SPEED_SAMPLE, 0.001, 0.5, 12.5, 0.0).speed == 12.5
+    first = crank_speed_estimate(NO_SPEED_SAMPLE, 0.001, 0.5, 12.5, 0.002)
+    assert first == speed_from_angle(NO_SPEED_SAMPLE, 0.001, 0.5, 0.002) and first.speed == 0.0
+    second = crank_speed_estimate(first, 0.002, 0.51, 12.5, 0.002)
+    assert second == speed_from_angle(first, 0.002, 0.51, 0.002) and 0.0 < second.speed < 10.0

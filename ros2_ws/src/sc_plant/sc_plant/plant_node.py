@@ -33,18 +33,12 @@ import time
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState, PwmCommand
+from sc_model.drive import drive_advance, drive_config, drive_sample
 from sc_model.kernel import pack
 from sc_model.params import check_params, params_from_mapping
-from sc_model.plant import DriveMeasurement, drive_of, initial_state, joints_of, step
-from sc_model.protection import (
-    FAULT_COMMAND_TIMEOUT,
-    FAULT_OVERCURRENT,
-    SAFE_DUTIES,
-    applied_duties,
-    overcurrent,
-    peak_phase_current,
-)
-from sc_model.sensors import initial_noise_state, is_ideal, measured_drive, measured_joints, sensors_from_mapping
+from sc_model.plant import DriveMeasurement, drive_of, initial_state
+from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, overcurrent, peak_phase_current
+from sc_model.sensors import initial_noise_state, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
 from sc_runtime.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
 from sc_runtime.diagnostics import CASE_KEYS
@@ -95,7 +89,8 @@ class PlantNode(ManagedComponent):
         self.initial_crank_angle = float(values["initial_crank_angle"])
         self.state = initial_state(self.initial_crank_angle)
         self.sensors = sensors_from_mapping(values)  # ideal by default: the measurements are the state's
-        self.ideal_sensors = is_ideal(self.sensors)
+        # The drive's blocks (sc_model.drive) take the limit, the sensors and the delay packed.
+        self.drive_config = pack(drive_config(self.drive_current_limit, self.sensors, self.actuation_delay))
         self.noise_state = initial_noise_state(self.sensors.noise_seed)
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -116,11 +111,13 @@ class PlantNode(ManagedComponent):
             self.pacer = self.create_paced_timer(self.schedule.period, self._on_deadline)
 
         # The first call of a compiled kernel loads it from numba's cache (tens of ms): not in the first step.
-        step(self.state, SAFE_DUTIES, self.schedule.period, self.substeps, self.packed)
-        joints_of(self.state, self.packed)
+        drive_sample(self.state, drive_of(self.state, self.packed), 0, True, 1, self.drive_config, self.packed)
+        drive_advance(self.state, SAFE_DUTIES, SAFE_DUTIES, 0, self.schedule.period, self.substeps, self.drive_config,
+                      self.packed)
 
         self.k = 0
-        self.duties = SAFE_DUTIES  # zero voltage until the first command
+        self.duties = SAFE_DUTIES  # real time: the newest command (zero voltage until the first)
+        self.delayed = SAFE_DUTIES  # lock-step with the actuation delay: the answer to the previous sample
         self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
         self.run_begun = False  # sample 0 of the run published (at the first activation after a configure)
         self._held_answer: tuple[float, float, float] | None = None  # lock-step, inactive: the answer come meanwhile
@@ -224,7 +221,7 @@ class PlantNode(ManagedComponent):
             self.pacer.stop()
         self.state = initial_state(self.initial_crank_angle)
         self.k = 0
-        self.duties = SAFE_DUTIES
+        self.duties = self.delayed = SAFE_DUTIES
         self._latest_pwm = self._held_answer = None
         self._publish_wall.clear()
         self._running_since_command = 0.0
@@ -257,45 +254,44 @@ class PlantNode(ManagedComponent):
 
     # -- the step -------------------------------------------------------------------------------
     def _publish_sample(self, v_abc: tuple[float, float, float], m: DriveMeasurement) -> None:
-        """Publish sample k (``m``: the drive's measurement of the state): /clock and /joint_states at their
-        ticks, /drive/state always (the power stage trips first on an over-current)."""
+        """Publish sample k (``m``: the drive's true measurement of the state; sc_model.drive.drive_sample: the
+        power stage trips on an over-current, the sensors measure): /clock and /joint_states at their ticks,
+        /drive/state always."""
         stamp_ns = self.schedule.stamp_ns(self.k)
         position_tick = self.schedule.is_position_tick(self.k)
+        latch = self.fault.latch
+        sample = drive_sample(self.state, m, latch.code, position_tick, self.noise_state, self.drive_config,
+                              self.packed)
+        self.noise_state = sample.noise_state
         if self.schedule.is_clock_tick(self.k):
             self.clock_pub.publish(encode_clock(stamp_ns))
             self.counts.published[TOPIC_CLOCK] += 1
         if position_tick:
-            j = joints_of(self.state, self.packed)
-            if not self.ideal_sensors:  # what the encoder and the linear scale read
-                j = measured_joints(j, self.sensors.encoder_resolution, self.sensors.linear_scale_resolution)
+            j = sample.joints
             self.joint_pub.publish(self._encode_joints(
                 stamp_ns, (j.crank_angle, j.slider_position), (j.crank_speed, j.slider_velocity),
                 (j.crank_torque, j.slider_force)))
             self.counts.published[TOPIC_JOINTS] += 1
         self._currents = (m.i_a, m.i_b, m.i_c)
-        peak = peak_phase_current(self._currents)
-        if peak > self.peak_current:
-            self.peak_current = peak
-        if overcurrent(self._currents, self.drive_current_limit):
-            self.fault.trip(FAULT_OVERCURRENT,
-                            f"phase current {peak_phase_current(self._currents):.3f} A beyond the drive's limit "
+        self.peak_current = max(self.peak_current, sample.peak_current)
+        if sample.fault != latch.code:
+            self.fault.trip(sample.fault, f"phase current {sample.peak_current:.3f} A beyond the drive's limit "
                             f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
-        latch = self.fault.latch
-        if not self.ideal_sensors:  # what the current sensors and the encoder report (the trip sees the currents)
-            m, self.noise_state = measured_drive(m, self.state.crank_angle, self.sensors.encoder_resolution,
-                                                 self.sensors.current_noise, self.noise_state, self.packed)
         if not self.lockstep:
             self._publish_wall[stamp_ns] = time.perf_counter()
+        d = sample.drive
         self.state_pub.publish(encode_drive_state(
-            stamp_ns, (m.i_a, m.i_b, m.i_c, m.electrical_angle, m.rotor_speed, self.params.dc_bus_voltage, *v_abc,
-                       m.torque), position_tick, latch.code, latch.reason))
+            stamp_ns, (d.i_a, d.i_b, d.i_c, d.electrical_angle, d.rotor_speed, self.params.dc_bus_voltage, *v_abc,
+                       d.torque), position_tick, latch.code, latch.reason))
         self._published_at = time.perf_counter()
         self.counts.published[TOPIC_DRIVE_STATE] += 1
 
     def _advance(self, duties: tuple[float, float, float]) -> None:
-        """Hold ``duties`` (zero voltage while tripped) over [t_k, t_k+1), integrate, publish sample k+1."""
-        self.state, v_abc, m = step(self.state, applied_duties(duties, self.fault.latch), self.schedule.period,
-                                    self.substeps, self.packed)
+        """The period [t_k, t_k+1) with ``duties`` answering sample k (sc_model.drive.drive_advance: the actuation
+        delay, zero voltage while tripped), then publish sample k+1."""
+        self.state, v_abc, m, self.delayed = drive_advance(self.state, duties, self.delayed, self.fault.latch.code,
+                                                           self.schedule.period, self.substeps, self.drive_config,
+                                                           self.packed)
         self.k += 1
         if self._pending:  # a change of the plant's parameters: the sample of the new ones
             self._apply_pending()
@@ -351,8 +347,7 @@ class PlantNode(ManagedComponent):
         if self.k == self.last_step:
             self._end()
             return
-        applied, self.duties = (self.duties, duties) if self.actuation_delay else (duties, duties)
-        self._advance(applied)
+        self._advance(duties)
         self.pwm_wait.arm()
 
     # -- real time ----------------------------------------------------------------------------

@@ -1,11 +1,8 @@
-"""Single-process reference loop: the same pure blocks as the distributed system, chained without ROS.
+"""Single-process reference loop: the closed loop's one period (sc_system.loop) iterated, without ROS.
 
-Step k at t_k = k Tc, as in the lock-step protocol (sc_runtime.lockstep, docs/architecture.md):
-measure the drive (the power stage trips on an over-current, as plant_node's does); at a position
-tick measure the joints and compute iq*; the FOC computes the duty cycles from the latest iq*;
-the plant integrates over [t_k, t_k+1) with them held (zero voltage once tripped), or, with the
-optional one-sample actuation delay, with the duties that answered t_k-1.
-The distributed run must reproduce this loop to round-off.
+Step k at t_k = k Tc, as in the lock-step protocol (sc_runtime.lockstep, docs/architecture.md): the blocks
+the nodes run, in the order loop.py wires them, with the controller's goal schedule answering at every
+position tick. The distributed run must reproduce this loop to round-off (tests hold it bit for bit).
 """
 
 from __future__ import annotations
@@ -27,31 +24,18 @@ from sc_controller.config import (
     nominal_params,
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
-from sc_controller.laws.computed_torque import MODES, ComputedTorqueGains, computed_torque_step
-from sc_controller.laws.foc import FocGains, FocMemory, foc_step_packed
-from sc_model.kernel import pack
+from sc_controller.laws.computed_torque import MODES, ComputedTorqueGains
+from sc_controller.laws.foc import FocGains
 from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
-from sc_model.plant import drive_of, initial_state, joints_of, step
-from sc_model.protection import FAULT_OVERCURRENT, SAFE_DUTIES, FaultLatch, applied_duties, overcurrent
-from sc_model.sensors import (
-    NO_SPEED_SAMPLE,
-    SensorParams,
-    initial_noise_state,
-    is_ideal,
-    measured_drive,
-    measured_joints,
-    sensors_from_mapping,
-    speed_from_angle,
-)
+from sc_model.sensors import SensorParams, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
 from sc_plant.config import load_cases, load_node_config
 from sc_runtime.cli import OneLineParser, fail
 
-TRACE_FIELDS = (
-    "time", "crank_angle", "crank_speed", "slider_position", "desired_position", "error", "sliding_surface",
-    "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q", "fault",
-)
+from sc_system.loop import TRACE, initial_loop_state, loop_joints, loop_parameters, loop_period
+
+TRACE_FIELDS = ("time", *TRACE)
 
 
 class Setup(NamedTuple):
@@ -113,69 +97,39 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
                   goal_results: list[Ended] | None = None) -> dict[str, np.ndarray]:
     """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS.
 
-    ``goals``: MoveSlider goals, sent before the run as run_system's --goals sends them (their keys: their
-    indices); the results of those that end go to ``goal_results``."""
+    The closed loop's one period (sc_system.loop.loop_period) iterated, the controller's goal schedule
+    answering at each position tick from the measured joints. ``goals``: MoveSlider goals, sent before the
+    run as run_system's --goals sends them (their keys: their indices); the results of those that end go to
+    ``goal_results``."""
     sched = setup.schedule
-    p = setup.plant
-    plant, nominal, foc = pack(p), pack(setup.nominal), pack(setup.foc)  # as the nodes pass them
-    state = initial_state(setup.initial_crank_angle)
-    schedule = GoalSchedule(setup.nominal, nominal, setup.target_position, setup.branch_angle)
+    params = loop_parameters(setup)
+    schedule = GoalSchedule(setup.nominal, params.nominal, setup.target_position, setup.branch_angle)
     ended = []
     for key, goal in enumerate(goals):  # as position_controller_node takes them before its first sample
         refusal = schedule.submit(key, goal, setup.gains, setup.branch_angle, None, None)
         if refusal is not None:
             ended.append(Ended(key, refusal))
-    ct_memory = None
-    foc_memory = FocMemory()
-    iq_ref, id_ref = 0.0, 0.0
-    latch = FaultLatch()
-    previous_duties = SAFE_DUTIES  # with the actuation delay: the answer to the previous sample (none before t_0)
-    sensors, ideal = setup.sensors, is_ideal(setup.sensors)
-    noise_state = initial_noise_state(sensors.noise_seed)
-    speed = NO_SPEED_SAMPLE  # the controller's speed filter
-    rows = []
-    drive = drive_of(state, plant)
-    for k in range(sched.steps_for(duration) + 1):
-        t = seconds(sched.stamp_ns(k))
-        if overcurrent((drive.i_a, drive.i_b, drive.i_c), setup.drive_current_limit):
-            latch.trip(FAULT_OVERCURRENT, "over-current", sched.stamp_ns(k))
-        if latch.active:
-            foc_memory = FocMemory()  # as foc_node: the PI is held at zero while the power stage is off
-        measured = drive
-        if not ideal:  # what the plant publishes of the drive (its trip sees the currents)
-            measured, noise_state = measured_drive(drive, state.crank_angle, sensors.encoder_resolution,
-                                                   sensors.current_noise, noise_state, plant)
-        if sched.is_position_tick(k):
-            joints = joints_of(state, plant)
-            if not ideal:
-                joints = measured_joints(joints, sensors.encoder_resolution, sensors.linear_scale_resolution)
-            crank_speed = joints.crank_speed
-            if setup.speed_filter > 0.0:  # as position_controller_node: from the measured angle
-                speed = speed_from_angle(speed, t, joints.crank_angle, setup.speed_filter)
-                crank_speed = speed.speed
-            setpoint, started = schedule.step(t, joints.slider_position, setup.gains, joints.crank_angle)
-            out, ct_memory = computed_torque_step(
-                joints.crank_angle, crank_speed, t, setpoint.angle, setup.gains, nominal, ct_memory,
-                setpoint.speed, setpoint.acceleration,
-            )
-            iq_ref = out.iq_ref
-            ended += started + schedule.observe(t, joints.slider_position, iq_ref, joints.crank_angle)
-            rows.append((t, joints.crank_angle, joints.crank_speed, joints.slider_position, setpoint.position,
-                         out.error, out.sliding_surface, out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated,
-                         out.iq_ref, state.i_q, latch.code))
-        foc_out, foc_memory = foc_step_packed(
-            (measured.i_a, measured.i_b, measured.i_c), measured.electrical_angle, measured.rotor_speed,
-            p.dc_bus_voltage, iq_ref, id_ref, t, foc, foc_memory,
-        )
-        if setup.actuation_delay:
-            commanded, previous_duties = previous_duties, foc_out.duties  # apply the previous answer, keep this one
-        else:
-            commanded = foc_out.duties
-        state, _, drive = step(state, applied_duties(commanded, latch), sched.period, setup.substeps, plant)
+    x = initial_loop_state(setup)
+    steps, divider = sched.steps_for(duration), sched.position_divider
+    trace = np.zeros((steps // divider + 1, len(TRACE)))
+    angle, slider, iq_ref = TRACE.index("crank_angle"), TRACE.index("slider_position"), TRACE.index("iq_ref")
+    setpoint = (0.0, 0.0, 0.0, 0.0)
+    for k in range(steps + 1):
+        tick = k % divider == 0
+        if tick:  # the schedule's setpoint from the joints the law sees at this sample
+            t = seconds(sched.stamp_ns(k))
+            joints = loop_joints(x, params.plant, params.drive)
+            point, started = schedule.step(t, joints.slider_position, setup.gains, joints.crank_angle)
+            setpoint = tuple(point)
+            ended += started
+        row = trace[k // divider]
+        loop_period(k, x, setpoint, row, *params, setup.speed_filter, sched.period_ns, divider, setup.substeps)
+        if tick:
+            ended += schedule.observe(t, row[slider], row[iq_ref], row[angle])
     if goal_results is not None:
         goal_results.extend(ended)
-    data = np.array(rows)
-    return {name: data[:, i] for i, name in enumerate(TRACE_FIELDS)}
+    times = seconds(np.arange(len(trace), dtype=np.int64) * sched.stamp_ns(divider))
+    return {"time": times, **{name: trace[:, i] for i, name in enumerate(TRACE)}}
 
 
 def warm_up() -> None:

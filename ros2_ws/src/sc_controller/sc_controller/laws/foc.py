@@ -68,6 +68,9 @@ class FocMemory(NamedTuple):
     time: float = math.nan  # previous sample time [s]; nan before the first sample
 
 
+AT_REST = FocMemory(0.0, 0.0, 0.0, 0.0, False, math.nan)  # the PI from rest (what compiled code builds)
+
+
 class FocOutput(NamedTuple):
     """Duty cycles and the loop's internal signals of one sample."""
 
@@ -123,7 +126,7 @@ def foc_step(
 
 
 @kernel
-def foc_step_packed(
+def current_loop(
     i_abc: tuple[float, float, float],
     electrical_angle: float,
     rotor_speed: float,
@@ -131,8 +134,14 @@ def foc_step_packed(
     iq_ref: float,
     id_ref: float,
     time: float,
+    power_stage_fault: bool,
     gains: np.ndarray,
     memory: FocMemory,
 ) -> tuple[FocOutput, FocMemory]:
-    """:func:`foc_step` with the gains packed (sc_model.kernel.pack): what the FOC node calls at 5 kHz."""
+    """The current loop's block of one period: :func:`foc_step` of the drive's sample at ``time`` [s], its PI held
+    at rest while the sample says the power stage is off (``power_stage_fault``: no wind-up for the restart).
+    ``gains``: FocGains packed (sc_model.kernel.pack). foc_node and the closed loop's composition (sc_system.loop)
+    call it."""
+    if power_stage_fault:
+        memory = AT_REST
     return foc_step(i_abc, electrical_angle, rotor_speed, dc_bus_voltage, iq_ref, id_ref, time, gains[0], memory)

@@ -1,0 +1,166 @@
+"""The closed loop, wired once: the blocks of one current-loop period composed in :func:`loop_period`.
+
+    period k, t_k = k Tc (the lock-step protocol's order: sc_runtime.lockstep, docs/architecture.md)
+    1. drive_sample         the drive's sample of x_k: protection (an over-current latches), sensors  (sc_model.drive)
+    2. at a position tick:
+       crank_speed_estimate the law's speed: the joint's, or filtered from the measured angle      (sc_model.sensors)
+       computed_torque_law  iq* towards the setpoint (the goal schedule's at this sample)          (sc_controller.laws)
+    3. current_loop         the FOC's duties from the measured drive and the latest iq*             (sc_controller.laws)
+    4. drive_advance        the actuation delay, the power stage (zero voltage while tripped), RK4 (sc_model.drive)
+
+One source for every caller: plant_node runs 1 and 4, position_controller_node 2, foc_node 3 (each adds only
+ports, parameters and time); the reference loop (sc_system.reference_loop) iterates this function, the goal
+schedule answering at each tick; the batch engine (sc_study.batch) compiles it into its loop over scenarios,
+the schedule planned ahead. A new block of the loop is one change here and in the node that runs it.
+
+The loop's memory is one record (:class:`LoopState`, packed: a compiled call passes it in ~0.3 us, a NamedTuple
+of NamedTuples in ~25 us) that :func:`loop_period` advances in place; its parameters are packed records too
+(:class:`LoopParameters`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from sc_controller.laws.computed_torque import ControllerMemory, computed_torque_kernel, law_gains
+from sc_controller.laws.foc import FocMemory, current_loop
+from sc_model.drive import drive_advance, drive_config, drive_sample
+from sc_model.kernel import kernel, pack
+from sc_model.plant import DriveMeasurement, PlantState, initial_state, measure_drive
+from sc_model.protection import FAULT_NONE, SAFE_DUTIES
+from sc_model.sensors import SpeedSample, crank_speed_estimate, initial_noise_state
+
+# The columns of a trace, one row per position-loop sample (the reference loop adds the time in front).
+TRACE = ("crank_angle", "crank_speed", "slider_position", "desired_position", "error", "sliding_surface",
+         "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q", "fault")
+
+
+class LoopState(NamedTuple):
+    """The closed loop's memory between two periods, flat (a record of :func:`sc_model.kernel.pack`)."""
+
+    crank_angle: float  # the plant's state x_k: theta [rad]
+    crank_speed: float  # theta_dot [rad/s]
+    i_d: float  # [A]
+    i_q: float  # [A]
+    i_a: float  # x_k's true drive measurement: phase currents [A]
+    i_b: float
+    i_c: float
+    electrical_angle: float  # [rad]
+    rotor_speed: float  # [rad/s]
+    torque: float  # [N m]
+    fault: int  # the power stage's latched fault (sc_model.protection)
+    noise_state: int  # the current sensors' noise generator
+    integral_d: float  # the FOC's memory (sc_controller.laws.foc.FocMemory) [V]
+    integral_q: float  # [V]
+    error_d: float  # [A]
+    error_q: float  # [A]
+    foc_saturated: bool
+    foc_time: float  # [s], NaN before the first sample
+    law_started: bool  # the position law has a memory (a sample has been answered)
+    law_adaptive: bool  # its memory (sc_controller.laws.computed_torque.ControllerMemory)
+    beta_hat: float
+    gamma_hat: float  # [A]
+    sliding_surface: float  # [rad/s]
+    f_n: float  # [rad/s^2]
+    law_time: float  # [s]
+    law_integrate: bool
+    switch_offset: float  # [A]
+    switch_time: float  # [s]
+    speed_time: float  # the law's speed estimate (sc_model.sensors.SpeedSample) [s], NaN before the first sample
+    speed_angle: float  # [rad]
+    speed: float  # [rad/s]
+    iq_ref: float  # the latest current command [A]
+    delayed_a: float  # the answer kept under the actuation delay (duty cycles)
+    delayed_b: float
+    delayed_c: float
+
+
+class LoopParameters(NamedTuple):
+    """A scenario's parameters as the compiled period takes them: each a packed record (sc_model.kernel.pack)."""
+
+    plant: np.ndarray  # sc_model.params.PlantParams
+    nominal: np.ndarray  # the law's nominal model (PlantParams)
+    foc: np.ndarray  # sc_controller.laws.foc.FocGains
+    law: np.ndarray  # sc_controller.laws.computed_torque.LawGains
+    drive: np.ndarray  # sc_model.drive.DriveConfig
+
+
+def loop_parameters(setup) -> LoopParameters:
+    """The packed parameters of ``setup`` (sc_system.reference_loop.Setup)."""
+    return LoopParameters(pack(setup.plant), pack(setup.nominal), pack(setup.foc), pack(law_gains(setup.gains)),
+                          pack(drive_config(setup.drive_current_limit, setup.sensors, setup.actuation_delay)))
+
+
+def initial_loop_state(setup) -> np.ndarray:
+    """The loop at t = 0 (packed): the mechanism at rest at ``setup.initial_crank_angle``, every memory empty,
+    the noise generator seeded, no command yet."""
+    state = initial_state(setup.initial_crank_angle)
+    drive = measure_drive(state, setup.plant)
+    return pack(LoopState(*state, *(float(v) for v in drive), FAULT_NONE, initial_noise_state(setup.sensors.noise_seed),
+                          0.0, 0.0, 0.0, 0.0, False, math.nan,
+                          False, False, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0,
+                          math.nan, 0.0, 0.0, 0.0, *SAFE_DUTIES))
+
+
+@kernel
+def loop_joints(x, params_plant, params_drive):
+    """What the encoder and the linear scale report of the loop's state ``x`` (packed LoopState) [rad, m]: the
+    sample the goal schedule plans from at a tick (the same block as :func:`loop_period`'s)."""
+    r = x[0]
+    state = PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q)
+    drive = DriveMeasurement(r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque)
+    return drive_sample(state, drive, r.fault, True, r.noise_state, params_drive, params_plant).joints
+
+
+@kernel
+def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, plant, nominal, foc, law, drive,
+                speed_filter: float, period_ns: int, divider: int, substeps: int) -> None:
+    """Period k of the closed loop: advance ``x`` (packed LoopState) in place from t_k to t_k+1; at a position
+    tick (k % ``divider`` == 0) write the sample into ``row`` (the columns of :data:`TRACE`).
+
+    ``setpoint``: what the law tracks at this tick (X_d [m], theta_d [rad], d theta_d/dt [rad/s], d2 theta_d/dt2
+    [rad/s^2]; read at ticks only). ``plant`` .. ``drive``: the packed records of :class:`LoopParameters`;
+    ``speed_filter``: the law's speed filter time constant [s] (0: the joint's velocity).
+    ``period_ns``: Tc [ns]; ``substeps``: RK4 steps per period."""
+    r = x[0]
+    t = (k * period_ns) * 1e-9  # sc_model.timing.seconds of the exact stamp
+    state = PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q)
+    true_drive = DriveMeasurement(r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque)
+    tick = k % divider == 0
+    sample = drive_sample(state, true_drive, r.fault, tick, r.noise_state, drive, plant)  # 1
+    fault = sample.fault
+    if tick:  # 2
+        joints = sample.joints
+        speed = crank_speed_estimate(SpeedSample(r.speed_time, r.speed_angle, r.speed), t, joints.crank_angle,
+                                     joints.crank_speed, speed_filter)
+        memory = ControllerMemory(r.law_adaptive, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
+                                  r.law_integrate, r.switch_offset, r.switch_time)
+        out, memory = computed_torque_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
+                                             setpoint[3], law[0], nominal, memory, r.law_started, True)
+        r.law_started = True
+        r.law_adaptive, r.beta_hat, r.gamma_hat = memory.adaptive, memory.beta_hat, memory.gamma_hat
+        r.sliding_surface, r.f_n, r.law_time = memory.sliding_surface, memory.f_n, memory.time
+        r.law_integrate, r.switch_offset, r.switch_time = memory.integrate, memory.switch_offset, memory.switch_time
+        r.speed_time, r.speed_angle, r.speed = speed.time, speed.angle, speed.speed
+        r.iq_ref = out.iq_ref
+        row[0], row[1], row[2] = joints.crank_angle, joints.crank_speed, joints.slider_position
+        row[3], row[4], row[5] = setpoint[0], out.error, out.sliding_surface
+        row[6], row[7], row[8] = out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated
+        row[9], row[10], row[11] = out.iq_ref, state.i_q, fault
+    m = sample.drive
+    foc_memory = FocMemory(r.integral_d, r.integral_q, r.error_d, r.error_q, r.foc_saturated, r.foc_time)
+    foc_out, foc_memory = current_loop((m.i_a, m.i_b, m.i_c), m.electrical_angle, m.rotor_speed,  # 3
+                                       plant[0].dc_bus_voltage, r.iq_ref, 0.0, t, fault != FAULT_NONE, foc,
+                                       foc_memory)
+    r.integral_d, r.integral_q, r.error_d, r.error_q = (foc_memory.integral_d, foc_memory.integral_q,
+                                                        foc_memory.error_d, foc_memory.error_q)
+    r.foc_saturated, r.foc_time = foc_memory.saturated, foc_memory.time
+    state, _, true_drive, delayed = drive_advance(state, foc_out.duties, (r.delayed_a, r.delayed_b, r.delayed_c),  # 4
+                                                  fault, period_ns * 1e-9, substeps, drive, plant)
+    r.crank_angle, r.crank_speed, r.i_d, r.i_q = state.crank_angle, state.crank_speed, state.i_d, state.i_q
+    r.i_a, r.i_b, r.i_c = true_drive.i_a, true_drive.i_b, true_drive.i_c
+    r.electrical_angle, r.rotor_speed, r.torque = true_drive.electrical_angle, true_drive.rotor_speed, true_drive.torque
+    r.fault, r.noise_state = fault, sample.noise_state
+    r.delayed_a, r.delayed_b, r.delayed_c = delayed
