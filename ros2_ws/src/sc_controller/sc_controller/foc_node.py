@@ -23,12 +23,10 @@ rest; active, it runs the current loop. shutdown ends its run.
 
 from __future__ import annotations
 
-import math
 import struct
 import sys
 import time
 
-from rcl_interfaces.msg import SetParametersResult
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_model.kernel import pack
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, command_overdue, ramp_to_zero
@@ -37,7 +35,7 @@ from sc_runtime.cdr import CdrError, DriveSample, decode_current_command, decode
 from sc_runtime.faults import FaultChannel
 from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite
-from sc_runtime.parameters import declare_all
+from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
 from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PWM
@@ -69,7 +67,7 @@ class FocNode(ManagedComponent):
         self.motor = motor_model(values)
         self.gains = foc_gains(self.values, self.motor)
         self.gains_packed = pack(self.gains)  # what the compiled law takes
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(RuntimeParameters(foc_specs(), values, self._apply_parameters))
 
         qos = loop_qos(self.lockstep)
         self.pwm_pub = self.create_hot_publisher(PwmCommand, TOPIC_PWM, qos)
@@ -135,20 +133,12 @@ class FocNode(ManagedComponent):
                     f"(have {self.pwm_pub.get_subscription_count()})")
         return None
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        values = dict(self.values)
-        for param in parameters:
-            if param.name not in FOC_RUNTIME:
-                return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
-            if isinstance(param.value, bool) or not isinstance(param.value, float):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be a double")
-            if not math.isfinite(param.value):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be finite")
-            values[param.name] = param.value
-        self.values = values
-        self.gains = foc_gains(values, self.motor)  # takes effect at the next sample
+    def _apply_parameters(self, changes: dict[str, float]) -> None:
+        """Checked run-time changes (current_bandwidth [Hz], kp [V/A], ki [V/(A s)], voltage_limit [V];
+        sc_runtime.parameters.RuntimeParameters): the gains from them, in force from the next sample."""
+        self.values = {**self.values, **changes}
+        self.gains = foc_gains(self.values, self.motor)
         self.gains_packed = pack(self.gains)
-        return SetParametersResult(successful=True)
 
     def _awaited(self) -> str:
         return (f"{self.resolve_topic_name(TOPIC_CURRENT_COMMAND)} from {self.command_publisher_node} with stamp "

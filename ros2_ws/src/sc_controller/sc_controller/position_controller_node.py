@@ -21,7 +21,6 @@ import struct
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
@@ -41,7 +40,7 @@ from sc_runtime.cdr import (
 )
 from sc_runtime.component import Component
 from sc_runtime.messages import all_finite, to_stamp
-from sc_runtime.parameters import declare_all
+from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.process import component_main
 from sc_runtime.qos import DIAGNOSTICS_QOS, loop_qos
 from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_JOINTS
@@ -73,7 +72,8 @@ class PositionControllerNode(Component):
         self.gains = computed_torque_gains(self.values)
         self.expected_command_subscribers = int(values["expected_command_subscribers"])
         self.expected_state_subscribers = int(values["expected_state_subscribers"])
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(RuntimeParameters(controller_specs(), values, self._apply_parameters,
+                                                              self._check_setting))
 
         self.drive_current_limit = float(values["drive_current_limit"])
         self.speed_filter = float(values["speed_filter_time_constant"])  # [s], 0: the joint's velocity
@@ -197,27 +197,21 @@ class PositionControllerNode(Component):
                 return f"{count} subscriber(s) of {pub.topic_name} (have {pub.get_subscription_count()})"
         return None
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        values = dict(self.values)
-        for param in parameters:
-            if param.name not in values:
-                return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
-            expected = str if param.name == "mode" else float
-            if isinstance(param.value, bool) or not isinstance(param.value, expected):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be a {expected.__name__}")
-            values[param.name] = param.value
-        try:
-            check_controller({**values, **{f"nominal.{k}": v for k, v in self.nominal._asdict().items()},
-                              "branch_angle": self.branch_angle, "drive_current_limit": self.drive_current_limit})
-        except ValueError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        # Applied together, before the next sample.
+    def _check_setting(self, setting: dict) -> None:
+        """Raise ValueError when the run-time values ``setting`` (mode and CONTROLLER_RUNTIME's, in their units)
+        with the nominal model, the branch and the drive's trip are not a usable controller."""
+        check_controller({**setting, **{f"nominal.{k}": v for k, v in self.nominal._asdict().items()},
+                          "branch_angle": self.branch_angle, "drive_current_limit": self.drive_current_limit})
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """Checked run-time changes (sc_runtime.parameters.RuntimeParameters), applied together before the next
+        sample: the gains, and a new target_position [m] to hold."""
+        values = {**self.values, **changes}
         changed_target = values["target_position"] != self.values["target_position"]
         self.values = values
         self.gains = computed_torque_gains(values)
         if changed_target:
             self.goals.hold(values["target_position"], self.branch_angle)  # a step to it (once no motion runs)
-        return SetParametersResult(successful=True)
 
     def _on_joints(self, data: bytes) -> None:
         decoded = self._decode_joints(data)  # the plant's exact layout, read at once

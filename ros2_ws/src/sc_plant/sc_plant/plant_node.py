@@ -25,12 +25,10 @@ shutdown ends the run.
 
 from __future__ import annotations
 
-import math
 import struct
 import sys
 import time
 
-from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState, PwmCommand
 from sc_model.kernel import pack
@@ -51,14 +49,14 @@ from sc_runtime.diagnostics import CASE_KEYS
 from sc_runtime.faults import FaultChannel
 from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite, to_stamp
-from sc_runtime.parameters import declare_all
+from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
 from sc_runtime.topics import TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM
 from sc_runtime.writer_filter import WriterFilter
 from sensor_msgs.msg import JointState
 
-from sc_plant.parameters import RUNTIME, check_parameters, parameter_specs
+from sc_plant.parameters import check_parameters, parameter_specs
 
 STALL_GAP = 0.002  # [s] between two deadlines served: the process did not run (the machine stalled it)
 
@@ -98,7 +96,8 @@ class PlantNode(ManagedComponent):
         self.ideal_sensors = is_ideal(self.sensors)
         self.noise_state = initial_noise_state(self.sensors.noise_seed)
         self._pending: dict[str, float] = {}
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(RuntimeParameters(parameter_specs(), values, self._store_pending,
+                                                              self._check_setting))
 
         qos = loop_qos(self.lockstep)
         self.state_pub = self.create_hot_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
@@ -151,24 +150,15 @@ class PlantNode(ManagedComponent):
             self.autostart()
 
     # -- parameters ---------------------------------------------------------------------------
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        """Validate run-time changes; apply them together at the next step boundary."""
-        changes = {}
-        for param in parameters:
-            if param.name not in RUNTIME:
-                return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
-            value = param.value
-            if isinstance(value, bool) or not isinstance(value, float):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be a double")
-            if not math.isfinite(value):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be finite, got {value}")
-            changes[param.name] = value
-        try:
-            check_params(self.params._replace(**self._pending, **changes))
-        except ValueError as error:
-            return SetParametersResult(successful=False, reason=str(error))
+    def _check_setting(self, setting: dict[str, float]) -> None:
+        """Raise ValueError when the run-time values ``setting`` (load_mass [kg], external_force [N],
+        friction_coefficient [-]) with the plant's others are not a usable plant."""
+        check_params(self.params._replace(**setting))
+
+    def _store_pending(self, changes: dict[str, float]) -> None:
+        """Checked run-time changes (sc_runtime.parameters.RuntimeParameters): applied together at the next
+        step boundary."""
         self._pending.update(changes)
-        return SetParametersResult(successful=True)
 
     def _apply_pending(self) -> None:
         if self._pending:

@@ -2,16 +2,21 @@
 
 A node declares every parameter from its :class:`Spec` (typed descriptor, range, description,
 read-only where a change mid-run would be meaningless). The same table lets a launcher refuse a
-bad value before any node starts (:func:`check_value`), with the reason a node would give.
+bad value before any node starts (:func:`check_value`), with the reason a node would give, and
+checks the node's changes while it runs (:class:`RuntimeParameters`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+
+if TYPE_CHECKING:
+    from rclpy.parameter import Parameter
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
@@ -131,3 +136,44 @@ def specs_from_file(defaults: dict, runtime: dict, settings: dict, source: str,
 def specs_by_name(specs: list[Spec]) -> dict[str, Spec]:
     """name -> Spec."""
     return {spec.name: spec for spec in specs}
+
+
+class RuntimeParameters:
+    """A node's on-set-parameters callback from its spec table (``node.add_on_set_parameters_callback(...)``).
+
+    A request (one parameter or several set atomically) is refused as a whole, and nothing changes, when
+    a name is read-only or unknown ("X cannot change while running"), when a value is refused by its spec
+    (:func:`check_value`: type, an integer taken for a double, finiteness, range, choices), or when
+    ``check`` raises ValueError for the whole setting: the run-time values in force with the request's
+    changes (name -> value, in the specs' units); its message is the reason. Otherwise ``apply(changes)``
+    is called with exactly the request's changes (name -> value, doubles as float), and they are in force.
+    """
+
+    def __init__(self, specs: Sequence[Spec], values: Mapping[str, Any], apply: Callable[[dict[str, Any]], None],
+                 check: Callable[[dict[str, Any]], None] | None = None) -> None:
+        """``specs``: the node's table (its read-only ones cannot change); ``values``: name -> value at start
+        (every changeable name); ``apply``: the node takes the accepted changes; ``check``: the whole setting."""
+        self.specs = {spec.name: spec for spec in specs if not spec.read_only}
+        self.values: dict[str, Any] = {name: values[name] for name in self.specs}  # in force
+        self.apply = apply
+        self.check = check
+
+    def __call__(self, parameters: Sequence[Parameter]) -> SetParametersResult:
+        """Check the requested ``parameters``; apply them all, or none."""
+        changes: dict[str, Any] = {}
+        for param in parameters:
+            spec = self.specs.get(param.name)
+            if spec is None:
+                return SetParametersResult(successful=False, reason=f"{param.name} cannot change while running")
+            reason = check_value(spec, param.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=f"{param.name} {reason}")
+            changes[param.name] = float(param.value) if spec.type is float else param.value
+        if self.check is not None:
+            try:
+                self.check({**self.values, **changes})
+            except ValueError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+        self.apply(changes)
+        self.values.update(changes)
+        return SetParametersResult(successful=True)
