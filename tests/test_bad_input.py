@@ -98,7 +98,9 @@ def test_right_stamped_commands_from_an_unexpected_node_are_dropped(tmp_path):
     from rclpy.serialization import deserialize_message
     from sc_runtime.cdr import decode_drive_state, decode_joint_state, encode_current_command, encode_pwm
 
-    last_answered = 1_000_000_000  # answer samples up to 1 s: all arrive while the run goes on [ns]
+    # Answer samples up to 0.3 s: all arrive while the 3 s run goes on, even from a probe that lags the run by seconds
+    # on a loaded machine (seen: 4327 of 5001 answers sent by the end of the run when it answered up to 1 s) [ns].
+    last_answered = 300_000_000
     sent = {"/drive/pwm_command": 0, "/drive/current_command": 0}
     with Probe("impostor") as probe:
         pwm_pub = probe.node.create_publisher(PwmCommand, "/drive/pwm_command", LOCKSTEP_QOS)
@@ -122,7 +124,7 @@ def test_right_stamped_commands_from_an_unexpected_node_are_dropped(tmp_path):
         result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "3.0",
                                  "--listen", "/drive/state", "--listen", "/joint_states")
     assert result.returncode == 0, result.stdout
-    assert sent == {"/drive/pwm_command": 5001, "/drive/current_command": 1001}
+    assert sent == {"/drive/pwm_command": 1501, "/drive/current_command": 301}
     reports = run["reports"]
     assert reports["plant_node"]["dropped"]["/drive/pwm_command"] == sent["/drive/pwm_command"]
     assert reports["foc_node"]["dropped"]["/drive/current_command"] == sent["/drive/current_command"]

@@ -23,19 +23,19 @@ rest; active, it runs the current loop. shutdown ends its run.
 
 from __future__ import annotations
 
-import struct
 import sys
-import time
 
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_model.kernel import pack
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, command_overdue, ramp_to_zero
 from sc_model.timing import seconds
-from sc_runtime.cdr import CdrError, DriveSample, decode_current_command, decode_drive_state, encode_pwm
+from sc_runtime.cdr import DriveSample, decode_current_command, decode_drive_state, encode_pwm
 from sc_runtime.faults import FaultChannel
 from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite
+from sc_runtime.pacing import join_for
 from sc_runtime.parameters import RuntimeParameters, declare_all
+from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
 from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PWM
@@ -46,6 +46,11 @@ from sc_controller.laws.foc import FocMemory, current_loop
 from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
 
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
+COMMAND_CHECKS = ((all_finite, "non-finite current reference"),
+                  (lambda iq_ref, id_ref: abs(iq_ref) <= MAX_CURRENT_REFERENCE and abs(id_ref) <= MAX_CURRENT_REFERENCE,
+                   f"current reference beyond {MAX_CURRENT_REFERENCE:g} A"))
+STATE_CHECKS = ((lambda sample, tick, fault: all_finite(*sample[:6]) and sample.dc_bus_voltage > 0.0,  # noqa: ARG005
+                 "non-finite value or no DC bus"),)
 
 
 class FocNode(ManagedComponent):
@@ -55,10 +60,11 @@ class FocNode(ManagedComponent):
 
     def __init__(self) -> None:
         super().__init__(self.NODE_NAME)
-        values = declare_all(self, foc_specs())
+        specs = foc_specs()
+        values = declare_all(self, specs)
         check_foc(values)
         self.values = {name: values[name] for name in FOC_RUNTIME}
-        self.lockstep = bool(values["lockstep"])
+        lockstep = bool(values["lockstep"])
         self.expected_pwm_subscribers = int(values["expected_pwm_subscribers"])
         self.command_watchdog = float(values["command_watchdog"])
         self.command_watchdog_ns = round(self.command_watchdog * 1e9)
@@ -67,23 +73,27 @@ class FocNode(ManagedComponent):
         self.motor = motor_model(values)
         self.gains = foc_gains(self.values, self.motor)
         self.gains_packed = pack(self.gains)  # what the compiled law takes
-        self.add_on_set_parameters_callback(RuntimeParameters(foc_specs(), values, self._apply_parameters))
+        self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters))
 
-        qos = loop_qos(self.lockstep)
+        # How a sample meets its command: the runtime's (sc_runtime.pacing: lock-step waits at position ticks).
+        self.join = join_for(self, lockstep, float(values["command_timeout"]), self._awaited)
+        qos = loop_qos(lockstep)
         self.pwm_pub = self.create_hot_publisher(PwmCommand, TOPIC_PWM, qos)
         self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node, self.counts,
-                                            attribution_timeout=0.5 if self.lockstep else 0.0)
-        self.create_hot_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self._on_command, qos,
+                                            attribution_timeout=self.join.attribution_timeout)
+        self.command_in = StampedInput(self.counts, TOPIC_CURRENT_COMMAND, decode_current_command, COMMAND_CHECKS,
+                                       self._on_command, self._start_run)
+        self.state_in = StampedInput(self.counts, TOPIC_DRIVE_STATE, decode_drive_state, STATE_CHECKS,
+                                     self._on_state, self._start_run)
+        self.create_hot_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self.command_in, qos,
                                      writers=self.command_writers)
-        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self._on_state, qos)
-        self.command_wait = self.create_wait(float(values["command_timeout"]), self._awaited)
+        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self.state_in, qos)
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
         for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
             current_loop((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, False, self.gains_packed, memory)
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
-        self.command_waits, self.longest_wait = 0, 0.0  # lock-step waits for a current command, the longest [s]
         self.configured = False  # configured once: samples are taken (and answered)
         self.controlling = False  # active: the current loop runs (else zero voltage)
         if values["autostart"]:
@@ -102,10 +112,9 @@ class FocNode(ManagedComponent):
     def deactivate(self) -> None:
         """Zero voltage from the next sample on (and for the one waiting for its command, now)."""
         self.controlling = False
-        if self.waiting is not None:
-            waiting, self.waiting = self.waiting, None
-            self.command_wait.disarm()
-            self._answer(*waiting)
+        held = self.join.release()
+        if held is not None:
+            self._answer(*held)
 
     def cleanup(self) -> None:
         self.configured = False  # (the runtime has started it: it answers with zero voltage until configured)
@@ -116,12 +125,21 @@ class FocNode(ManagedComponent):
         self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
         self.memory = FocMemory()
         self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
-        self.command_stamp: int | None = None
-        self.waiting: tuple[int, DriveSample, bool] | None = None  # lock-step: the sample waiting for its command
-        self.last_stamp: int | None = None
+        self.command_in.forget()
+        self.state_in.forget()
         self.last_stamp_applied: int | None = None
-        self.command_wait.disarm()
+        self.join.release()
         self.runs += 1
+
+    @property
+    def command_stamp(self) -> int | None:
+        """The stamp [ns] of the command in force (None before the run's first)."""
+        return self.command_in.last
+
+    @property
+    def last_stamp(self) -> int | None:
+        """The stamp [ns] of the last sample taken (None before the run's first)."""
+        return self.state_in.last
 
     def not_ready(self) -> str | None:
         """Configured, and its PWM commands are not sent before the plant (and the recorder) are matched."""
@@ -141,57 +159,20 @@ class FocNode(ManagedComponent):
 
     def _awaited(self) -> str:
         return (f"{self.resolve_topic_name(TOPIC_CURRENT_COMMAND)} from {self.command_publisher_node} with stamp "
-                f"{seconds(self.waiting[0]) if self.waiting else 0.0:.6f} s")
+                f"{seconds(self.join.awaited_stamp()):.6f} s")
 
-    def _on_command(self, data: bytes) -> None:
-        try:
-            stamp, iq_ref, id_ref = decode_current_command(data)
-        except (CdrError, struct.error):
-            self.counts.drop(TOPIC_CURRENT_COMMAND, "malformed message")
-            return
-        if not all_finite(iq_ref, id_ref):
-            self.counts.drop(TOPIC_CURRENT_COMMAND, "non-finite current reference")
-            return
-        if abs(iq_ref) > MAX_CURRENT_REFERENCE or abs(id_ref) > MAX_CURRENT_REFERENCE:
-            self.counts.drop(TOPIC_CURRENT_COMMAND, f"current reference beyond {MAX_CURRENT_REFERENCE} A")
-            return
-        if self.command_stamp is not None and stamp <= self.command_stamp:
-            if stamp != 0:
-                self.counts.drop(TOPIC_CURRENT_COMMAND, "stamp not newer than the command in force")
-                return
-            self._start_run()  # the answer to a new run's first sample, here before that sample
-
-        self.counts.received[TOPIC_CURRENT_COMMAND] += 1
+    def _on_command(self, stamp: int, iq_ref: float, id_ref: float) -> None:
+        """A checked current command (sc_runtime.ports): in force from now; it answers a sample waiting for it."""
         self.command = (iq_ref, id_ref)
-        self.command_stamp = stamp
-        if self.waiting is not None and self.waiting[0] == stamp:
-            waiting, self.waiting = self.waiting, None
-            self.longest_wait = max(self.longest_wait, time.monotonic() - self.command_wait.since)
-            self.command_wait.disarm()
-            self._answer(*waiting)
+        held = self.join.command(stamp)
+        if held is not None:
+            self._answer(*held)
 
-    def _on_state(self, data: bytes) -> None:
-        try:
-            stamp, sample, position_tick, power_stage_fault = decode_drive_state(data)
-        except (CdrError, struct.error):
-            self.counts.drop(TOPIC_DRIVE_STATE, "malformed message")
-            return
-        if not all_finite(*sample[:6]) or sample.dc_bus_voltage <= 0.0:
-            self.counts.drop(TOPIC_DRIVE_STATE, "non-finite value or no DC bus")
-            return
-        if self.last_stamp is not None and stamp <= self.last_stamp:
-            if stamp != 0:
-                self.counts.drop(TOPIC_DRIVE_STATE, "stamp not newer than the last sample")
-                return
-            self._start_run()  # the first sample of a new run (a restarted plant)
-        self.counts.received[TOPIC_DRIVE_STATE] += 1
-        self.last_stamp = stamp
-        if self.lockstep and position_tick and self.command_stamp != stamp and self.controlling:
-            self.waiting = (stamp, sample, bool(power_stage_fault))
-            self.command_wait.arm()
-            self.command_waits += 1
-            return
-        self._answer(stamp, sample, bool(power_stage_fault))
+    def _on_state(self, stamp: int, sample: DriveSample, position_tick: bool, power_stage_fault: int) -> None:
+        """A checked drive sample (sc_runtime.ports): answered now, or once its command is there (the join)."""
+        fault = bool(power_stage_fault)
+        if not self.controlling or self.join.sample(stamp, position_tick, self.command_stamp, (sample, fault)):
+            self._answer(stamp, sample, fault)
 
     def _answer(self, stamp: int, sample: DriveSample, power_stage_fault: bool) -> None:
         """PWM duties for the drive's ``sample`` taken at ``stamp`` [ns] (sc_controller.laws.foc.current_loop: its
@@ -202,7 +183,7 @@ class FocNode(ManagedComponent):
             self.counts.published[TOPIC_PWM] += 1
             return
         iq_ref, id_ref = self.command
-        if not self.lockstep:
+        if self.join.watchdog:
             iq_ref = self._watchdog(stamp)
             id_ref = 0.0 if self.fault.latch.active else id_ref
         out, self.memory = current_loop(
@@ -240,13 +221,10 @@ class FocNode(ManagedComponent):
         return self.fault.diagnostic_state() or super().diagnostic_state()
 
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
-        values = {**self.fault.diagnostic_values(), "iq* applied [A]": self.applied_iq if not self.lockstep
-                  else self.command[0], "current bandwidth [Hz]": self.values["current_bandwidth"],
-                  "runs started": self.runs}
-        if self.lockstep:
-            values["lock-step: waits for a current command"] = self.command_waits
-            values["lock-step: longest wait [ms]"] = self.longest_wait * 1e3
-        return values
+        return {**self.fault.diagnostic_values(),
+                "iq* applied [A]": self.applied_iq if self.join.watchdog else self.command[0],
+                "current bandwidth [Hz]": self.values["current_bandwidth"], "runs started": self.runs,
+                **self.join.diagnostic_values()}
 
     def metrics(self) -> dict[str, float]:
         return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history))}

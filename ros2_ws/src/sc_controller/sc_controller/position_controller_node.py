@@ -17,7 +17,6 @@ branch of branch_angle), with the parameters in force.
 
 from __future__ import annotations
 
-import struct
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -31,7 +30,6 @@ from sc_model.metrics import TrackingErrors, final_error
 from sc_model.sensors import NO_SPEED_SAMPLE, crank_speed_estimate
 from sc_model.timing import seconds
 from sc_runtime.cdr import (
-    CdrError,
     ControllerStateFields,
     decode_joint_state,
     encode_controller_state,
@@ -41,6 +39,7 @@ from sc_runtime.cdr import (
 from sc_runtime.component import Component
 from sc_runtime.messages import all_finite, to_stamp
 from sc_runtime.parameters import RuntimeParameters, declare_all
+from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
 from sc_runtime.qos import DIAGNOSTICS_QOS, loop_qos
 from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_JOINTS
@@ -53,6 +52,8 @@ from sc_controller.motion import MotionResult
 from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
 JOINT_NAMES = ["crank_joint", "slider_joint"]
+JOINT_CHECKS = ((lambda layout, *values: layout, "not the crank_joint/slider_joint layout"),  # noqa: ARG005
+                (lambda layout, *values: all_finite(*values), "non-finite joint value"))  # noqa: ARG005
 FEEDBACK_EVERY = 10  # position samples between two MoveSlider feedbacks (100 Hz of simulated time at 1 kHz)
 
 
@@ -63,7 +64,8 @@ class PositionControllerNode(Component):
 
     def __init__(self) -> None:
         super().__init__(self.NODE_NAME)
-        values = declare_all(self, controller_specs())
+        specs = controller_specs()
+        values = declare_all(self, specs)
         check_controller(values)
         self.nominal = nominal_params(values)
         self.nominal_packed = pack(self.nominal)  # what the compiled nominal model takes
@@ -72,7 +74,7 @@ class PositionControllerNode(Component):
         self.gains = computed_torque_gains(self.values)
         self.expected_command_subscribers = int(values["expected_command_subscribers"])
         self.expected_state_subscribers = int(values["expected_state_subscribers"])
-        self.add_on_set_parameters_callback(RuntimeParameters(controller_specs(), values, self._apply_parameters,
+        self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters,
                                                               self._check_setting))
 
         self.drive_current_limit = float(values["drive_current_limit"])
@@ -81,7 +83,9 @@ class PositionControllerNode(Component):
         qos = loop_qos(self.lockstep)
         self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
-        self.create_hot_subscription(JointState, TOPIC_JOINTS, self._on_joints, qos)
+        self.joints_in = StampedInput(self.counts, TOPIC_JOINTS, self._decode, JOINT_CHECKS, self._on_joints,
+                                      self._start_run)
+        self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
         # Real time: the drive's latched faults, from its nodes' /diagnostics (1 Hz and at once on a change, not
         # a 5 kHz topic): while one is latched the drive does not apply iq*, and the estimates hold. Taken by the
         # runtime within a millisecond (as a hot subscription: through rclpy's executor, served every 50 ms behind
@@ -117,7 +121,7 @@ class PositionControllerNode(Component):
                                       "aborted: the run started again"))
         self.memory = None
         self.speed = NO_SPEED_SAMPLE  # the speed filter's last sample
-        self.last_stamp: int | None = None
+        self.joints_in.forget()
         self.final: dict[str, float] = {}
         self.tracking = TrackingErrors()  # of the run: X - X_d and iq* at every sample
         self.runs += 1
@@ -213,30 +217,20 @@ class PositionControllerNode(Component):
         if changed_target:
             self.goals.hold(values["target_position"], self.branch_angle)  # a step to it (once no motion runs)
 
-    def _on_joints(self, data: bytes) -> None:
-        decoded = self._decode_joints(data)  # the plant's exact layout, read at once
+    def _decode(self, data: bytes) -> tuple[int, bool, float, float, float]:
+        """(stamp [ns], the crank_joint/slider_joint layout, theta [rad], theta_dot [rad/s], X [m]) of a JointState:
+        the plant's exact layout read at once, any other by the general decoder."""
+        decoded = self._decode_joints(data)
         if decoded is not None:
             stamp, positions, velocities = decoded
-        else:
-            try:
-                stamp, names, positions, velocities = decode_joint_state(data)
-            except (CdrError, struct.error):
-                self.counts.drop(TOPIC_JOINTS, "malformed message")
-                return
-            if names[:2] != JOINT_NAMES or len(positions) < 2 or len(velocities) < 2:
-                self.counts.drop(TOPIC_JOINTS, "not the crank_joint/slider_joint layout")
-                return
-        theta, theta_dot, slider = positions[0], velocities[0], positions[1]
-        if not all_finite(theta, theta_dot, slider):
-            self.counts.drop(TOPIC_JOINTS, "non-finite joint value")
-            return
-        if self.last_stamp is not None and stamp <= self.last_stamp:
-            if stamp != 0:
-                self.counts.drop(TOPIC_JOINTS, "stamp not newer than the last sample")
-                return
-            self._start_run()  # the first sample of a new run (a restarted plant)
-        self.counts.received[TOPIC_JOINTS] += 1
-        self.last_stamp = stamp
+            return stamp, True, positions[0], velocities[0], positions[1]
+        stamp, names, positions, velocities = decode_joint_state(data)
+        if names[:2] != JOINT_NAMES or len(positions) < 2 or len(velocities) < 2:
+            return stamp, False, 0.0, 0.0, 0.0
+        return stamp, True, positions[0], velocities[0], positions[1]
+
+    def _on_joints(self, stamp: int, layout: bool, theta: float, theta_dot: float, slider: float) -> None:  # noqa: ARG002
+        """A checked sample of the joints (sc_runtime.ports): the law's answer, the goals' progress, the state."""
         self.branch_angle = theta
         time_s = seconds(stamp)
         self.speed = crank_speed_estimate(self.speed, time_s, theta, theta_dot, self.speed_filter)  # the law's speed

@@ -9,12 +9,11 @@ The time master of the lock-step protocol (``sc_runtime.lockstep``).
                 /diagnostics when the power stage trips or is reset, /run_report at the end
     services    ~/reset_fault (std_srvs/Trigger): clear a trip once its cause is gone; the lifecycle
                 services (a managed node, sc_runtime.managed)
-Lock-step: each PWM command answering the sample waited for advances the plant one period.
-Real time: a paced timer of the runtime advances it at every period's wall-clock deadline with
-the newest command (behind schedule, after a stall of its process, it catches up step by step).
-The power stage trips (a latched fault, zero voltage: sc_model.protection) when a phase current
-exceeds drive_current_limit, and in real time when PWM commands stop for longer than pwm_watchdog
-while the plant runs.
+When a period is done, and with which command, is the runtime's pacing (sc_runtime.pacing: in lock-step
+the command answering the sample waited for, in real time the newest one at every period's wall-clock
+deadline); the node implements the period: the drive's blocks of the closed loop (sc_model.drive). The
+power stage trips (a latched fault, zero voltage) when a phase current exceeds drive_current_limit, and
+in real time when PWM commands stop for longer than pwm_watchdog while the plant runs.
 Lifecycle (as a ros2_control hardware component): the run starts at the first activation. Inactive,
 the power stage is disabled: in lock-step the simulation holds (no sample is published; an answer
 that comes meanwhile is applied at the next activation), in real time it runs on with zero phase
@@ -25,7 +24,6 @@ shutdown ends the run.
 
 from __future__ import annotations
 
-import struct
 import sys
 import time
 
@@ -38,12 +36,14 @@ from sc_model.plant import DriveMeasurement, drive_of, initial_state
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, overcurrent, peak_phase_current
 from sc_model.sensors import initial_noise_state, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
-from sc_runtime.cdr import CdrError, decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
+from sc_runtime.cdr import decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
 from sc_runtime.diagnostics import CASE_KEYS
 from sc_runtime.faults import FaultChannel
 from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite, to_stamp
+from sc_runtime.pacing import pacing_for
 from sc_runtime.parameters import RuntimeParameters, declare_all
+from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
 from sc_runtime.topics import TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM
@@ -52,12 +52,8 @@ from sensor_msgs.msg import JointState
 
 from sc_plant.parameters import check_parameters, parameter_specs
 
-STALL_GAP = 0.002  # [s] between two deadlines served: the process did not run (the machine stalled it)
-
-
-def _percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+PWM_CHECKS = ((lambda duties: all_finite(*duties), "non-finite duty cycle"),
+              (lambda duties: all(0.0 <= d <= 1.0 for d in duties), "duty cycle outside [0, 1]"))
 
 
 class PlantNode(ManagedComponent):
@@ -67,47 +63,49 @@ class PlantNode(ManagedComponent):
 
     def __init__(self) -> None:
         super().__init__(self.NODE_NAME)
-        values = declare_all(self, parameter_specs())
+        specs = parameter_specs()
+        values = declare_all(self, specs)
         check_parameters(values)
         self.params = params_from_mapping(values)
-        self.packed = pack(self.params)  # what the compiled step takes
+        self.packed = pack(self.params)  # what the compiled blocks take
         self.schedule = StepSchedule(values["current_loop_rate"], values["position_loop_rate"], values["clock_rate"])
         self.substeps = int(values["rk4_substeps"])
-        self.lockstep = bool(values["lockstep"])
-        self.actuation_delay = bool(values["actuation_delay"]) and self.lockstep  # real time is delayed anyway
+        lockstep = bool(values["lockstep"])
         self.start_timeout = float(values["start_timeout"])
         self.expected = {TOPIC_DRIVE_STATE: int(values["expected_state_subscribers"]),
                          TOPIC_JOINTS: int(values["expected_joint_subscribers"]),
                          TOPIC_CLOCK: int(values["expected_clock_subscribers"])}
         self.duration = float(values["duration"])
         self.last_step = self.schedule.steps_for(self.duration) if self.duration > 0 else None
-        self.pwm_watchdog = float(values["pwm_watchdog"])  # [s] of the plant's running
         self.drive_current_limit = float(values["drive_current_limit"])
         self.pwm_publisher_node = str(values["pwm_publisher_node"])
         self.initial_crank_angle = float(values["initial_crank_angle"])
         self.state = initial_state(self.initial_crank_angle)
         self.sensors = sensors_from_mapping(values)  # ideal by default: the measurements are the state's
-        # The drive's blocks (sc_model.drive) take the limit, the sensors and the delay packed.
-        self.drive_config = pack(drive_config(self.drive_current_limit, self.sensors, self.actuation_delay))
+        # The drive's blocks (sc_model.drive) take the limit, the sensors and the delay (lock-step's: real time is
+        # delayed anyway) packed.
+        self.drive_config = pack(drive_config(self.drive_current_limit, self.sensors,
+                                              bool(values["actuation_delay"]) and lockstep))
         self.noise_state = initial_noise_state(self.sensors.noise_seed)
         self._pending: dict[str, float] = {}
-        self.add_on_set_parameters_callback(RuntimeParameters(parameter_specs(), values, self._store_pending,
+        self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._store_pending,
                                                               self._check_setting))
 
-        qos = loop_qos(self.lockstep)
+        self.fault = FaultChannel(self, "power stage", self._fault_cause_remaining,
+                                  lambda: self.schedule.stamp_ns(self.k))
+        self.pacing = pacing_for(self, lockstep, float(values["step_timeout"]), self._awaited,
+                                 float(values["pwm_watchdog"]),
+                                 lambda reason, stamp: self.fault.trip(FAULT_COMMAND_TIMEOUT, reason, stamp))
+        qos = loop_qos(lockstep)
         self.state_pub = self.create_hot_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
         self.joint_pub = self.create_hot_publisher(JointState, TOPIC_JOINTS, qos)
         self.clock_pub = self.create_hot_publisher(Clock, TOPIC_CLOCK, qos)
         self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node, self.counts,
-                                        attribution_timeout=0.5 if self.lockstep else 0.0)
-        self.create_hot_subscription(PwmCommand, TOPIC_PWM, self._on_pwm, qos, writers=self.pwm_writers)
+                                        attribution_timeout=self.pacing.attribution_timeout)
+        pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, PWM_CHECKS,
+                              lambda stamp, duties: self.pacing.command(stamp, duties, self.run_begun), order=False)
+        self.create_hot_subscription(PwmCommand, TOPIC_PWM, pwm_in, qos, writers=self.pwm_writers)
         self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
-        self.fault = FaultChannel(self, "power stage", self._fault_cause_remaining,
-                                  lambda: self.schedule.stamp_ns(self.k))
-        if self.lockstep:
-            self.pwm_wait = self.create_wait(float(values["step_timeout"]), self._awaited)
-        else:
-            self.pacer = self.create_paced_timer(self.schedule.period, self._on_deadline)
 
         # The first call of a compiled kernel loads it from numba's cache (tens of ms): not in the first step.
         drive_sample(self.state, drive_of(self.state, self.packed), 0, True, 1, self.drive_config, self.packed)
@@ -115,33 +113,12 @@ class PlantNode(ManagedComponent):
                       self.packed)
 
         self.k = 0
-        self.duties = SAFE_DUTIES  # real time: the newest command (zero voltage until the first)
         self.delayed = SAFE_DUTIES  # lock-step with the actuation delay: the answer to the previous sample
-        self._latest_pwm: tuple[int, tuple[float, float, float]] | None = None
         self.run_begun = False  # sample 0 of the run published (at the first activation after a configure)
-        self._held_answer: tuple[float, float, float] | None = None  # lock-step, inactive: the answer come meanwhile
         self._currents = (0.0, 0.0, 0.0)  # (i_a, i_b, i_c) of the last sample [A]
         self.wall_start = self.wall_end = None
-        # Lock-step: wall time from publishing /drive/state(t_k) to taking /drive/pwm_command(t_k) [s],
-        # at plain steps (plant -> FOC -> plant) and at position ticks (with the controller's round trip).
-        self.exchange_latencies: dict[bool, list[float]] = {False: [], True: []}
-        self._published_at = 0.0
-        # Real time: command latency [s]; missed deadlines (steps done more than a period after their deadline),
-        # those of them in the recovery from a stall of the process (a gap of more than STALL_GAP between two
-        # deadlines served); steps integrated without the answer to their own sample; the oldest command at a
-        # deadline [ns].
-        self._publish_wall: dict[int, float] = {}
-        self.latencies: list[float] = []
-        self.missed_deadlines = 0
-        self.missed_in_stalls = 0
-        self.commands_late = 0
-        self.max_lateness = 0.0
-        self._in_stall = False
-        self.command_age_max = 0
         self.peak_current = 0.0  # the largest phase current of the run [A]
-        self._diagnosed = (0, 0)  # (steps, exchanges) at the last /diagnostics
-        self._last_deadline: float | None = None  # monotonic time of the last deadline served
-        self._running_since_command = 0.0  # wall time [s] the plant has run since the newest PWM command
+        self._diagnosed = 0  # steps at the last /diagnostics
         self.power_enabled = False  # the lifecycle state is active
         if values["autostart"]:
             self.autostart()
@@ -187,35 +164,21 @@ class PlantNode(ManagedComponent):
             return None  # the runtime starts the run once every peer is there (not_ready)
         if not self.run_begun:
             self._begin_run()
-        elif self.lockstep:
-            held, self._held_answer = self._held_answer, None
-            if held is not None:
-                self._step_lockstep(held)
-            else:
-                self.pwm_wait.arm()
         else:
-            self._running_since_command = 0.0  # the watchdog counts from now
+            self.pacing.resume()
         return None
 
     def deactivate(self) -> None:
         """The power stage disabled: lock-step holds, real time runs on with zero voltage."""
         self.power_enabled = False
-        if self.lockstep:
-            self.pwm_wait.disarm()
+        self.pacing.pause()
 
     def cleanup(self) -> None:
         """Forget the run: the mechanism back at rest, t = 0 at the next activation."""
-        if self.lockstep:
-            self.pwm_wait.disarm()
-        else:
-            self.pacer.stop()
+        self.pacing.cleanup()
         self.state = initial_state(self.initial_crank_angle)
         self.k = 0
-        self.duties = self.delayed = SAFE_DUTIES
-        self._latest_pwm = self._held_answer = None
-        self._publish_wall.clear()
-        self._running_since_command = 0.0
-        self._last_deadline = None
+        self.delayed = SAFE_DUTIES
         self.run_begun = False
         self.pwm_writers.not_before = time.time_ns()  # a command of the forgotten run is never applied
 
@@ -223,26 +186,22 @@ class PlantNode(ManagedComponent):
         self._begin_run()
 
     def _begin_run(self) -> None:
-        """Publish sample 0 and wait for its answer (lock-step) or start the deadlines (real time)."""
+        """Publish sample 0; the pacing waits for its answer or starts the deadlines."""
         self.run_begun = True
-        self.get_logger().info(
-            f"stepping at {self.schedule.current_loop_rate:g} Hz ({'lock-step' if self.lockstep else 'real time'})"
-            + (f" for {self.duration:g} s" if self.last_step else ""))
+        self.get_logger().info(f"stepping at {self.schedule.current_loop_rate:g} Hz ({self.pacing.mode})"
+                               + (f" for {self.duration:g} s" if self.last_step else ""))
         self.wall_start = time.perf_counter()
         self._apply_pending()
         self.noise_state = initial_noise_state(self.sensors.noise_seed)  # every run draws the same noise
         self._publish_sample((0.0, 0.0, 0.0), drive_of(self.state, self.packed))
-        if self.lockstep:
-            self.pwm_wait.arm()
-        else:
-            self.pacer.start(time.monotonic())
+        self.pacing.begin()
 
     def _awaited(self) -> str:
         stamp = self.schedule.stamp_ns(self.k)
         return (f"{self.resolve_topic_name(TOPIC_PWM)} from {self.pwm_publisher_node} with stamp "
                 f"{seconds(stamp):.6f} s (step {self.k})")
 
-    # -- the step -------------------------------------------------------------------------------
+    # -- the period -----------------------------------------------------------------------------
     def _publish_sample(self, v_abc: tuple[float, float, float], m: DriveMeasurement) -> None:
         """Publish sample k (``m``: the drive's true measurement of the state; sc_model.drive.drive_sample: the
         power stage trips on an over-current, the sensors measure): /clock and /joint_states at their ticks,
@@ -267,16 +226,14 @@ class PlantNode(ManagedComponent):
         if sample.fault != latch.code:
             self.fault.trip(sample.fault, f"phase current {sample.peak_current:.3f} A beyond the drive's limit "
                             f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
-        if not self.lockstep:
-            self._publish_wall[stamp_ns] = time.perf_counter()
+        self.pacing.published(stamp_ns)
         d = sample.drive
         self.state_pub.publish(encode_drive_state(
             stamp_ns, (d.i_a, d.i_b, d.i_c, d.electrical_angle, d.rotor_speed, self.params.dc_bus_voltage, *v_abc,
                        d.torque), position_tick, latch.code, latch.reason))
-        self._published_at = time.perf_counter()
         self.counts.published[TOPIC_DRIVE_STATE] += 1
 
-    def _advance(self, duties: tuple[float, float, float]) -> None:
+    def advance(self, duties: tuple[float, float, float]) -> None:
         """The period [t_k, t_k+1) with ``duties`` answering sample k (sc_model.drive.drive_advance: the actuation
         delay, zero voltage while tripped), then publish sample k+1."""
         self.state, v_abc, m, self.delayed = drive_advance(self.state, duties, self.delayed, self.fault.latch.code,
@@ -288,115 +245,21 @@ class PlantNode(ManagedComponent):
             m = drive_of(self.state, self.packed)
         self._publish_sample(v_abc, m)
 
-    def _end(self) -> None:
+    def end(self) -> None:
+        """The run's last step is done."""
         self.wall_end = time.perf_counter()
         self.finish("ok")
-
-    # -- messages -----------------------------------------------------------------------------
-    def _on_pwm(self, data: bytes) -> None:
-        if self.finished:
-            return
-        try:
-            stamp, duties = decode_pwm(data)
-        except (CdrError, struct.error):
-            self.counts.drop(TOPIC_PWM, "malformed message")
-            return
-        if not all_finite(*duties):
-            self.counts.drop(TOPIC_PWM, "non-finite duty cycle")
-            return
-        if not all(0.0 <= d <= 1.0 for d in duties):
-            self.counts.drop(TOPIC_PWM, "duty cycle outside [0, 1]")
-            return
-        expected = self.schedule.stamp_ns(self.k)
-        if self.lockstep:
-            if stamp != expected or not self.run_begun:
-                self.counts.drop(TOPIC_PWM, "stamp is not the step waited for")
-                return
-            self.counts.received[TOPIC_PWM] += 1
-            if not self.power_enabled:  # inactive: applied at the next activation
-                self._held_answer = duties
-                return
-            self.exchange_latencies[self.schedule.is_position_tick(self.k)].append(
-                time.perf_counter() - self._published_at)
-            self._step_lockstep(duties)
-            return
-        if stamp > expected or (self._latest_pwm is not None and stamp <= self._latest_pwm[0]):
-            self.counts.drop(TOPIC_PWM, "stamp from the future or not newer than the last")
-            return
-        self._latest_pwm = (stamp, duties)
-        self._running_since_command = 0.0
-        sent = self._publish_wall.pop(stamp, None)
-        if sent is not None:
-            self.latencies.append(time.perf_counter() - sent)
-        self.counts.received[TOPIC_PWM] += 1
-
-    def _step_lockstep(self, duties: tuple[float, float, float]) -> None:
-        """The command answering sample k: integrate (with it, or with the previous one under the actuation
-        delay), publish sample k+1 and wait for its answer; or, after the last sample, end."""
-        self.pwm_wait.disarm()
-        if self.k == self.last_step:
-            self._end()
-            return
-        self._advance(duties)
-        self.pwm_wait.arm()
-
-    # -- real time ----------------------------------------------------------------------------
-    def _on_deadline(self, n: int, lateness: float) -> bool:
-        """The wall-clock end of step k = n - 1: integrate [t_k, t_k+1) with the newest command.
-
-        The PWM watchdog counts the wall time the plant has run since the newest command arrived; a
-        gap between two deadlines longer than a period is the plant's own process not running (a stall
-        of the machine) and counts as one period: commands trip the drive when they stop while the
-        plant runs, not when the plant itself did not run. After a stall the runtime calls the
-        late steps back to back until the plant has caught up (each with the newest command).
-        """
-        now = time.monotonic()
-        period = self.schedule.period
-        if self._last_deadline is not None:
-            gap = now - self._last_deadline
-            self._running_since_command += min(gap, period)
-            self._in_stall = (self._in_stall or gap > STALL_GAP) and lateness > period  # until caught up
-        self._last_deadline = now
-        stamp_ns = self.schedule.stamp_ns(self.k)
-        if lateness > period:
-            self.missed_deadlines += 1
-            self.missed_in_stalls += self._in_stall
-            self.max_lateness = max(self.max_lateness, lateness)
-        if self._latest_pwm is None or self._latest_pwm[0] != stamp_ns:
-            self.commands_late += 1
-        if not self.power_enabled:  # the power stage disabled: zero voltage, no watchdog
-            self.duties = SAFE_DUTIES
-            self._running_since_command = 0.0
-        elif self._latest_pwm is not None:
-            self.duties = self._latest_pwm[1]
-            self.command_age_max = max(self.command_age_max, stamp_ns - self._latest_pwm[0])
-            if self._running_since_command > self.pwm_watchdog:
-                self.fault.trip(FAULT_COMMAND_TIMEOUT,
-                                f"no PWM command for more than {self.pwm_watchdog * 1e3:g} ms of running (last "
-                                f"answered {seconds(self._latest_pwm[0]):.4f} s): zero voltage", stamp_ns)
-        if self.k == self.last_step:
-            self._end()
-            return True
-        if n % 1000 == 0:
-            stale = [s for s in self._publish_wall if s < stamp_ns - 100 * self.schedule.period_ns]
-            for s in stale:
-                del self._publish_wall[s]
-        self._advance(self.duties)
-        return True
 
     def _fault_cause_remaining(self) -> str | None:
         """Why a reset of the power stage must wait, or None (see FaultChannel)."""
         if overcurrent(self._currents, self.drive_current_limit):
             peak = peak_phase_current(self._currents)
             return f"phase current {peak:.3f} A still beyond {self.drive_current_limit:g} A"
-        if not self.lockstep and (self._latest_pwm is None or self._running_since_command > self.pwm_watchdog):
-            return "PWM commands have not returned"
-        return None
+        return self.pacing.fault_cause()
 
     # -- report ---------------------------------------------------------------------------------
     def on_stop(self) -> None:
-        self.wall_end = time.perf_counter()
-        self.finish("ok")
+        self.end()
 
     def report_stamp(self):
         return to_stamp(self.schedule.stamp_ns(self.k))
@@ -408,42 +271,21 @@ class PlantNode(ManagedComponent):
         return self.fault.diagnostic_state() or super().diagnostic_state()
 
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
-        steps, exchanges = self.k - self._diagnosed[0], self.exchange_latencies[False][self._diagnosed[1]:]
-        self._diagnosed = (self.k, len(self.exchange_latencies[False]))
-        values = {**self.fault.diagnostic_values(), "simulated time [s]": seconds(self.schedule.stamp_ns(self.k)),
-                  "step rate [1/s]": steps / elapsed, "real-time factor": steps * self.schedule.period / elapsed,
-                  "peak phase current [A]": self.peak_current, "drive current limit [A]": self.drive_current_limit,
-                  **{key: getattr(self.params, name) for name, key in CASE_KEYS.items()}}
-        if self.lockstep:
-            values["lock-step: longest wait for a PWM command [ms]"] = max(exchanges, default=0.0) * 1e3
-        else:
-            values["missed deadlines"] = self.missed_deadlines
-            values["commands late"] = self.commands_late
-        return values
+        steps, self._diagnosed = self.k - self._diagnosed, self.k
+        return {**self.fault.diagnostic_values(), "simulated time [s]": seconds(self.schedule.stamp_ns(self.k)),
+                "step rate [1/s]": steps / elapsed, "real-time factor": steps * self.schedule.period / elapsed,
+                "peak phase current [A]": self.peak_current, "drive current limit [A]": self.drive_current_limit,
+                **{key: getattr(self.params, name) for name, key in CASE_KEYS.items()},
+                **self.pacing.diagnostic_values()}
 
     def metrics(self) -> dict[str, float]:
         """End-of-run figures for the report."""
         sim = seconds(self.schedule.stamp_ns(self.k))
         wall_time = (self.wall_end - self.wall_start) if self.wall_start and self.wall_end else 0.0
-        out = {"simulated_time": sim, "wall_time": wall_time, "steps": float(self.k),
-               "real_time_factor": sim / wall_time if wall_time > 0 else 0.0,
-               "fault": float(self.fault.latch.code), "faults": float(len(self.fault.history))}
-        for tick, name in ((False, "exchange"), (True, "exchange_position_tick")):
-            if self.exchange_latencies[tick]:
-                out[f"{name}_p50"] = _percentile(self.exchange_latencies[tick], 0.5)
-                out[f"{name}_p99"] = _percentile(self.exchange_latencies[tick], 0.99)
-        if not self.lockstep:
-            out["missed_deadlines"] = float(self.missed_deadlines)
-            out["missed_deadlines_in_stalls"] = float(self.missed_in_stalls)
-            out["commands_late"] = float(self.commands_late)
-            out["max_lateness"] = self.max_lateness
-            out["command_age_max"] = seconds(self.command_age_max)
-            out["achieved_rate"] = self.k / wall_time if wall_time > 0 else 0.0
-            if self.latencies:
-                out["latency_p50"] = _percentile(self.latencies, 0.5)
-                out["latency_p99"] = _percentile(self.latencies, 0.99)
-                out["latency_max"] = max(self.latencies)
-        return out
+        return {"simulated_time": sim, "wall_time": wall_time, "steps": float(self.k),
+                "real_time_factor": sim / wall_time if wall_time > 0 else 0.0,
+                "fault": float(self.fault.latch.code), "faults": float(len(self.fault.history)),
+                **self.pacing.metrics(wall_time)}
 
 
 main = component_main(PlantNode)
