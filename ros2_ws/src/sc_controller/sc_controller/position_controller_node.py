@@ -20,10 +20,7 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.action import ActionServer, CancelResponse
 from rclpy.serialization import deserialize_message
-from rclpy.task import Future
-from sc_interfaces.action import MoveSlider
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
 from sc_model.metrics import TrackingErrors, final_error
@@ -37,7 +34,7 @@ from sc_runtime.cdr import (
     joint_state_decoder,
 )
 from sc_runtime.component import Component
-from sc_runtime.messages import all_finite, to_stamp
+from sc_runtime.messages import all_finite
 from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
@@ -46,15 +43,14 @@ from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOP
 from sensor_msgs.msg import JointState
 
 from sc_controller.config import computed_torque_gains, nominal_params
-from sc_controller.goals import Ended, Goal, GoalSchedule
+from sc_controller.goals import GoalSchedule
 from sc_controller.laws.computed_torque import computed_torque_step
-from sc_controller.motion import MotionResult
+from sc_controller.move_slider_server import MoveSliderServer
 from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
 JOINT_NAMES = ["crank_joint", "slider_joint"]
 JOINT_CHECKS = ((lambda layout, *values: layout, "not the crank_joint/slider_joint layout"),  # noqa: ARG005
                 (lambda layout, *values: all_finite(*values), "non-finite joint value"))  # noqa: ARG005
-FEEDBACK_EVERY = 10  # position samples between two MoveSlider feedbacks (100 Hz of simulated time at 1 kHz)
 
 
 class PositionControllerNode(Component):
@@ -102,14 +98,10 @@ class PositionControllerNode(Component):
                              self.nominal_packed, None)  # the compiled model loaded now, not at a sample
         # Where the slider holds, the running motion, the goals waiting for their start time.
         self.goals = GoalSchedule(self.nominal, self.nominal_packed, self.values["target_position"], self.branch_angle)
-        self._handles: dict[bytes, tuple] = {}  # goal id -> (goal handle, Future of its MotionResult)
-        self._feedback_key: bytes | None = None
-        self._samples = 0  # of the motion that has the feedback
         self._desired = 0.0  # [m] the desired slider position of a motion's last sample (diagnostics)
         self._last_position: tuple[float, float] | None = None  # (time [s], slider [m]) of the last sample
-        self.move_server = ActionServer(self, MoveSlider, "~/move_slider", execute_callback=self._execute,
-                                        handle_accepted_callback=self._on_accepted,
-                                        cancel_callback=self._on_cancel)
+        self.move_slider = MoveSliderServer(self, self.goals, lambda: self.gains, lambda: self.branch_angle,
+                                            lambda: self._last_position)
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
 
@@ -117,7 +109,7 @@ class PositionControllerNode(Component):
         """The law from its initial state (beta_hat, gamma_hat, the branch), for a run that starts at stamp 0."""
         self.branch_angle = float(self.get_parameter("branch_angle").value)
         slider = self._last_position[1] if self._last_position is not None else None
-        self._finish(self.goals.clear(self.values["target_position"], slider, self.branch_angle,
+        self.move_slider.finish(self.goals.clear(self.values["target_position"], slider, self.branch_angle,
                                       "aborted: the run started again"))
         self.memory = None
         self.speed = NO_SPEED_SAMPLE  # the speed filter's last sample
@@ -135,63 +127,6 @@ class PositionControllerNode(Component):
             if status.name in self._drive_nodes:
                 fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
                 (self.drive_faults.add if fault != "0" else self.drive_faults.discard)(status.name)
-
-    # -- ~/move_slider (sc_controller.goals) -----------------------------------------------------
-    def _on_accepted(self, goal_handle) -> None:
-        """Check the goal (refused: its execution aborts at once with the reason); it starts at its start time."""
-        g = goal_handle.request
-        key = bytes(goal_handle.goal_id.uuid)
-        now, position = self._last_position or (None, None)
-        self._handles[key] = (goal_handle, Future())
-        refusal = self.goals.submit(key, Goal(g.profile, g.target_position, g.duration, g.cycles, g.tolerance,
-                                              g.start_time), self.gains, self.branch_angle, now, position)
-        if refusal is not None:
-            self._finish([Ended(key, refusal)])
-        goal_handle.execute()
-
-    async def _execute(self, goal_handle):
-        """Wait (not blocking: rclpy's task) until the goal ends, and say how."""
-        result: MotionResult = await self._handles[bytes(goal_handle.goal_id.uuid)][1]
-        self._handles.pop(bytes(goal_handle.goal_id.uuid), None)
-        if result.succeeded and goal_handle.is_cancel_requested:
-            goal_handle.canceled()
-        elif result.succeeded:
-            goal_handle.succeed()
-        else:
-            goal_handle.abort()
-        return MoveSlider.Result(final_error=result.final_error, rms_tracking_error=result.rms_tracking_error,
-                                 max_tracking_error=result.max_tracking_error, peak_current=result.peak_current,
-                                 message=result.message)
-
-    def _on_cancel(self, goal_handle) -> CancelResponse:
-        """The running motion decelerates to rest and holds there (its result: cancelled); a waiting one ends."""
-        now = self._last_position[0] if self._last_position is not None else 0.0
-        ended = self.goals.cancel(bytes(goal_handle.goal_id.uuid), now)
-        if ended is None:
-            return CancelResponse.REJECT
-        self._finish(ended)
-        return CancelResponse.ACCEPT
-
-    def _finish(self, ended: list[Ended]) -> None:
-        """The goals' results to their handles (their execution returns them)."""
-        for key, result in ended:
-            handle = self._handles.get(key)
-            if handle is not None and not handle[1].done():
-                handle[1].set_result(result)
-
-    def _feedback(self, key: bytes, stamp: int, time_s: float, slider: float, desired: float, surface: float,
-                  last: bool) -> None:
-        """MoveSlider feedback at a motion's first sample, every FEEDBACK_EVERY samples and at its last one
-        (positions [m], the sliding surface [1/s])."""
-        if key != self._feedback_key:
-            self._feedback_key, self._samples = key, 0
-        handle = self._handles.get(key)
-        if handle is not None and (self._samples % FEEDBACK_EVERY == 0 or last):
-            motion = self.goals.motion
-            handle[0].publish_feedback(MoveSlider.Feedback(
-                stamp=to_stamp(stamp), desired_position=desired, position=slider, error=slider - desired,
-                sliding_surface=surface, progress=1.0 if last or motion is None else motion.progress(time_s)))
-        self._samples += 1
 
     def not_ready(self) -> str | None:
         """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
@@ -237,7 +172,7 @@ class PositionControllerNode(Component):
         theta_dot = self.speed.speed
         setpoint, ended = self.goals.step(time_s, slider, self.gains, theta)
         if ended:
-            self._finish(ended)
+            self.move_slider.finish(ended)
         target, target_angle = setpoint.position, setpoint.angle
         out, self.memory = computed_torque_step(
             theta, theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
@@ -249,8 +184,8 @@ class PositionControllerNode(Component):
         if key is not None:
             self._desired = target
             ended = self.goals.observe(time_s, slider, out.iq_ref, theta)
-            self._feedback(key, stamp, time_s, slider, target, out.sliding_surface, bool(ended))
-            self._finish(ended)
+            self.move_slider.feedback(key, stamp, time_s, slider, target, out.sliding_surface, bool(ended))
+            self.move_slider.finish(ended)
         g = self.gains
         self.state_pub.publish(encode_controller_state(stamp, ControllerStateFields(
             g.mode, target, target_angle, theta, slider, out.error, out.error_rate, out.sliding_surface,

@@ -102,8 +102,8 @@ class PlantNode(ManagedComponent):
         self.clock_pub = self.create_hot_publisher(Clock, TOPIC_CLOCK, qos)
         self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node, self.counts,
                                         attribution_timeout=self.pacing.attribution_timeout)
-        pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, PWM_CHECKS,
-                              lambda stamp, duties: self.pacing.command(stamp, duties, self.run_begun), order=False)
+        pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, PWM_CHECKS, self.pacing.command,
+                              admit=self.pacing.admit)
         self.create_hot_subscription(PwmCommand, TOPIC_PWM, pwm_in, qos, writers=self.pwm_writers)
         self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
 

@@ -36,6 +36,7 @@ class TimeMaster(Protocol):
     last_step: int | None  # the run ends at this step (None: when stopped)
     schedule: StepSchedule
     power_enabled: bool  # the lifecycle state is active
+    run_begun: bool  # sample 0 of the run is out
     finished: bool
 
     def advance(self, duties: Duties) -> None:
@@ -75,20 +76,24 @@ class LockstepPacing:
         """Sample ``stamp_ns`` went out now."""
         self._published_at = time.perf_counter()
 
-    def command(self, stamp_ns: int, duties: Duties, run_begun: bool) -> str | None:
-        """A checked command: why it is dropped, or None (taken)."""
+    def admit(self, stamp_ns: int) -> str | None:
+        """Why a command stamped ``stamp_ns`` [ns] is dropped (not the answer to the sample waited for), or None."""
         node = self.node
         if node.finished:
-            return None
-        if stamp_ns != node.schedule.stamp_ns(node.k) or not run_begun:
+            return "the run is over"
+        if stamp_ns != node.schedule.stamp_ns(node.k) or not node.run_begun:
             return "stamp is not the step waited for"
+        return None
+
+    def command(self, stamp_ns: int, duties: Duties) -> None:  # noqa: ARG002
+        """The answer to sample k: the next period (held while inactive)."""
+        node = self.node
         if not node.power_enabled:
             self._held = duties  # applied at the next activation
-            return None
+            return
         self.exchange_latencies[node.schedule.is_position_tick(node.k)].append(
             time.perf_counter() - self._published_at)
         self._step(duties)
-        return None
 
     def _step(self, duties: Duties) -> None:
         """The answer to sample k: advance and wait for the next one, or, after the last sample, end."""
@@ -174,19 +179,23 @@ class RealtimePacing:
         """Sample ``stamp_ns`` went out now (the command latency counts from here)."""
         self._publish_wall[stamp_ns] = time.perf_counter()
 
-    def command(self, stamp_ns: int, duties: Duties, run_begun: bool) -> str | None:  # noqa: ARG002
-        """A checked command: why it is dropped, or None (the newest)."""
+    def admit(self, stamp_ns: int) -> str | None:
+        """Why a command stamped ``stamp_ns`` [ns] is dropped (from the future, or not newer than the newest), or
+        None."""
         node = self.node
         if node.finished:
-            return None
+            return "the run is over"
         if stamp_ns > node.schedule.stamp_ns(node.k) or (self._latest is not None and stamp_ns <= self._latest[0]):
             return "stamp from the future or not newer than the last"
+        return None
+
+    def command(self, stamp_ns: int, duties: Duties) -> None:
+        """The newest command: applied from the next deadline on."""
         self._latest = (stamp_ns, duties)
         self._running_since_command = 0.0
         sent = self._publish_wall.pop(stamp_ns, None)
         if sent is not None:
             self.latencies.append(time.perf_counter() - sent)
-        return None
 
     def _on_deadline(self, n: int, lateness: float) -> bool:
         """The wall-clock end of step k = n - 1: integrate [t_k, t_k+1) with the newest command.

@@ -1,18 +1,18 @@
 """Input ports: a node's stamped inputs, decoded, checked, counted and ordered by the runtime, not the node.
 
 A :class:`StampedInput` takes the CDR bytes of one hot subscription and hands the node only what it
-can use: ``on_sample(stamp_ns, *values)``, which may still refuse the sample by returning the reason (the
-time master's pacing does: a command for another step). On the way it
+can use: ``on_sample(stamp_ns, *values)``. On the way it
 
     decodes       ``decode(bytes) -> (stamp_ns, *values)``; a malformed message is dropped ("malformed message")
     checks        each ``(accept(*values) -> bool, reason)`` in turn; the first that fails drops the message
                   with its reason
     orders        a stamp not newer than the last one taken is dropped ("stamp not newer than the last"), but
-                  stamp 0 after others is a new run (a restarted plant): ``on_new_run()`` first, then the sample
+                  stamp 0 after others is a new run (a restarted plant): ``on_new_run()`` first, then the sample;
+                  or, with ``admit(stamp_ns) -> reason | None``, that rule instead (the time master's pacing:
+                  in lock-step only the stamp of the step waited for)
     counts        every message taken (Counts.received) and every drop with its reason (Counts.drop)
 
-so that a node implements its reaction to a sample, not the protocol. ``order=False`` leaves the order to
-the node's pacing (the plant's commands: sc_runtime.stepping).
+so that a node implements its reaction to a sample, not the protocol.
 """
 
 from __future__ import annotations
@@ -30,18 +30,18 @@ class StampedInput:
     """One stamped input of a node (see the module docstring). ``last`` is the stamp [ns] of the last sample taken
     (None before the first, and again after :meth:`forget`)."""
 
-    __slots__ = ("topic", "decode", "checks", "on_sample", "on_new_run", "order", "counts", "last")
+    __slots__ = ("topic", "decode", "checks", "on_sample", "on_new_run", "admit", "counts", "last")
 
     def __init__(self, counts: Counts, topic: str, decode: Callable[[bytes], tuple], checks: Sequence[Check],
-                 on_sample: Callable[..., str | None], on_new_run: Callable[[], None] | None = None,
-                 order: bool = True) -> None:
+                 on_sample: Callable[..., None], on_new_run: Callable[[], None] | None = None,
+                 admit: Callable[[int], str | None] | None = None) -> None:
         self.counts = counts
         self.topic = topic
         self.decode = decode
         self.checks = tuple(checks)
         self.on_sample = on_sample
         self.on_new_run = on_new_run
-        self.order = order
+        self.admit = admit
         self.last: int | None = None
 
     def forget(self) -> None:
@@ -59,14 +59,16 @@ class StampedInput:
             if not accept(*values):
                 self.counts.drop(self.topic, reason)
                 return
-        if self.order and self.last is not None and stamp <= self.last:
+        if self.admit is not None:
+            reason = self.admit(stamp)
+            if reason is not None:
+                self.counts.drop(self.topic, reason)
+                return
+        elif self.last is not None and stamp <= self.last:
             if stamp != 0 or self.on_new_run is None:
                 self.counts.drop(self.topic, "stamp not newer than the last")
                 return
             self.on_new_run()  # the first sample of a new run (a restarted plant)
+        self.counts.received[self.topic] += 1
         self.last = stamp
-        reason = self.on_sample(stamp, *values)
-        if reason is None:
-            self.counts.received[self.topic] += 1
-        else:
-            self.counts.drop(self.topic, reason)
+        self.on_sample(stamp, *values)
