@@ -1,6 +1,7 @@
 """Several hosts: plant, FOC and controller each in its own network namespace (run_multihost.sh). DDS
-discovers and delivers over veth links and a bridge; the lock-step run equals the single-host run bit for
-bit, and the namespaces are gone after every exit path. Needs root (ip netns), as CI has."""
+discovers and delivers over veth links and a bridge; the lock-step run equals a single-host run of the drive
+deployment (plant and FOC in one process) bit for bit, and the namespaces are gone after every exit path. Needs
+root (ip netns), as CI has."""
 
 from __future__ import annotations
 
@@ -57,7 +58,8 @@ def test_multihost_run_equals_the_single_host_run_bit_for_bit(tmp_path):
     assert all(rx > 100_000 and tx > 100_000 for rx, tx in traffic.values()), traffic
     routes = re.findall(r"run_multihost: routes of \S+: (.*)", stdout)
     assert len(routes) == 4 and all("default" not in r and "via" not in r for r in routes), routes
-    single, _ = run_system(tmp_path / "single", "--duration", "1.0", "--case", "load")
+    # The same run in the drive deployment (plant and FOC in one process, the controller in its own).
+    single, _ = run_system(tmp_path / "single", "--duration", "1.0", "--case", "load", "--deployment", "drive")
     assert single.returncode == 0, single.stdout
     multi, one = _messages(tmp_path / "multi"), _messages(tmp_path / "single")
     assert len(multi["/drive/state"]) == 5001 and len(multi["/joint_states"]) == 1001

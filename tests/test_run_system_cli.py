@@ -19,7 +19,8 @@ from sc_launch.deployment import pinned_cpus
 ])
 def test_pin_puts_the_chain_on_one_cpu_and_the_recorder_on_the_others(available, chain, recorder):
     cpus = pinned_cpus(available)
-    assert cpus == {"plant": chain, "foc": chain, "controller": chain, "composed": chain, "recorder": recorder}
+    assert cpus == {"plant": chain, "foc": chain, "controller": chain, "composed": chain, "drive": chain,
+                    "recorder": recorder}
 
 
 @pytest.mark.parametrize(("value", "message"), [

@@ -1,7 +1,9 @@
 """Run one scenario of the slider-crank system as a real distributed system.
 
 --deployment processes: one OS process per node (plant_node, foc_node, position_controller_node);
---deployment composed: the three nodes in one process (``ros2 run sc_system composed``). Every
+--deployment composed: the three nodes in one process (``ros2 run sc_system composed``);
+--deployment drive: the drive (plant_node and foc_node, ``ros2 run sc_system composed plant_node foc_node``)
+in one process, position_controller_node in its own (or on its own host: --netns controller=NS). Every
 executable is resolved through the ament index exactly as ``ros2 run PKG EXE`` resolves it, and
 every process loads the run's parameter file (OUT/params.yaml, a section per node). The run ends
 when the plant has simulated --duration seconds; every process is then stopped cleanly (also on

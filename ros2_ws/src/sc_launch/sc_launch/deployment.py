@@ -17,22 +17,37 @@ PROCESSES = {  # process -> (package, executable, the nodes it hosts)
     "foc": ("sc_controller", "foc_node", ("foc_node",)),
     "controller": ("sc_controller", "position_controller_node", ("position_controller_node",)),
     "composed": ("sc_system", "composed", ("plant_node", "foc_node", "position_controller_node")),
+    "drive": ("sc_system", "composed", ("plant_node", "foc_node")),  # the power stage and its current loop
 }
+COMPOSED_DEFAULT = PROCESSES["composed"][2]  # what `ros2 run sc_system composed` hosts when named nothing
 CHAIN = ("plant", "foc", "controller")  # the lock-step control chain (--pin keeps it on one CPU)
 NODE_NAMES = {"plant": "plant_node", "foc": "foc_node", "controller": "position_controller_node",
               "recorder": "recorder"}
 START_ORDER = {"processes": ("recorder", "controller", "foc", "plant"),  # the time master last
-               "composed": ("recorder", "composed")}
+               "composed": ("recorder", "composed"),
+               "drive": ("recorder", "controller", "drive")}
+# The process of each deployment that hosts a node of the control chain.
+HOSTS = {"processes": {short: short for short in CHAIN}, "composed": {short: "composed" for short in CHAIN},
+         "drive": {"plant": "drive", "foc": "drive", "controller": "controller"}}
 
 
 def deployment_processes(options: RunOptions) -> dict[str, tuple[str, ...]]:
-    """The processes of the run, in start order (the recorder first, the plant last), and the nodes each hosts."""
-    if options.deployment == "processes":
-        return {short: PROCESSES[short][2] for short in START_ORDER["processes"]
-                if options.recording or short != "recorder"}
-    if options.recording and options.recorder_placement == "composed":
-        return {"composed": ("recorder", *PROCESSES["composed"][2])}  # first: it hears every node's declarations
-    return {**({"recorder": ("recorder",)} if options.recording else {}), "composed": PROCESSES["composed"][2]}
+    """The processes of the run, in start order (the recorder first, the plant last), and the nodes each hosts.
+
+    ``--recorder-placement composed`` (composed and drive): the recorder in the process of the plant, first
+    (it hears every node's declarations)."""
+    order = START_ORDER[options.deployment]
+    processes = {short: PROCESSES[short][2] for short in order if options.recording or short != "recorder"}
+    plant_host = HOSTS[options.deployment]["plant"]
+    if options.recording and plant_host != "plant" and options.recorder_placement == "composed":
+        del processes["recorder"]
+        processes[plant_host] = ("recorder", *processes[plant_host])
+    return processes
+
+
+def plant_process(deployment: str) -> str:
+    """The process that hosts plant_node (the time master) in ``deployment``."""
+    return HOSTS[deployment]["plant"]
 
 
 def parse_netns(text: str) -> tuple[str, str]:
@@ -73,15 +88,15 @@ def pinned_cpus(available: set[int]) -> dict[str, set[int]]:
     instead of two (``make bench``: a few per cent less CPU per step).
     """
     chain = min(available)
-    return {**{node: {chain} for node in (*CHAIN, "composed")}, "recorder": available - {chain} or {chain}}
+    return {**{node: {chain} for node in (*CHAIN, "composed", "drive")}, "recorder": available - {chain} or {chain}}
 
 
 def placement(options: RunOptions) -> tuple[dict[str, str], dict[str, set[int]], set[str]]:
     """(network namespaces, CPU sets, SCHED_BATCH processes) per process of the deployment."""
-    composed = options.deployment == "composed"
+    hosts = HOSTS[options.deployment]
 
     def process(short: str) -> str:
-        return "composed" if composed and short in CHAIN else short
+        return hosts.get(short, short)
 
     netns = {process(node): name for node, name in (parse_netns(text) for text in options.netns)}
     cpus = {process(node): chosen for node, chosen in pinned_cpus(os.sched_getaffinity(0)).items()} \

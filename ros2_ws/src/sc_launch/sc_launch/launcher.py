@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 
-from sc_launch.deployment import PROCESSES, deployment_processes, placement
+from sc_launch.deployment import PROCESSES, deployment_processes, placement, plant_process
 from sc_launch.goals import GoalError, goal_outcomes, scripted_goals, send_goals
 from sc_launch.lifecycle import bring_up_drive
 from sc_launch.names import node_parameter_tables
@@ -76,7 +76,7 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
     procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch, options.namespace)
-    plant_proc = procs["composed" if options.deployment == "composed" else "plant"]
+    plant_proc = procs[plant_process(options.deployment)]
     lost: set[str] = set()  # processes that died during the run (--keep-going carries on without them)
     records: list[dict] = []
 

@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 
-from sc_launch.deployment import PROCESSES
+from sc_launch.deployment import COMPOSED_DEFAULT, PROCESSES
 from sc_launch.errors import BadArgumentError
 
 RECORDER_NICENESS = 10  # real-time mode: the recorder yields the CPU to the control loop
@@ -44,8 +44,9 @@ def start_processes(processes: dict[str, tuple[str, ...]], params: dict, params_
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = {}
     for short, nodes in processes.items():
-        package, executable, default_nodes = PROCESSES[short]
-        components = list(nodes) if nodes != default_nodes else []  # the composed process with the recorder
+        package, executable, _ = PROCESSES[short]
+        # The composed process names its components unless they are its default three.
+        components = list(nodes) if executable == "composed" and nodes != COMPOSED_DEFAULT else []
         argv = [str(executable_path(package, executable)), *components, "--ros-args", "--params-file",
                 str(params_file), *(("-r", f"__ns:={namespace}") if namespace != "/" else ())]
         if netns and short in netns:

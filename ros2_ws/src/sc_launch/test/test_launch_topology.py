@@ -30,7 +30,8 @@ UNRECORDED = {
                    "expected_report_subscribers": 1},
 }
 DEPLOYMENTS = [{"deployment": "processes"}, {"deployment": "composed"},
-               {"deployment": "composed", "recorder_placement": "own"}]
+               {"deployment": "composed", "recorder_placement": "own"}, {"deployment": "drive"},
+               {"deployment": "drive", "recorder_placement": "own"}]
 
 
 def _counts(params: dict) -> dict:
