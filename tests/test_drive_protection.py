@@ -53,7 +53,8 @@ def test_in_real_time_the_adaptation_holds_while_the_drive_is_tripped(tmp_path):
     result, _ = run_system(tmp_path, "--duration", "2.0", "--mode", "realtime", "--deployment", "composed",
                            "--param", f"plant.drive_current_limit={DRIVE_LIMIT}",
                            "--param", "controller.current_limit=20.0", "--param", "controller.drive_current_limit=25.0")
-    assert result.returncode == 3 and "TRIPPED: plant_node at " in result.stdout, result.stdout
+    # 3, or on a slow day 4 (not real time: the result line says so, and the trip beside it).
+    assert result.returncode in (3, 4) and "TRIPPED: plant_node at " in result.stdout, result.stdout
     bag = Bag(tmp_path)
     trip = next(m.log_time for m in bag.raw(["/drive/state"]) if decode_drive_fault(m.data)[0] == FAULT_OVERCURRENT)
     states = [(log_time, msg.beta_hat, msg.gamma_hat) for _, log_time, msg in bag.decoded(["/controller/state"])]

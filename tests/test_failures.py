@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import time
 
-from conftest import DOMAIN_ID, _processes_in_domain, pid_of, start_run_system, wait_for_steps
+from conftest import DOMAIN_ID, _processes_in_domain, pid_of, start_run_system, stop, wait_for_steps
 
 
 def test_a_frozen_foc_times_out_naming_the_node_and_the_stamp(tmp_path):
@@ -57,18 +59,32 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     assert _processes_in_domain(DOMAIN_ID) == []
 
 
-def test_real_time_mode_runs_and_reports_its_timing(tmp_path):
-    """What a real-time run reports, whatever the machine's speed: on a busy machine a late command may trip the
-    FOC's watchdog (exit code 3, said in the result line), so only that is allowed beside a clean run (a clean run
-    at 5 kHz is make test-realtime's: tests/test_realtime.py)."""
-    from conftest import run_system
-
-    result, run = run_system(tmp_path, "--mode", "realtime", "--duration", "0.5", "--deployment", "composed")
-    assert result.returncode in (0, 3), result.stdout
-    assert (result.returncode == 3) == ("TRIPPED: " in result.stdout), result.stdout
+def test_a_real_time_run_starved_on_purpose_says_so_and_exits_4(tmp_path):
+    """The composed process stopped (SIGSTOP) for 0.5 s of a 2 s real-time run: at least the 2500 periods of the
+    stop are done more than a period late, a quarter of the run, beyond the 1 % a real-time run may miss, whatever the
+    machine's speed: the result line says NOT REAL TIME and the exit code is 4 (a trip beside it is said too). The
+    run still reports its timing (a clean run at 5 kHz is make test-realtime's: tests/test_realtime.py)."""
+    out = tmp_path / "starved"
+    proc = start_run_system(out, "--mode", "realtime", "--duration", "2.0", "--deployment", "composed",
+                            "--param", "plant.pwm_watchdog=5.0", "--param", "foc.command_watchdog=5.0")
+    try:
+        composed = pid_of("composed", run=out)
+        wait_for_steps(out, process="composed")
+        os.kill(composed, signal.SIGSTOP)
+        time.sleep(0.5)
+        os.kill(composed, signal.SIGCONT)
+        stdout, _ = proc.communicate(timeout=120)
+    finally:
+        stop(proc)
+    assert proc.returncode == 4, stdout
+    verdict = next(line for line in stdout.splitlines() if line.strip().startswith("result"))
+    assert "NOT REAL TIME: " in verdict and "% of the periods more than a period late" in verdict, verdict
+    run = json.loads((out / "run.json").read_text())
+    assert run["not_real_time"] and run["not_real_time"] in verdict
     plant = run["reports"]["plant_node"]["metrics"]
-    assert plant["simulated_time"] == 0.5, plant
+    assert plant["simulated_time"] == 2.0, plant
+    assert plant["missed_deadlines"] >= 2500 and plant["missed_deadlines_in_stalls"] >= 1, plant
     assert plant["achieved_rate"] > 0 and plant["latency_p99"] >= plant["latency_p50"] > 0, plant
     assert 0 <= plant["missed_deadlines_in_stalls"] <= plant["missed_deadlines"] <= plant["steps"] + 1
     assert 0 <= plant["commands_late"] <= plant["steps"] + 1  # every step, the last included, can miss
-    assert "missed deadlines" in result.stdout and "commands late" in result.stdout
+    assert "missed deadlines" in stdout and "commands late" in stdout

@@ -194,7 +194,8 @@ def test_in_real_time_a_trip_then_a_reset_recovers_without_a_second_trip(tmp_pat
         done = subprocess.run([*RESET_FAULT, "/plant_node"], capture_output=True, text=True, timeout=60)
         assert done.returncode == 0, done.stdout + done.stderr
         output = run.communicate(timeout=240)[0]
-        assert run.returncode == 3 and "TRIPPED: plant_node at " in output, output  # it says there was a trip
+        # It says there was a trip (exit 3; on a slow day 4, not real time, with the trip beside it).
+        assert run.returncode in (3, 4) and "TRIPPED: plant_node at " in output, output
     finally:
         stop(run)
     codes = [decode_drive_fault(m.data)[0] for m in Bag(out).raw(["/drive/state"])]

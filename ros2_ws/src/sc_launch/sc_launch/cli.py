@@ -9,7 +9,9 @@ every process loads the run's parameter file (OUT/params.yaml, a section per nod
 when the plant has simulated --duration seconds; every process is then stopped cleanly (also on
 Ctrl-C or when a node dies) and a one-screen summary is printed. Exit code: 0 ok, 1 a node failed,
 2 a bad argument (one line, nothing started), 3 the drive tripped or a watchdog fired (the
-result line says when and why). ROS_DOMAIN_ID and discovery settings come from the environment.
+result line says when and why), 4 a real-time run that did not hold real time (more than 1 % of its
+periods late, or its end more than 50 ms behind its clock: the result line says which).
+ROS_DOMAIN_ID and discovery settings come from the environment.
 
     ros2 run sc_launch run_system --controller adaptive --case load --duration 3 --param controller.k_gain=0.8
 """

@@ -13,7 +13,11 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from sc_launch.options import RunOptions
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGUMENT, EXIT_TRIPPED = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILED, EXIT_BAD_ARGUMENT, EXIT_TRIPPED, EXIT_NOT_REAL_TIME = 0, 1, 2, 3, 4
+# A real-time run that did more than MISSED_SHARE_LIMIT of its periods more than a period after their deadline, or
+# ended more than BEHIND_LIMIT [s] behind its clock, was not a real-time run, whatever its final error.
+MISSED_SHARE_LIMIT = 0.01
+BEHIND_LIMIT = 0.05
 
 
 @dataclass
@@ -37,10 +41,31 @@ class RunResult:
         return [f"{node} at {line}" for node, report in self.reports.items() for line in report.get("faults", [])]
 
     @property
+    def not_real_time(self) -> str | None:
+        """Why a real-time run was not one (its periods too often late, or its end too far behind its clock), or
+        None (a lock-step run, or a real-time run that held)."""
+        plant = self.reports.get("plant_node", {}).get("metrics", {})
+        if "missed_deadlines" not in plant:
+            return None
+        share = plant["missed_deadlines"] / max(plant["steps"], 1.0)
+        behind = plant.get("final_lateness", 0.0)
+        reasons = []
+        if share > MISSED_SHARE_LIMIT:
+            reasons.append(f"{100 * share:.1f} % of the periods more than a period late (limit "
+                           f"{100 * MISSED_SHARE_LIMIT:g} %; {plant['missed_deadlines_in_stalls']:.0f} of "
+                           f"{plant['missed_deadlines']:.0f} after stalls of the process)")
+        if behind > BEHIND_LIMIT:
+            reasons.append(f"ended {behind:.3f} s behind its clock (limit {BEHIND_LIMIT:g} s)")
+        return "; ".join(reasons) or None
+
+    @property
     def exit_code(self) -> int:
-        """0 ok, 1 a node failed, 3 the run went through but the drive tripped or a watchdog fired."""
+        """0 ok, 1 a node failed, 4 a real-time run that did not hold real time (:attr:`not_real_time`), 3 the run
+        went through but the drive tripped or a watchdog fired."""
         if self.failures:
             return EXIT_FAILED
+        if self.not_real_time:
+            return EXIT_NOT_REAL_TIME
         return EXIT_TRIPPED if self.trips else EXIT_OK
 
 
@@ -50,7 +75,8 @@ def write_run_json(path: pathlib.Path, options: RunOptions, params: dict, result
     path.write_text(json.dumps(
         {"args": dataclasses.asdict(options), "parameters": params, "reports": result.reports,
          "exit_codes": result.exit_codes, "failures": result.failures, "trips": result.trips,
-         "wall_time": result.wall_time, "goals": result.goals}, indent=2, default=str))
+         "wall_time": result.wall_time, "goals": result.goals, "not_real_time": result.not_real_time},
+        indent=2, default=str))
 
 
 def summary(options: RunOptions, result: RunResult) -> str:
@@ -88,6 +114,9 @@ def summary(options: RunOptions, result: RunResult) -> str:
         lines.append(f"  dropped messages       {dropped}")
     if result.failures:
         verdict = "FAILED: " + "; ".join(result.failures)
+    elif result.not_real_time:
+        verdict = "NOT REAL TIME: " + result.not_real_time + ("; TRIPPED: " + "; ".join(result.trips)
+                                                               if result.trips else "")
     elif result.trips:
         verdict = "TRIPPED: " + "; ".join(result.trips)
     else:

@@ -160,6 +160,7 @@ class RealtimePacing:
         self.missed_in_stalls = 0
         self.commands_late = 0
         self.max_lateness = 0.0
+        self.lateness = 0.0  # of the last deadline served [s]: how far behind its clock the plant is
         self.command_age_max = 0
         self._in_stall = False
         self._forget()
@@ -214,6 +215,7 @@ class RealtimePacing:
             self._running_since_command += min(gap, period)
             self._in_stall = (self._in_stall or gap > STALL_GAP) and lateness > period  # until caught up
         self._last_deadline = now
+        self.lateness = lateness
         stamp_ns = node.schedule.stamp_ns(node.k)
         if lateness > period:
             self.missed_deadlines += 1
@@ -266,6 +268,7 @@ class RealtimePacing:
         out = {"missed_deadlines": float(self.missed_deadlines),
                "missed_deadlines_in_stalls": float(self.missed_in_stalls),
                "commands_late": float(self.commands_late), "max_lateness": self.max_lateness,
+               "final_lateness": self.lateness,
                "command_age_max": seconds(self.command_age_max),
                "achieved_rate": self.node.k / wall_time if wall_time > 0 else 0.0}
         if self.latencies:
