@@ -4,7 +4,14 @@ stand-in for `ros2 lifecycle set`) as a user would, in lock-step.
 Inactive, the plant holds (lock-step) and the FOC answers with zero voltage; a pause of the plant changes no
 value of the run; cleanup and a new activation start a second run from t = 0, equal to the first. Hostile
 requests (transitions by id that the state does not offer, unknown ids, a reset in every state) are refused or
-answered, and the nodes go on serving: the run that follows is the reference run."""
+answered, and the nodes go on serving: the run that follows is the reference run.
+
+Shutdown (any state -> finalized) ends a node's run (sc_runtime.managed): its report goes out and a node alone in
+its process exits 0 (by design: finalized is the state just before the node is destroyed, with nothing left to
+run; in a container it stays until the container's other nodes are done). Until then (its report waits up to 5 s
+for a listener, sc_runtime.reports) a finalized node serves: get_state says finalized, it offers no transition
+and refuses every one, by id (each of lifecycle_msgs/Transition's and unknown ones) and by label, and refuses a
+reset (the run is over)."""
 
 from __future__ import annotations
 
@@ -17,9 +24,10 @@ import time
 import numpy as np
 from conftest import Probe
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
-from sc_interfaces.msg import PwmCommand
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+from sc_interfaces.msg import PwmCommand, RunReport
 from sc_runtime.messages import from_stamp
+from sc_runtime.qos import REPORT_QOS
 from sc_system.reference_loop import make_setup, run_reference
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -49,36 +57,84 @@ def _wait_for(predicate, timeout: float = 30.0) -> None:
 UNAVAILABLE_TRANSITIONS = (Transition.TRANSITION_ACTIVATE, Transition.TRANSITION_DEACTIVATE,
                            Transition.TRANSITION_CLEANUP, Transition.TRANSITION_ACTIVE_SHUTDOWN,
                            Transition.TRANSITION_ON_CONFIGURE_SUCCESS, Transition.TRANSITION_DESTROY, 99, 255)
+# A finalized node offers no transition: every id of lifecycle_msgs/Transition (the callbacks' return codes 97-99
+# among them) and ids that are none, each refused; and by label, those that would bring it back.
+EVERY_TRANSITION = (*sorted(v for k, v in vars(Transition).items() if k.startswith("TRANSITION_")), 100, 255)
+LABELS = ("configure", "activate", "shutdown")
+REFUSED = {"unconfigured": UNAVAILABLE_TRANSITIONS, "finalized": EVERY_TRANSITION}  # by id, in these states
+RUN_OVER = "the node's run is over: nothing to reset"  # a finalized node's answer to ~/reset_fault
+
+
+def _client(probe: Probe, srv_type, name: str):
+    """The probe's client of the service ``name``, made once and kept (matched once, it is answered at once after)."""
+    clients = probe.__dict__.setdefault("clients", {})
+    if name not in clients:
+        clients[name] = probe.node.create_client(srv_type, name)
+    assert clients[name].wait_for_service(timeout_sec=30.0), name
+    return clients[name]
+
+
+def _ask(probe: Probe, calls: list[tuple], procs: tuple[subprocess.Popen, ...] = (), depth: int = 8) -> list:
+    """The answers to ``calls`` (service type, name, request), asked together, at most ``depth`` waiting at a service
+    (it keeps ten): a node serves its services every 50 ms (sc_runtime.executor), a few requests each time, so that
+    forty requests asked one after the other take seconds. A request whose answer is lost (in discovery) is asked
+    again, twice at most; ``procs``: the processes that serve them (their exit codes said if they do not answer)."""
+    answers: list = [None] * len(calls)
+    for _ in range(3):
+        queue = [i for i, answer in enumerate(answers) if answer is None]
+        waiting: dict[int, tuple] = {}  # request -> (its future, when it counts as lost)
+        while queue or waiting:
+            for i in list(queue):
+                if sum(calls[j][1] == calls[i][1] for j in waiting) < depth:
+                    queue.remove(i)
+                    future = _client(probe, *calls[i][:2]).call_async(calls[i][2])
+                    waiting[i] = (future, time.monotonic() + 5.0)
+            for i, (future, lost) in list(waiting.items()):
+                if future.done():
+                    answers[i] = future.result()
+                if future.done() or time.monotonic() > lost:
+                    del waiting[i]
+            time.sleep(0.005)
+    unanswered = [calls[i][1] for i, answer in enumerate(answers) if answer is None]
+    assert not unanswered, f"no answer from {unanswered} (exit codes: {[proc.poll() for proc in procs]})"
+    return answers
 
 
 def _call(probe: Probe, srv_type, name: str, request):
     """The answer of the service ``name`` to ``request`` (asked again if a first answer is lost in discovery)."""
-    client = probe.node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=30.0), name
-    for _ in range(3):
-        try:
-            return probe.call(client.call_async(request), timeout=5.0)
-        except TimeoutError:
-            continue
-    raise AssertionError(f"{name} did not answer")
-
-
-def _state(probe: Probe, node: str) -> str:
-    return _call(probe, GetState, f"{node}/get_state", GetState.Request()).current_state.label
+    return _ask(probe, [(srv_type, name, request)])[0]
 
 
 def _hostile_requests(probe: Probe, procs: list[subprocess.Popen], states: dict[str, str]) -> None:
-    """In each node's state: every unavailable transition by id refused (unconfigured), a reset answered, the
-    nodes alive and serving, in the same state."""
+    """In each node's state: the transitions offered (finalized: none), every unavailable transition by id refused
+    (unconfigured: UNAVAILABLE_TRANSITIONS; finalized: every one, by id and by label), a reset answered (finalized:
+    refused, the run is over), the nodes alive and serving, in the same state."""
+    calls, rows = [], []  # the requests of every node, asked together; what each answer must be
     for node, state in states.items():
-        if state == "unconfigured":
-            for transition in UNAVAILABLE_TRANSITIONS:
-                answer = _call(probe, ChangeState, f"{node}/change_state",
-                               ChangeState.Request(transition=Transition(id=transition)))
-                assert not answer.success, (node, transition)
-        reset = _call(probe, Trigger, f"{node}/reset_fault", Trigger.Request())
-        assert reset.message, (node, state)  # answered, with what it did
-        assert _state(probe, node) == state, (node, state)
+        calls.append((GetAvailableTransitions, f"{node}/get_available_transitions", GetAvailableTransitions.Request()))
+        rows.append((node, state, "offered"))
+        requests = [Transition(id=transition) for transition in REFUSED.get(state, ())]
+        if state == "finalized":
+            requests += [Transition(label=label) for label in LABELS]
+        for transition in requests:
+            calls.append((ChangeState, f"{node}/change_state", ChangeState.Request(transition=transition)))
+            rows.append((node, state, transition))
+        calls.append((Trigger, f"{node}/reset_fault", Trigger.Request()))
+        rows.append((node, state, "reset"))
+        calls.append((GetState, f"{node}/get_state", GetState.Request()))  # (refused requests change no state)
+        rows.append((node, state, "state"))
+    for (node, state, what), answer in zip(rows, _ask(probe, calls, tuple(procs)), strict=True):
+        if what == "offered":
+            offered = {t.transition.id for t in answer.available_transitions}
+            assert not offered & set(REFUSED.get(state, ())), (node, state, offered)
+        elif what == "reset":
+            assert answer.message, (node, state)  # answered, with what it did
+            if state == "finalized":
+                assert (answer.success, answer.message) == (False, RUN_OVER), (node, answer)
+        elif what == "state":
+            assert answer.current_state.label == state, (node, state, answer.current_state.label)
+        else:
+            assert not answer.success, (node, state, what)
     assert all(proc.poll() is None for proc in procs), [proc.returncode for proc in procs]
 
 
@@ -88,8 +144,9 @@ def test_the_drive_driven_through_its_life_cycle_by_hand():
         probe.record(JointState, "/joint_states")
         probe.record(PwmCommand, "/drive/pwm_command")
         try:
-            procs.append(subprocess.Popen(_command("foc") + MANUAL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                          text=True))
+            foc = subprocess.Popen(_command("foc") + MANUAL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                   text=True)
+            procs.append(foc)
             procs.append(subprocess.Popen(_command("controller"), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                           text=True))
             plant = subprocess.Popen(_command("plant") + MANUAL + ["-p", "duration:=0.0"], stdout=subprocess.PIPE,
@@ -150,10 +207,21 @@ def test_the_drive_driven_through_its_life_cycle_by_hand():
             np.testing.assert_array_equal(second[:, 0] * 1e-9, ref["time"])
             assert np.array_equal(second[:, 1], ref["crank_angle"]) and np.array_equal(second[:, 2],
                                                                                       ref["slider_position"])
-            # shutdown ends the plant's run: its process exits 0.
+            # shutdown (the plant's by label, as `ros2 lifecycle set` sends it; the FOC's by id alone) ends each run.
+            # No one listens to /run_report yet: each node waits for a listener (5 s at most) before its report
+            # goes out, and meanwhile, finalized, it serves: hostile requests refused, answered.
             assert lifecycle("set", "/plant_node", "shutdown").stdout == "/plant_node: finalized\n"
-            plant.wait(timeout=30)
-            assert plant.returncode == 0
+            shutdown = Transition(id=Transition.TRANSITION_ACTIVE_SHUTDOWN)
+            assert _call(probe, ChangeState, "/foc_node/change_state", ChangeState.Request(transition=shutdown)).success
+            _hostile_requests(probe, [plant, foc], {"/plant_node": "finalized", "/foc_node": "finalized"})
+            # A listener: the reports go out (the run ok) and each process exits 0 by itself.
+            reports: list[RunReport] = []
+            probe.node.create_subscription(RunReport, "/run_report", reports.append, REPORT_QOS)
+            for proc in (plant, foc):
+                proc.wait(timeout=30)
+            assert (plant.returncode, foc.returncode) == (0, 0)
+            _wait_for(lambda: {r.node for r in reports} >= {"plant_node", "foc_node"}, timeout=10.0)
+            assert {r.node: r.status for r in reports} == {"plant_node": "ok", "foc_node": "ok"}
         finally:
             outputs = _stop_all(procs)
     assert all(p.returncode == 0 for p in procs), outputs

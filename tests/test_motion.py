@@ -3,7 +3,8 @@ launch_scripts/move_slider.py (the stand-in for `ros2 action send_goal`), as a u
 
 A 0.1 m minimum-jerk move in 0.5 s and a 1 Hz reciprocation over the same stroke track within a tenth of a
 millimetre and a fifth of one, drawing far less current than the paper's step; bad goals are refused with the
-reason; a cancel decelerates and holds; a new goal preempts the running one."""
+reason (a table of malformed ones from a plain action client: each aborted, the slider holding, the node serving
+on); a cancel decelerates and holds; a new goal preempts the running one."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import sys
 import threading
 import time
 
+import pytest
 from conftest import ROOT, start_run_system, stop
 
 MOVE_SLIDER = ROOT / "launch_scripts" / "move_slider.py"
@@ -90,17 +92,46 @@ def test_moves_reciprocations_refusals_cancel_and_preemption(tmp_path):
         stop(*clients, run)
 
 
+NAN, INF = math.nan, math.inf
+# Malformed MoveSlider goals, as a client other than move_slider.py may send them (it stops most before sending),
+# one of each kind (sc_controller's test_controller_goals.py has them all): the goal's fields, what the refusal must
+# name. MoveSlider.Goal() as it comes is the first: target 0 m, off the stroke.
+HOSTILE_GOALS = (
+    ({}, "slider position 0.0 m is outside the stroke"),
+    ({"target_position": 0.6}, "slider position 0.6 m is outside the stroke"),
+    ({"target_position": NAN}, "target_position must be finite, got nan"),
+    ({"target_position": 0.40, "profile": "spiral"}, "unknown profile 'spiral'"),
+    ({"target_position": 0.40, "duration": -1.0}, "duration must be >= 0, got -1.0"),
+    ({"target_position": 0.40, "duration": INF}, "duration must be finite, got inf"),
+    ({"target_position": 0.40, "duration": 1e-200}, "duration must be 0 (a step) or at least 1 ms"),  # ended the node
+    ({"target_position": 0.40, "duration": 1e300}, "after the latest a ROS time stamp carries"),
+    ({"target_position": 0.40, "profile": "reciprocate"}, "a reciprocation needs a period (duration > 0)"),
+    ({"target_position": 0.40, "profile": "reciprocate", "duration": 1e-200}, "at least 1 ms"),  # "arrived" at once
+    ({"target_position": 0.40, "profile": "reciprocate", "duration": 1.0, "cycles": 2**32 - 1}, "after the latest"),
+    ({"target_position": 0.40, "duration": 1.0, "tolerance": NAN}, "tolerance must be finite, got nan"),  # accepted
+    ({"target_position": 0.40, "start_time": -INF}, "start_time must be finite, got -inf"),
+)
+
+
 def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedback_at_100_hz(tmp_path):
-    """Goals from another process's plain ActionClient: values the command-line client would stop before sending
-    are refused by the server with the reason; a move's feedback comes every 10 ms of simulated time."""
+    """Goals from another process's plain ActionClient: malformed ones (HOSTILE_GOALS, values the command-line
+    client would stop before sending among them) are each aborted at once by the server with a "refused: " naming
+    what is wrong, the slider holding where it was and the node serving on; a move's feedback comes every 10 ms of
+    simulated time."""
+    from action_msgs.msg import GoalStatus
     from conftest import Probe
     from rclpy.action import ActionClient
+    from rclpy.serialization import deserialize_message
     from sc_interfaces.action import MoveSlider
+    from sc_runtime.qos import loop_qos
+    from sensor_msgs.msg import JointState
 
     run = start_run_system(tmp_path, "--deployment", "composed", "--controller", "robust", "--duration", "120",
                            "--param", "controller.target_position=0.3431")
     try:
         with Probe("motion_probe") as probe:
+            joints: list[bytes] = []  # every sample, undecoded (not probe.record: a 120 s run would never drain)
+            probe.node.create_subscription(JointState, "/joint_states", joints.append, loop_qos(True), raw=True)
             client = ActionClient(probe.node, MoveSlider, "/position_controller_node/move_slider")
             assert client.wait_for_server(timeout_sec=60.0)
             # The server's side of the discovery may lag this side's on a loaded machine: Fast DDS drops a response
@@ -110,18 +141,41 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
             def send(feedback=None, **fields):
                 handle = probe.call(client.send_goal_async(MoveSlider.Goal(**fields), feedback_callback=feedback))
                 assert handle.accepted
-                return probe.call(handle.get_result_async(), timeout=60.0).result
+                answer = probe.call(handle.get_result_async(), timeout=60.0)
+                return answer.status, answer.result
 
-            for fields, reason in (({"target_position": float("nan")}, "target_position must be finite"),
-                                   ({"target_position": 0.40, "duration": float("inf")}, "duration must be finite"),
-                                   ({"target_position": 0.40, "profile": "spiral"}, "unknown profile 'spiral'"),
-                                   ({"target_position": 0.40, "start_time": -math.inf}, "start_time must be finite")):
-                result = send(**fields)
-                assert result.message.startswith("refused: ") and reason in result.message, (fields, result.message)
+            def send_all(goals: list[dict], together: int = 8) -> list:
+                """(status, result) of each goal, ``together`` of them in flight at a time (the action's services
+                keep ten requests waiting)."""
+                answers = []
+                for k in range(0, len(goals), together):
+                    handles = [probe.call(future) for future in [client.send_goal_async(MoveSlider.Goal(**fields))
+                                                                 for fields in goals[k:k + together]]]
+                    assert all(handle.accepted for handle in handles)
+                    answers += [probe.call(future, timeout=60.0) for future in [h.get_result_async() for h in handles]]
+                return [(answer.status, answer.result) for answer in answers]
+
+            # A negative cycle count cannot be on the wire (uint32): the message type refuses it, nothing is sent.
+            with pytest.raises(AssertionError):
+                MoveSlider.Goal(cycles=-1, check_fields=True)
+            while len(joints) < 100:  # the run is on: the slider holds at 0.3431 m
+                time.sleep(0.05)
+            before = len(joints)
+            answers = send_all([fields for fields, _ in HOSTILE_GOALS])
+            for (fields, reason), (status, result) in zip(HOSTILE_GOALS, answers, strict=True):
+                assert status == GoalStatus.STATUS_ABORTED, (fields, status, result.message[:200])
+                assert result.message.startswith("refused: ") and reason in result.message, (fields,
+                                                                                             result.message[:200])
+            assert run.poll() is None, run.communicate()[0]
+            # Nothing moved: the slider held where it was, every sample of the table's time (and after it).
+            while len(joints) < before + 200:
+                time.sleep(0.05)
+            held = [deserialize_message(data, JointState).position[1] for data in joints[before - 50:]]
+            assert max(abs(x - 0.3431) for x in held) < 1e-4, max(abs(x - 0.3431) for x in held)
             stamps = []
-            result = send(lambda m: stamps.append(m.feedback.stamp.sec + m.feedback.stamp.nanosec * 1e-9),
-                          target_position=0.40, duration=0.5)
-            assert result.message == "arrived", result.message
+            status, result = send(lambda m: stamps.append(m.feedback.stamp.sec + m.feedback.stamp.nanosec * 1e-9),
+                                  target_position=0.40, duration=0.5)
+            assert status == GoalStatus.STATUS_SUCCEEDED and result.message == "arrived", result.message
             gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
             assert len(stamps) >= 50 and max(gaps) <= 0.0100001, (len(stamps), max(gaps))  # every 10 ms of sim time
     finally:

@@ -51,6 +51,12 @@ def refused(reason: str) -> MotionResult:
     return MotionResult(False, 0.0, 0.0, 0.0, 0.0, f"refused: {reason}")
 
 
+def _reason(error: Exception) -> str:
+    """Why a plan failed: a check's ValueError says it; an arithmetic error of a value no check foresaw is named
+    (the goal is refused all the same: no goal ends the node)."""
+    return str(error) if isinstance(error, ValueError) else f"{type(error).__name__}: {error}"
+
+
 class GoalSchedule:
     """The slider's commanded motion, sample by sample. ``model``/``packed``: the nominal PlantParams and
     their packed form (sc_model.kernel.pack)."""
@@ -71,10 +77,10 @@ class GoalSchedule:
     def _plan(self, goal: Goal, position: float, start: float, gains, branch_angle: float):
         """The goal's trajectory from ``position`` [m] at ``start`` [s]; ValueError with the reason if refused."""
         trajectory = plan(goal.profile, position, goal.target_position, goal.duration, goal.cycles,
-                          goal.start_time, self.model)
+                          goal.start_time, self.model, goal.tolerance)
         trajectory = trajectory._replace(start=start)
         peak = predicted_peak_current(trajectory, self.model, self.packed, gains, branch_angle)
-        if peak > gains.current_limit:
+        if not peak <= gains.current_limit:  # (nan: refused too)
             raise ValueError(f"the nominal model predicts a peak current of {peak:.2f} A along this motion, "
                              f"beyond current_limit {gains.current_limit:g} A (a longer duration)")
         return trajectory
@@ -89,8 +95,8 @@ class GoalSchedule:
             else (self.hold_position if position is None else position)
         try:
             self._plan(goal, expected, max(goal.start_time, now), gains, branch_angle)
-        except ValueError as error:
-            return refused(str(error))
+        except (ValueError, ArithmeticError) as error:
+            return refused(_reason(error))
         self.pending.append((goal.start_time, self._order, key, goal))
         self._order += 1
         self.pending.sort(key=lambda entry: entry[:2])
@@ -103,8 +109,8 @@ class GoalSchedule:
             _, _, key, goal = self.pending.pop(0)
             try:
                 trajectory = self._plan(goal, slider, time, gains, branch_angle)
-            except ValueError as error:
-                ended.append(Ended(key, refused(str(error))))
+            except (ValueError, ArithmeticError) as error:
+                ended.append(Ended(key, refused(_reason(error))))
                 continue
             if self.motion is not None:
                 ended.append(Ended(self.key, self.motion.abort(slider, "preempted")))
@@ -192,7 +198,8 @@ def load_goals(path, model) -> list[Goal]:
             raise ValueError(f"{where}: time must be a finite number >= 0, got {start}")
         goal = Goal(**values, start_time=start)
         try:
-            plan(goal.profile, goal.target_position, goal.target_position, goal.duration, goal.cycles, start, model)
+            plan(goal.profile, goal.target_position, goal.target_position, goal.duration, goal.cycles, start, model,
+                 goal.tolerance)
         except ValueError as error:
             raise ValueError(f"{where}: {error}") from None
         goals.append(goal)

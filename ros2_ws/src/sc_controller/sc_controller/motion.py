@@ -3,7 +3,8 @@
 The controller asks :class:`Motion` for the crank setpoint at every sample, tells it what the slider
 did, and publishes what it says: feedback, and at the end the result. A motion is refused before it
 starts (:func:`plan`, ValueError with the reason) when a value is not finite, the target is outside the
-stroke (sc_model.trajectory), the duration is negative, the profile unknown, or the peak current the
+stroke (sc_model.trajectory), the duration is negative or shorter than MIN_DURATION (and not 0, a step), the
+tolerance negative, the profile unknown, the motion would end after LATEST_TIME, or the peak current the
 nominal model predicts along the planned trajectory (the law's feed-forward with no error) exceeds the
 current limit. Once the profile has ended the slider must be within the tolerance in SETTLE_TIME
 (STEP_SETTLE_TIME after a step).
@@ -36,6 +37,11 @@ SETTLE_TIME = 0.5  # [s] after the profile's end, to come within the tolerance
 STEP_SETTLE_TIME = 2.0  # [s] after a step (duration 0): the law's own response, S -> 0 then e ~ exp(-lambda_e t)
 STOP_TIME = 0.2  # [s] a cancelled motion takes to come to rest
 FOREVER = 10**9  # reciprocation cycles "until cancelled"
+# [s] the shortest motion that is not a step (duration 0): at the position loop's 1 kHz (position_loop_rate) a
+# shorter one falls between two samples, a step whose planned trajectory no sample follows (and one of 1e-200 s
+# divides by zero in the plan, a reciprocation of that period "arrives" at once).
+MIN_DURATION = 1e-3
+LATEST_TIME = 2**31 - 1  # [s] the latest simulated time a ROS time stamp carries (builtin_interfaces/Time: int32 sec)
 
 
 class MotionResult(NamedTuple):
@@ -50,22 +56,31 @@ class MotionResult(NamedTuple):
 
 
 def plan(profile: str, start_position: float, target_position: float, duration: float, cycles: int,
-         start: float, model):
+         start: float, model, tolerance: float = 0.0):
     """The slider motion of a goal starting at ``start`` [s] from ``start_position`` [m]; ValueError if refused.
 
-    ``model``: the nominal PlantParams (for the stroke)."""
+    ``model``: the nominal PlantParams (for the stroke); ``tolerance`` [m]: the goal's, checked."""
     profile = profile or "point_to_point"
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r} (one of {', '.join(PROFILES)})")
-    for name, value in (("target_position", target_position), ("duration", duration), ("start_time", start)):
+    for name, value in (("target_position", target_position), ("duration", duration), ("start_time", start),
+                        ("tolerance", tolerance)):
         if not math.isfinite(value):
             raise ValueError(f"{name} must be finite, got {value}")
     if duration < 0.0:
         raise ValueError(f"duration must be >= 0, got {duration}")
+    if 0.0 < duration < MIN_DURATION:
+        raise ValueError(f"duration must be 0 (a step) or at least {MIN_DURATION * 1e3:g} ms, got {duration}")
+    if tolerance < 0.0:
+        raise ValueError(f"tolerance must be >= 0 (0: {DEFAULT_TOLERANCE * 1e3:g} mm), got {tolerance}")
     check_target(target_position, model)
+    if profile == "reciprocate" and duration <= 0.0:
+        raise ValueError("a reciprocation needs a period (duration > 0)")
+    end = start + duration * (cycles if profile == "reciprocate" and cycles else 1)  # (until cancelled: a period)
+    if end > LATEST_TIME:
+        raise ValueError(f"the motion would end at {end:.6g} s of simulated time, after the latest a ROS time stamp "
+                         f"carries ({LATEST_TIME} s)")
     if profile == "reciprocate":
-        if duration <= 0.0:
-            raise ValueError("a reciprocation needs a period (duration > 0)")
         return Reciprocation(start_position, target_position, duration, cycles or FOREVER, start)
     return PointToPoint(start_position, target_position, duration, start)
 

@@ -62,6 +62,70 @@ def test_a_goal_refused_at_acceptance_or_at_its_start_says_why_and_leaves_the_ru
     assert schedule.key == "a"  # still moving
 
 
+NAN, INF = math.nan, math.inf
+LATEST = "after the latest a ROS time stamp carries"
+# Malformed MoveSlider goals (tests/test_motion.py sends one of each kind to the node): the goal's fields, what the
+# refusal must name.
+MALFORMED = (
+    ({}, "slider position 0.0 m is outside the stroke"),  # MoveSlider.Goal() as it comes: target 0 m
+    ({"target_position": 0.40, "profile": "spiral"}, "unknown profile 'spiral'"),
+    ({"target_position": 0.40, "profile": "POINT_TO_POINT"}, "unknown profile 'POINT_TO_POINT'"),
+    ({"target_position": 0.40, "profile": "reciprocate "}, "unknown profile 'reciprocate '"),
+    ({"target_position": 0.40, "profile": "x" * 10000}, "unknown profile 'xxxx"),
+    ({"target_position": NAN}, "target_position must be finite, got nan"),
+    ({"target_position": INF}, "target_position must be finite, got inf"),
+    ({"target_position": -INF}, "target_position must be finite, got -inf"),
+    ({"target_position": 0.6}, "slider position 0.6 m is outside the stroke"),
+    ({"target_position": -1e308}, "outside the stroke"),
+    ({"target_position": 0.456}, "outside the stroke"),  # within 5 mm of the far dead centre
+    ({"target_position": 0.40, "duration": -1.0}, "duration must be >= 0, got -1.0"),
+    ({"target_position": 0.40, "duration": -5e-324}, "duration must be >= 0"),
+    ({"target_position": 0.40, "duration": NAN}, "duration must be finite, got nan"),
+    ({"target_position": 0.40, "duration": INF}, "duration must be finite, got inf"),
+    ({"target_position": 0.40, "duration": 1e-200}, "duration must be 0 (a step) or at least 1 ms"),  # was fatal
+    ({"target_position": 0.40, "duration": 5e-324}, "duration must be 0 (a step) or at least 1 ms"),  # (a zero divide)
+    ({"target_position": 0.40, "duration": 1e-9}, "duration must be 0 (a step) or at least 1 ms"),
+    ({"target_position": 0.40, "duration": 0.001}, "predicts a peak current"),
+    ({"target_position": 0.40, "duration": 1e300}, LATEST),
+    ({"target_position": 0.40, "duration": 3e9}, LATEST),
+    ({"target_position": 0.40, "profile": "reciprocate"}, "a reciprocation needs a period (duration > 0)"),
+    ({"target_position": 0.40, "profile": "reciprocate", "duration": -1.0}, "duration must be >= 0"),
+    ({"target_position": 0.40, "profile": "reciprocate", "duration": 1e-200}, "at least 1 ms"),  # "arrived" at once
+    ({"target_position": 0.40, "profile": "reciprocate", "duration": 1e300}, LATEST),
+    ({"target_position": 0.40, "profile": "reciprocate", "duration": 1.0, "cycles": 2**32 - 1}, LATEST),
+    ({"target_position": 0.40, "duration": 1.0, "tolerance": NAN}, "tolerance must be finite, got nan"),  # were
+    ({"target_position": 0.40, "duration": 1.0, "tolerance": INF}, "tolerance must be finite, got inf"),  # accepted
+    ({"target_position": 0.40, "duration": 1.0, "tolerance": -1e-3}, "tolerance must be >= 0"),  # (as 0.5 mm)
+    ({"target_position": 0.40, "start_time": NAN}, "start_time must be finite, got nan"),
+    ({"target_position": 0.40, "start_time": INF}, "start_time must be finite, got inf"),
+    ({"target_position": 0.40, "start_time": -INF}, "start_time must be finite, got -inf"),
+    ({"target_position": 0.40, "start_time": 1e300}, LATEST),
+    ({"target_position": 0.40, "start_time": 3e9}, LATEST),
+)
+
+
+@pytest.mark.parametrize(("fields", "reason"), MALFORMED, ids=[str(i) for i in range(len(MALFORMED))])
+def test_a_malformed_goal_is_refused_naming_what_is_wrong_and_changes_nothing(fields, reason):
+    schedule = _schedule()
+    _at(schedule, 0.5)
+    for now, position in ((0.5, START), (None, None)):  # in a run, and before its first sample
+        refused = schedule.submit("x", Goal(**fields), GAINS, BRANCH, now, position)
+        assert refused is not None and not refused.succeeded, fields
+        assert refused.message.startswith("refused: ") and reason in refused.message, (fields, refused.message[:200])
+    setpoint, ended = _at(schedule, 0.501)
+    assert ended == [] and schedule.pending == [] and schedule.motion is None and setpoint.position == START
+
+
+def test_a_goal_at_the_limits_is_accepted():
+    """What MALFORMED's rows are next to: a step, a motion of 1 ms with no stroke, a long slow move, a goal in the
+    past (it starts at the next sample), a reciprocation whose last cycle ends before the clock's latest."""
+    for fields in ({"target_position": 0.40}, {"target_position": START, "duration": 1e-3},
+                   {"target_position": 0.40, "duration": 1e6, "tolerance": 1e-3},
+                   {"target_position": 0.40, "duration": 1.0, "start_time": -5.0},
+                   {"target_position": 0.40, "profile": "reciprocate", "duration": 1.0, "cycles": 2**31 - 2}):
+        assert _schedule().submit("a", Goal(**fields), GAINS, BRANCH, 0.5, START) is None, fields
+
+
 def test_cancels_and_a_new_run():
     schedule = _schedule()
     schedule.submit("a", Goal(target_position=0.40, duration=1.0), GAINS, BRANCH, 0.0, START)
@@ -86,6 +150,9 @@ def test_the_scripted_goals_file(tmp_path):
     assert load_goals(path, MODEL) == [Goal("", 0.4425, 0.5, 0, 0.0, 0.5), Goal("reciprocate", 0.343, 1.0, 2, 0.0, 2.0)]
     path.write_text("- {time: 0.5, target_position: 0.4425, cycles: -1}\n")
     with pytest.raises(ValueError, match="goal 1: cycles and tolerance must be >= 0"):
+        load_goals(path, MODEL)
+    path.write_text("- {time: 0.5, target_position: 0.4425, tolerance: .nan}\n")
+    with pytest.raises(ValueError, match="goal 1: tolerance must be finite, got nan"):
         load_goals(path, MODEL)
 
 

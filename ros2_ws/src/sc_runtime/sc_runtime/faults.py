@@ -56,6 +56,9 @@ class FaultChannel:
                 for at, reason, cleared in self.history]
 
     def _on_reset(self, request, response):  # noqa: ARG002
+        if self.node.finished:  # (a managed node finalized, or a run at its end): no run left to reset a fault in
+            response.success, response.message = False, "the node's run is over: nothing to reset"
+            return response
         if not self.latch.active:
             response.success, response.message = True, "no fault"
             return response
