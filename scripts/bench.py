@@ -148,7 +148,7 @@ def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict
         watcher.terminate()
         watcher.wait()
     report = json.loads((out / "run.json").read_text())
-    if result.returncode not in (0, 3):  # 3: the drive tripped (a row of its own)
+    if result.returncode not in (0, 3, 4):  # 3: the drive tripped, 4: not real time (rows of their own)
         raise RuntimeError(f"{name}: {result.stdout}{result.stderr}")
     reports = report["reports"]
     plant = reports["plant_node"]["metrics"]
@@ -165,7 +165,8 @@ def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict
         recorded = reports["recorder"]["received"]
         lost = sum(n - recorded.get(topic, 0) for node in CHAIN for topic, n in reports[node]["published"].items())
     return {**plant, "final_error": reports["position_controller_node"]["metrics"]["final_error"],
-            "lost": lost, "cpu_per_step": cpu, "trips": len(report.get("trips", [])), "whole": whole, "out": str(out)}
+            "lost": lost, "cpu_per_step": cpu, "trips": len(report.get("trips", [])), "whole": whole, "out": str(out),
+            "not_real_time": float(result.returncode == 4)}
 
 
 def analysis_speed(bag: str) -> dict[str, float]:
@@ -258,6 +259,9 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         table[f"{label}: commands late (not the step's own) [% of steps]"] = stats(
             [100 * x["commands_late"] / x["steps"] for x in r])
         table[f"{label}: trips and watchdogs (0 = none)"] = stats([float(x["trips"]) for x in r])
+        table[f"{label}: not real time (exit 4; 0 = held, 1 = not)"] = stats([x["not_real_time"] for x in r])
+        table[f"{label}: behind its clock at the end [ms]"] = stats([x.get("final_lateness", math.nan) * 1e3
+                                                                    for x in r])
         table[f"{label} - lock-step: final error [mm]"] = stats(
             [(a["final_error"] - b["final_error"]) * 1e3 for a, b in zip(r, rows["composed_10s"], strict=True)])
     return table

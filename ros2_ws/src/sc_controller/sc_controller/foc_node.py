@@ -15,10 +15,10 @@ In lock-step, a DriveState with position_tick waits for the current command of t
 A sample (or the current command answering it) stamped 0 after others is a new run (a restarted
 plant): the loop starts again from rest
 (PI memory, command in force, stamps); a latched fault stays latched until reset. A current command
-sent before this node started is an earlier run's and is dropped (WriterFilter.not_before).
-Lifecycle: unconfigured, it takes no sample; configured but not active (inactive, or unconfigured again
-after a cleanup), it answers every sample at once with zero voltage (all phases at mid-bus), its PI at
-rest; active, it runs the current loop. shutdown ends its run.
+sent before its ports were created is an earlier run's and is dropped (WriterFilter.not_before).
+Lifecycle (as ROS defines it): configure creates its ports from its parameters and cleanup releases them, so
+unconfigured it has none and takes no sample; inactive it answers every sample at once with zero voltage (all
+phases at mid-bus), its PI at rest; active, it runs the current loop. shutdown ends its run.
 """
 
 from __future__ import annotations
@@ -65,7 +65,6 @@ class FocNode(ManagedComponent):
         check_foc(values)
         self.values = {name: values[name] for name in FOC_RUNTIME}
         lockstep = bool(values["lockstep"])
-        self.expected_pwm_subscribers = int(values["expected_pwm_subscribers"])
         self.command_watchdog = float(values["command_watchdog"])
         self.command_watchdog_ns = round(self.command_watchdog * 1e9)
         self.ramp_rate = float(values["ramp_rate"])
@@ -77,17 +76,12 @@ class FocNode(ManagedComponent):
 
         # How a sample meets its command: the runtime's (sc_runtime.pacing: lock-step waits at position ticks).
         self.join = join_for(self, lockstep, float(values["command_timeout"]), self._awaited)
-        qos = loop_qos(lockstep)
-        self.pwm_pub = self.create_hot_publisher(PwmCommand, TOPIC_PWM, qos)
-        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node, self.counts,
-                                            attribution_timeout=self.join.attribution_timeout)
+        self.qos = loop_qos(lockstep)
+        self.expected_pwm_subscribers = int(values["expected_pwm_subscribers"])
         self.command_in = StampedInput(self.counts, TOPIC_CURRENT_COMMAND, decode_current_command, COMMAND_CHECKS,
                                        self._on_command, self._start_run)
         self.state_in = StampedInput(self.counts, TOPIC_DRIVE_STATE, decode_drive_state, STATE_CHECKS,
                                      self._on_state, self._start_run)
-        self.create_hot_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self.command_in, qos,
-                                     writers=self.command_writers)
-        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self.state_in, qos)
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
         for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
@@ -101,6 +95,14 @@ class FocNode(ManagedComponent):
 
     # -- lifecycle (sc_runtime.managed) ---------------------------------------------------------
     def configure(self) -> str | None:
+        """The node's ports, from its parameters: the PWM commands out, the drive's samples and the current commands
+        (from command_publisher_node's writer only) in."""
+        self.pwm_pub = self.create_hot_publisher(PwmCommand, TOPIC_PWM, self.qos, self.expected_pwm_subscribers)
+        self.command_writers = WriterFilter(self, TOPIC_CURRENT_COMMAND, self.command_publisher_node, self.counts,
+                                            attribution_timeout=self.join.attribution_timeout)
+        self.create_hot_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self.command_in, self.qos,
+                                     writers=self.command_writers)
+        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self.state_in, self.qos)
         self.configured = True
         return None
 
@@ -117,7 +119,9 @@ class FocNode(ManagedComponent):
             self._answer(*held)
 
     def cleanup(self) -> None:
-        self.configured = False  # (the runtime has started it: it answers with zero voltage until configured)
+        """The ports released (unconfigured, the node takes no sample), the loop back at rest."""
+        self.release_ports()
+        self.configured = False
         self._start_run()
 
     def _start_run(self) -> None:
@@ -145,10 +149,7 @@ class FocNode(ManagedComponent):
         """Configured, and its PWM commands are not sent before the plant (and the recorder) are matched."""
         if not self.configured:
             return f"configuration (lifecycle state {self.lifecycle_state})"
-        if self.pwm_pub.get_subscription_count() < self.expected_pwm_subscribers:
-            return (f"{self.expected_pwm_subscribers} subscriber(s) of {self.pwm_pub.topic_name} "
-                    f"(have {self.pwm_pub.get_subscription_count()})")
-        return None
+        return self.unmatched()
 
     def _apply_parameters(self, changes: dict[str, float]) -> None:
         """Checked run-time changes (current_bandwidth [Hz], kp [V/A], ki [V/(A s)], voltage_limit [V];

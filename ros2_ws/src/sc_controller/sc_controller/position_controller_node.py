@@ -68,8 +68,6 @@ class PositionControllerNode(Component):
         self.branch_angle = float(values["branch_angle"])  # the measured angle's once a sample has come
         self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME)}
         self.gains = computed_torque_gains(self.values)
-        self.expected_command_subscribers = int(values["expected_command_subscribers"])
-        self.expected_state_subscribers = int(values["expected_state_subscribers"])
         self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters,
                                                               self._check_setting))
 
@@ -77,8 +75,10 @@ class PositionControllerNode(Component):
         self.speed_filter = float(values["speed_filter_time_constant"])  # [s], 0: the joint's velocity
         self.lockstep = bool(values["lockstep"])
         qos = loop_qos(self.lockstep)
-        self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos)
-        self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos)
+        self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos,
+                                                     int(values["expected_command_subscribers"]))
+        self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos,
+                                                   int(values["expected_state_subscribers"]))
         self.joints_in = StampedInput(self.counts, TOPIC_JOINTS, self._decode, JOINT_CHECKS, self._on_joints,
                                       self._start_run)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
@@ -127,14 +127,6 @@ class PositionControllerNode(Component):
             if status.name in self._drive_nodes:
                 fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
                 (self.drive_faults.add if fault != "0" else self.drive_faults.discard)(status.name)
-
-    def not_ready(self) -> str | None:
-        """Its commands and states are not sent before their subscribers are matched (nothing is lost)."""
-        for pub, count in ((self.command_pub, self.expected_command_subscribers),
-                           (self.state_pub, self.expected_state_subscribers)):
-            if pub.get_subscription_count() < count:
-                return f"{count} subscriber(s) of {pub.topic_name} (have {pub.get_subscription_count()})"
-        return None
 
     def _check_setting(self, setting: dict) -> None:
         """Raise ValueError when the run-time values ``setting`` (mode and CONTROLLER_RUNTIME's, in their units)

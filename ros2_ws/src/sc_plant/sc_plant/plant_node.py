@@ -14,7 +14,8 @@ the command answering the sample waited for, in real time the newest one at ever
 deadline); the node implements the period: the drive's blocks of the closed loop (sc_model.drive). The
 power stage trips (a latched fault, zero voltage) when a phase current exceeds drive_current_limit, and
 in real time when PWM commands stop for longer than pwm_watchdog while the plant runs.
-Lifecycle (as a ros2_control hardware component): the run starts at the first activation. Inactive,
+Lifecycle (as a ros2_control hardware component): configure creates the ports from the parameters and
+cleanup releases them (unconfigured, the node has none); the run starts at the first activation. Inactive,
 the power stage is disabled: in lock-step the simulation holds (no sample is published; an answer
 that comes meanwhile is applied at the next activation), in real time it runs on with zero phase
 voltage (the mechanism coasts; the PWM watchdog does not count). cleanup forgets the run: the next
@@ -27,8 +28,7 @@ from __future__ import annotations
 import sys
 import time
 
-from rosgraph_msgs.msg import Clock
-from sc_interfaces.msg import DriveState, PwmCommand
+from sc_interfaces.msg import PwmCommand
 from sc_model.drive import drive_advance, drive_config, drive_sample
 from sc_model.kernel import pack
 from sc_model.params import check_params, params_from_mapping
@@ -36,7 +36,7 @@ from sc_model.plant import DriveMeasurement, drive_of, initial_state
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, overcurrent, peak_phase_current
 from sc_model.sensors import initial_noise_state, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
-from sc_runtime.cdr import decode_pwm, encode_clock, encode_drive_state, joint_state_encoder
+from sc_runtime.cdr import decode_pwm
 from sc_runtime.diagnostics import CASE_KEYS
 from sc_runtime.faults import FaultChannel
 from sc_runtime.managed import ManagedComponent
@@ -48,8 +48,8 @@ from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
 from sc_runtime.topics import TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM
 from sc_runtime.writer_filter import WriterFilter
-from sensor_msgs.msg import JointState
 
+from sc_plant.outputs import DriveOutputs
 from sc_plant.parameters import check_parameters, parameter_specs
 
 PWM_CHECKS = ((lambda duties: all_finite(*duties), "non-finite duty cycle"),
@@ -72,9 +72,6 @@ class PlantNode(ManagedComponent):
         self.substeps = int(values["rk4_substeps"])
         lockstep = bool(values["lockstep"])
         self.start_timeout = float(values["start_timeout"])
-        self.expected = {TOPIC_DRIVE_STATE: int(values["expected_state_subscribers"]),
-                         TOPIC_JOINTS: int(values["expected_joint_subscribers"]),
-                         TOPIC_CLOCK: int(values["expected_clock_subscribers"])}
         self.duration = float(values["duration"])
         self.last_step = self.schedule.steps_for(self.duration) if self.duration > 0 else None
         self.drive_current_limit = float(values["drive_current_limit"])
@@ -96,16 +93,12 @@ class PlantNode(ManagedComponent):
         self.pacing = pacing_for(self, lockstep, float(values["step_timeout"]), self._awaited,
                                  float(values["pwm_watchdog"]),
                                  lambda reason, stamp: self.fault.trip(FAULT_COMMAND_TIMEOUT, reason, stamp))
-        qos = loop_qos(lockstep)
-        self.state_pub = self.create_hot_publisher(DriveState, TOPIC_DRIVE_STATE, qos)
-        self.joint_pub = self.create_hot_publisher(JointState, TOPIC_JOINTS, qos)
-        self.clock_pub = self.create_hot_publisher(Clock, TOPIC_CLOCK, qos)
-        self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node, self.counts,
-                                        attribution_timeout=self.pacing.attribution_timeout)
-        pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, PWM_CHECKS, self.pacing.command,
-                              admit=self.pacing.admit)
-        self.create_hot_subscription(PwmCommand, TOPIC_PWM, pwm_in, qos, writers=self.pwm_writers)
-        self._encode_joints = joint_state_encoder(["crank_joint", "slider_joint"])
+        self.qos = loop_qos(lockstep)
+        self.expected = {TOPIC_DRIVE_STATE: int(values["expected_state_subscribers"]),
+                         TOPIC_JOINTS: int(values["expected_joint_subscribers"]),
+                         TOPIC_CLOCK: int(values["expected_clock_subscribers"])}
+        self.pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, PWM_CHECKS, self.pacing.command,
+                                   admit=self.pacing.admit)
 
         # The first call of a compiled kernel loads it from numba's cache (tens of ms): not in the first step.
         drive_sample(self.state, drive_of(self.state, self.packed), 0, True, 1, self.drive_config, self.packed)
@@ -147,16 +140,23 @@ class PlantNode(ManagedComponent):
         known. (The run report waits for its own listeners when it is sent.)"""
         if not self.power_enabled:
             return f"activation (lifecycle state {self.lifecycle_state})"
-        for topic, pub in ((TOPIC_DRIVE_STATE, self.state_pub), (TOPIC_JOINTS, self.joint_pub),
-                           (TOPIC_CLOCK, self.clock_pub)):
-            if pub.get_subscription_count() < self.expected[topic]:
-                return (f"{self.expected[topic]} subscriber(s) of {pub.topic_name} "
-                        f"(have {pub.get_subscription_count()})")
+        unmatched = self.unmatched()
+        if unmatched:
+            return unmatched
         if not self.pwm_writers.known_writer():
             return f"a publisher of {self.resolve_topic_name(TOPIC_PWM)} ({self.pwm_publisher_node})"
         return None
 
     # -- lifecycle (sc_runtime.managed) ---------------------------------------------------------
+    def configure(self) -> str | None:
+        """The node's ports, from its parameters: the drive's samples out, the PWM commands (from
+        pwm_publisher_node's writer only; one sent before this configuration is an earlier run's) in."""
+        self.outputs = DriveOutputs(self, self.qos, self.expected)
+        self.pwm_writers = WriterFilter(self, TOPIC_PWM, self.pwm_publisher_node, self.counts,
+                                        attribution_timeout=self.pacing.attribution_timeout)
+        self.create_hot_subscription(PwmCommand, TOPIC_PWM, self.pwm_in, self.qos, writers=self.pwm_writers)
+        return None
+
     def activate(self) -> str | None:
         """The power stage enabled: the run starts (or, after a cleanup, a new one), or goes on."""
         self.power_enabled = True
@@ -174,13 +174,14 @@ class PlantNode(ManagedComponent):
         self.pacing.pause()
 
     def cleanup(self) -> None:
-        """Forget the run: the mechanism back at rest, t = 0 at the next activation."""
+        """Forget the run and release the ports: the mechanism back at rest, t = 0 at the next activation (after a
+        configure)."""
         self.pacing.cleanup()
+        self.release_ports()
         self.state = initial_state(self.initial_crank_angle)
         self.k = 0
         self.delayed = SAFE_DUTIES
         self.run_begun = False
-        self.pwm_writers.not_before = time.time_ns()  # a command of the forgotten run is never applied
 
     def on_start(self) -> None:
         self._begin_run()
@@ -213,25 +214,17 @@ class PlantNode(ManagedComponent):
                               self.packed)
         self.noise_state = sample.noise_state
         if self.schedule.is_clock_tick(self.k):
-            self.clock_pub.publish(encode_clock(stamp_ns))
-            self.counts.published[TOPIC_CLOCK] += 1
+            self.outputs.publish_clock(stamp_ns)
         if position_tick:
-            j = sample.joints
-            self.joint_pub.publish(self._encode_joints(
-                stamp_ns, (j.crank_angle, j.slider_position), (j.crank_speed, j.slider_velocity),
-                (j.crank_torque, j.slider_force)))
-            self.counts.published[TOPIC_JOINTS] += 1
+            self.outputs.publish_joints(stamp_ns, sample.joints)
         self._currents = (m.i_a, m.i_b, m.i_c)
         self.peak_current = max(self.peak_current, sample.peak_current)
         if sample.fault != latch.code:
             self.fault.trip(sample.fault, f"phase current {sample.peak_current:.3f} A beyond the drive's limit "
                             f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
         self.pacing.published(stamp_ns)
-        d = sample.drive
-        self.state_pub.publish(encode_drive_state(
-            stamp_ns, (d.i_a, d.i_b, d.i_c, d.electrical_angle, d.rotor_speed, self.params.dc_bus_voltage, *v_abc,
-                       d.torque), position_tick, latch.code, latch.reason))
-        self.counts.published[TOPIC_DRIVE_STATE] += 1
+        self.outputs.publish_drive_state(stamp_ns, sample.drive, self.params.dc_bus_voltage, v_abc, position_tick,
+                                         latch.code, latch.reason)
 
     def advance(self, duties: tuple[float, float, float]) -> None:
         """The period [t_k, t_k+1) with ``duties`` answering sample k (sc_model.drive.drive_advance: the actuation

@@ -131,11 +131,12 @@ class HotSubscription:
 class HotPublisher:
     """A publisher of CDR bytes that tells the runtime its readers in this process now have the sample."""
 
-    __slots__ = ("publisher", "topic_name", "_publish", "_notify")
+    __slots__ = ("publisher", "topic_name", "expected", "_publish", "_notify")
 
-    def __init__(self, publisher) -> None:
+    def __init__(self, publisher, expected: int = 0) -> None:
         self.publisher = publisher
         self.topic_name = publisher.topic_name
+        self.expected = expected  # matched subscribers the node waits for before it starts
         self._publish = publisher.publish
         self._notify: Callable[[str], None] | None = None
 
@@ -221,6 +222,7 @@ class Component(Node):
         self.diagnostics = Diagnostics(self)
         self.started = False  # set by the runtime when the node is ready and has started
         self.finished_hook: Callable[[Component], None] | None = None  # set by the runtime
+        self.ports_hook: Callable[[Component], None] | None = None  # set by the runtime: the hot ports changed
         self.cpu_at_first_message: float | None = None  # process CPU time [s], set by the runtime
         self.refused_requests = 0  # service requests that raised, answered as failures (sc_runtime.guards)
 
@@ -233,13 +235,31 @@ class Component(Node):
                                                 callback_group=self.hot_group)
         hot = HotSubscription(subscription, callback, writers, batched)
         self.hot_subscriptions.append(hot)
+        if self.ports_hook is not None:
+            self.ports_hook(self)
         return hot
 
-    def create_hot_publisher(self, msg_type, topic: str, qos) -> HotPublisher:
-        """A publisher of CDR bytes whose readers in this process the runtime takes at once."""
-        hot = HotPublisher(self.create_publisher(msg_type, topic, qos))
+    def create_hot_publisher(self, msg_type, topic: str, qos, expected_subscribers: int = 0) -> HotPublisher:
+        """A publisher of CDR bytes whose readers in this process the runtime takes at once; the node does not start
+        before ``expected_subscribers`` are matched (:meth:`unmatched`: nothing it sends is lost)."""
+        hot = HotPublisher(self.create_publisher(msg_type, topic, qos), expected_subscribers)
         self.hot_publishers.append(hot)
+        if self.ports_hook is not None:
+            self.ports_hook(self)
         return hot
+
+    def release_ports(self) -> None:
+        """Destroy every hot publisher and subscription (a lifecycle cleanup: the node's DDS resources go; its
+        readers lose the writers, its writers' history goes with them). The runtime stops taking them."""
+        for hot in self.hot_subscriptions:
+            hot.close()
+            self.destroy_subscription(hot.subscription)
+        for pub in self.hot_publishers:
+            self.destroy_publisher(pub.publisher)
+        self.hot_subscriptions.clear()
+        self.hot_publishers.clear()
+        if self.ports_hook is not None:
+            self.ports_hook(self)
 
     def create_wait(self, timeout: float, describe: Callable[[], str]) -> Wait:
         """A lock-step wait whose timeout [s] ends the run with ``describe()`` (see Wait)."""
@@ -255,7 +275,16 @@ class Component(Node):
 
     # -- reactions (overridden by the nodes) -------------------------------------------------------
     def not_ready(self) -> str | None:
-        """What the node still waits for before its hot topics are taken (None: ready)."""
+        """What the node still waits for before its hot topics are taken (None: ready): by default the
+        subscribers its hot publishers expect."""
+        return self.unmatched()
+
+    def unmatched(self) -> str | None:
+        """The first hot publisher with fewer matched subscribers than it expects, said, or None."""
+        for pub in self.hot_publishers:
+            have = pub.get_subscription_count()
+            if have < pub.expected:
+                return f"{pub.expected} subscriber(s) of {pub.topic_name} (have {have})"
         return None
 
     def on_start(self) -> None:

@@ -67,6 +67,7 @@ class HotExecutor:
             guard_services(component)  # a request the node did not expect is refused, never fatal
             self.executor.add_node(component)
             component.finished_hook = self._on_finished
+            component.ports_hook = self._on_ports_changed
             for publisher in component.hot_publishers:
                 publisher.attach(self.queue_topic)
         self._context = self.components[0].context if self.components else context
@@ -229,6 +230,20 @@ class HotExecutor:
         self._rebuild()
         self._serve_now = True
         component.diagnostics.publish()
+
+    def _on_ports_changed(self, component: Component) -> None:
+        """A component created or released hot ports (its lifecycle's configure or cleanup): its publishers tell
+        this runtime of their samples, and a started component's subscriptions are taken (those released, no more)."""
+        for publisher in component.hot_publishers:
+            publisher.attach(self.queue_topic)
+        if not component.started or component.finished:
+            return
+        mine = component.hot_subscriptions
+        others = [h for c in self.components if c is not component for h in c.hot_subscriptions]
+        self._hot = [h for h in self._hot if h in others] + [h for h in mine if not h.batched]
+        self._batched = [h for h in self._batched if h in others] + [h for h in mine if h.batched]
+        self._queue = [h for h in self._queue if h in self._hot or h in self._batched]
+        self._rebuild()
 
     def _timed_out(self, wait) -> None:
         owner = next(c for c in self.components if wait in c.waits)
