@@ -75,7 +75,12 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
     start = time.monotonic()
+
+    def phase(name: str) -> None:
+        result.phases[name] = time.monotonic() - start
+
     procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch, options.namespace)
+    phase("processes started")
     plant_proc = procs[plant_process(options.deployment)]
     lost: set[str] = set()  # processes that died during the run (--keep-going carries on without them)
     records: list[dict] = []
@@ -88,7 +93,8 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
 
     try:
         try:
-            bring_up_drive(node, executor, options.namespace, alive, before_activate=send if goals else None)
+            bring_up_drive(node, executor, options.namespace, alive, before_activate=send if goals else None,
+                           phase=phase)
         except (LifecycleError, GoalError) as error:
             result.failures.append(f"bringing up the drive: {error}")
             interrupted.append(True)
@@ -106,6 +112,7 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
             if options.timeout and time.monotonic() - start > options.timeout:
                 result.failures.append(f"the run did not end within {options.timeout:g} s")
                 break
+        phase("plant finished")
         if interrupted and not result.failures:
             result.failures.append("interrupted (SIGINT/SIGTERM)")
         # The plant finished (or something failed): wait for its report (and the goals' last results), then stop
@@ -126,6 +133,7 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
             signal.signal(sig, handler)
         node.destroy_node()
         rclpy.shutdown(context=context)
+    phase("every process stopped")
     result.wall_time = time.monotonic() - start
     account(result, procs, processes, lost, out / "logs")
     write_run_json(out / "run.json", options, params, result)

@@ -30,6 +30,7 @@ class RunResult:
     failures: list[str] = field(default_factory=list)
     wall_time: float = 0.0
     goals: list[dict] = field(default_factory=list)  # --goals: each goal and its result (goals.goal_outcomes)
+    phases: dict[str, float] = field(default_factory=dict)  # the run's phases: when each ended [s from the start]
 
     @property
     def ok(self) -> bool:
@@ -75,7 +76,8 @@ def write_run_json(path: pathlib.Path, options: RunOptions, params: dict, result
     path.write_text(json.dumps(
         {"args": dataclasses.asdict(options), "parameters": params, "reports": result.reports,
          "exit_codes": result.exit_codes, "failures": result.failures, "trips": result.trips,
-         "wall_time": result.wall_time, "goals": result.goals, "not_real_time": result.not_real_time},
+         "wall_time": result.wall_time, "goals": result.goals, "not_real_time": result.not_real_time,
+         "phases": result.phases},
         indent=2, default=str))
 
 
