@@ -24,6 +24,7 @@ phases at mid-bus), its PI at rest; active, it runs the current loop. shutdown e
 from __future__ import annotations
 
 import sys
+from math import isfinite
 
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_model.kernel import pack
@@ -46,11 +47,24 @@ from sc_controller.laws.foc import FocMemory, current_loop
 from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
 
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
-COMMAND_CHECKS = ((all_finite, "non-finite current reference"),
-                  (lambda iq_ref, id_ref: abs(iq_ref) <= MAX_CURRENT_REFERENCE and abs(id_ref) <= MAX_CURRENT_REFERENCE,
-                   f"current reference beyond {MAX_CURRENT_REFERENCE:g} A"))
-STATE_CHECKS = ((lambda sample, tick, fault: all_finite(*sample[:6]) and sample.dc_bus_voltage > 0.0,  # noqa: ARG005
-                 "non-finite value or no DC bus"),)
+
+
+def command_problem(stamp: int, iq_ref: float, id_ref: float) -> str | None:  # noqa: ARG001
+    """Why a current command is not one to apply (sc_runtime.ports), or None."""
+    if abs(iq_ref) <= MAX_CURRENT_REFERENCE and abs(id_ref) <= MAX_CURRENT_REFERENCE:  # (NaN is in no range)
+        return None
+    if not all_finite(iq_ref, id_ref):
+        return "non-finite current reference"
+    return f"current reference beyond {MAX_CURRENT_REFERENCE:g} A"
+
+
+def state_problem(stamp: int, sample: DriveSample, position_tick: bool, fault: int) -> str | None:  # noqa: ARG001
+    """Why a drive sample is not one to answer (sc_runtime.ports), or None."""
+    i_a, i_b, i_c, angle, speed, dc_bus = sample[:6]
+    if dc_bus > 0.0 and (isfinite(i_a + i_b + i_c + angle + speed + dc_bus)  # the common case: one test
+                         or all_finite(i_a, i_b, i_c, angle, speed, dc_bus)):  # (a sum of huge ones overflows)
+        return None
+    return "non-finite value or no DC bus"
 
 
 class FocNode(ManagedComponent):
@@ -78,9 +92,9 @@ class FocNode(ManagedComponent):
         self.join = join_for(self, lockstep, float(values["command_timeout"]), self._awaited)
         self.qos = loop_qos(lockstep)
         self.expected_pwm_subscribers = int(values["expected_pwm_subscribers"])
-        self.command_in = StampedInput(self.counts, TOPIC_CURRENT_COMMAND, decode_current_command, COMMAND_CHECKS,
+        self.command_in = StampedInput(self.counts, TOPIC_CURRENT_COMMAND, decode_current_command, command_problem,
                                        self._on_command, self._start_run)
-        self.state_in = StampedInput(self.counts, TOPIC_DRIVE_STATE, decode_drive_state, STATE_CHECKS,
+        self.state_in = StampedInput(self.counts, TOPIC_DRIVE_STATE, decode_drive_state, state_problem,
                                      self._on_state, self._start_run)
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)

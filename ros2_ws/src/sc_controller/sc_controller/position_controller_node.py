@@ -18,6 +18,7 @@ branch of branch_angle), with the parameters in force.
 from __future__ import annotations
 
 import sys
+from math import isfinite
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
@@ -49,8 +50,15 @@ from sc_controller.move_slider_server import MoveSliderServer
 from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
 JOINT_NAMES = ["crank_joint", "slider_joint"]
-JOINT_CHECKS = ((lambda layout, *values: layout, "not the crank_joint/slider_joint layout"),  # noqa: ARG005
-                (lambda layout, *values: all_finite(*values), "non-finite joint value"))  # noqa: ARG005
+
+
+def joints_problem(stamp: int, layout: bool, theta: float, theta_dot: float, slider: float) -> str | None:  # noqa: ARG001
+    """Why a JointState is not one to answer (sc_runtime.ports), or None."""
+    if not layout:
+        return "not the crank_joint/slider_joint layout"
+    if isfinite(theta + theta_dot + slider) or all_finite(theta, theta_dot, slider):  # (a sum of huge ones overflows)
+        return None
+    return "non-finite joint value"
 
 
 class PositionControllerNode(Component):
@@ -79,7 +87,7 @@ class PositionControllerNode(Component):
                                                      int(values["expected_command_subscribers"]))
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos,
                                                    int(values["expected_state_subscribers"]))
-        self.joints_in = StampedInput(self.counts, TOPIC_JOINTS, self._decode, JOINT_CHECKS, self._on_joints,
+        self.joints_in = StampedInput(self.counts, TOPIC_JOINTS, self._decode, joints_problem, self._on_joints,
                                       self._start_run)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
         # Real time: the drive's latched faults, from its nodes' /diagnostics (1 Hz and at once on a change, not

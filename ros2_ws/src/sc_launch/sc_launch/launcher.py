@@ -92,12 +92,12 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
         records.extend(send_goals(node, executor, options.namespace, goals, goal_topics, alive))
 
     try:
-        try:
-            bring_up_drive(node, executor, options.namespace, alive, before_activate=send if goals else None,
-                           phase=phase)
-        except (LifecycleError, GoalError) as error:
-            result.failures.append(f"bringing up the drive: {error}")
-            interrupted.append(True)
+        if options.goals:  # the goals reach the controller before the drive is enabled (else it autostarts)
+            try:
+                bring_up_drive(node, executor, options.namespace, alive, before_activate=send, phase=phase)
+            except (LifecycleError, GoalError) as error:
+                result.failures.append(f"bringing up the drive: {error}")
+                interrupted.append(True)
         while not interrupted:
             executor.spin_once(timeout_sec=0.05)
             if "plant_node" in result.reports or plant_proc.poll() is not None:

@@ -1,5 +1,6 @@
-"""The launcher as the drive's manager: plant_node and foc_node start unconfigured (``autostart: false``) and
-are brought up here through their lifecycle services."""
+"""The launcher as the drive's manager (a run with scripted goals): plant_node and foc_node start unconfigured
+(``autostart: false``) and are brought up here through their lifecycle services, the goals sent before the power
+stage is enabled. (Without goals the drive brings itself up: no wait for the discovery of its services.)"""
 
 from __future__ import annotations
 

@@ -60,13 +60,16 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
     from sc_system.parameters import couple
 
     lockstep = options.lockstep
+    # The drive brings itself up (autostart) unless scripted goals must reach the controller before its power
+    # stage is enabled: then the launcher drives the lifecycle (sc_launch.lifecycle), and waits for its services.
+    autostart = not options.goals
     counts = subscriber_counts(participants(options.recording, bool(options.goals)),
                                listeners(options.extra_listeners, options.namespace))
     params: dict[str, dict[str, object]] = {
         "plant": {**load_cases()[options.case], "duration": float(options.duration), "lockstep": lockstep,
-                  "start_timeout": START_TIMEOUT, "autostart": False,  # the launcher drives the transitions
+                  "start_timeout": START_TIMEOUT, "autostart": autostart,
                   **counts["plant"]},
-        "foc": {"lockstep": lockstep, "use_sim_time": True, "autostart": False, **counts["foc"]},
+        "foc": {"lockstep": lockstep, "use_sim_time": True, "autostart": autostart, **counts["foc"]},
         "controller": {"mode": options.controller, "lockstep": lockstep, "use_sim_time": True,
                        **counts["controller"]},
     }

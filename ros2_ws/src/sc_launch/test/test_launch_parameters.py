@@ -24,7 +24,9 @@ def test_the_case_and_the_controller_set_the_plant_and_the_law(tmp_path):
         load_cases()["load_disturbance"]
     assert params["plant"]["duration"] == 2.0 and params["controller"]["mode"] == "robust"
     assert not any(values["lockstep"] for values in params.values())
-    assert params["plant"]["autostart"] is False and params["foc"]["autostart"] is False  # the launcher drives them
+    assert params["plant"]["autostart"] is True and params["foc"]["autostart"] is True  # the drive brings itself up
+    scripted = _params(tmp_path, goals="goals.yaml")  # but the launcher drives it when goals must come first
+    assert scripted["plant"]["autostart"] is False and scripted["foc"]["autostart"] is False
     assert params["recorder"]["output"] == str(tmp_path.resolve())
 
 

@@ -6,6 +6,7 @@ process computes the same float seconds from them (:func:`seconds`).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 NS_PER_S = 1_000_000_000
@@ -37,22 +38,22 @@ class StepSchedule:
                     f"{name} ({getattr(self, name)} Hz) must divide current_loop_rate ({self.current_loop_rate} Hz)"
                 )
 
-    @property
+    @functools.cached_property
     def period_ns(self) -> int:
-        """Tc [ns]."""
+        """Tc [ns] (computed once: the nodes ask for it at every step)."""
         return round(NS_PER_S / self.current_loop_rate)
 
-    @property
+    @functools.cached_property
     def period(self) -> float:
         """Tc [s]."""
         return seconds(self.period_ns)
 
-    @property
+    @functools.cached_property
     def position_divider(self) -> int:
         """Current-loop steps per position-loop step."""
         return round(self.current_loop_rate / self.position_loop_rate)
 
-    @property
+    @functools.cached_property
     def clock_divider(self) -> int:
         """Current-loop steps per /clock message."""
         return round(self.current_loop_rate / self.clock_rate)

@@ -52,8 +52,13 @@ from sc_runtime.writer_filter import WriterFilter
 from sc_plant.outputs import DriveOutputs
 from sc_plant.parameters import check_parameters, parameter_specs
 
-PWM_CHECKS = ((lambda duties: all_finite(*duties), "non-finite duty cycle"),
-              (lambda duties: all(0.0 <= d <= 1.0 for d in duties), "duty cycle outside [0, 1]"))
+
+def pwm_problem(stamp: int, duties: tuple[float, float, float]) -> str | None:  # noqa: ARG001
+    """Why a PWM command is not one to apply (sc_runtime.ports), or None."""
+    a, b, c = duties
+    if 0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 and 0.0 <= c <= 1.0:  # (NaN is in no range)
+        return None
+    return "non-finite duty cycle" if not all_finite(a, b, c) else "duty cycle outside [0, 1]"
 
 
 class PlantNode(ManagedComponent):
@@ -97,7 +102,7 @@ class PlantNode(ManagedComponent):
         self.expected = {TOPIC_DRIVE_STATE: int(values["expected_state_subscribers"]),
                          TOPIC_JOINTS: int(values["expected_joint_subscribers"]),
                          TOPIC_CLOCK: int(values["expected_clock_subscribers"])}
-        self.pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, PWM_CHECKS, self.pacing.command,
+        self.pwm_in = StampedInput(self.counts, TOPIC_PWM, decode_pwm, pwm_problem, self.pacing.command,
                                    admit=self.pacing.admit)
 
         # The first call of a compiled kernel loads it from numba's cache (tens of ms): not in the first step.

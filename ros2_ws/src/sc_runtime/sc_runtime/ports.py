@@ -4,8 +4,8 @@ A :class:`StampedInput` takes the CDR bytes of one hot subscription and hands th
 can use: ``on_sample(stamp_ns, *values)``. On the way it
 
     decodes       ``decode(bytes) -> (stamp_ns, *values)``; a malformed message is dropped ("malformed message")
-    checks        each ``(accept(*values) -> bool, reason)`` in turn; the first that fails drops the message
-                  with its reason
+    checks        ``problem(*values) -> reason | None`` (one plain function per port, the common case first: it
+                  runs at 5 kHz); a reason drops the message with it
     orders        a stamp not newer than the last one taken is dropped ("stamp not newer than the last"), but
                   stamp 0 after others is a new run (a restarted plant): ``on_new_run()`` first, then the sample;
                   or, with ``admit(stamp_ns) -> reason | None``, that rule instead (the time master's pacing:
@@ -18,27 +18,25 @@ so that a node implements its reaction to a sample, not the protocol.
 from __future__ import annotations
 
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 from sc_runtime.cdr import CdrError
 from sc_runtime.reports import Counts
-
-Check = tuple[Callable[..., bool], str]
 
 
 class StampedInput:
     """One stamped input of a node (see the module docstring). ``last`` is the stamp [ns] of the last sample taken
     (None before the first, and again after :meth:`forget`)."""
 
-    __slots__ = ("topic", "decode", "checks", "on_sample", "on_new_run", "admit", "counts", "last")
+    __slots__ = ("topic", "decode", "problem", "on_sample", "on_new_run", "admit", "counts", "last")
 
-    def __init__(self, counts: Counts, topic: str, decode: Callable[[bytes], tuple], checks: Sequence[Check],
+    def __init__(self, counts: Counts, topic: str, decode: Callable[[bytes], tuple], problem: Callable[..., str | None],
                  on_sample: Callable[..., None], on_new_run: Callable[[], None] | None = None,
                  admit: Callable[[int], str | None] | None = None) -> None:
         self.counts = counts
         self.topic = topic
         self.decode = decode
-        self.checks = tuple(checks)
+        self.problem = problem
         self.on_sample = on_sample
         self.on_new_run = on_new_run
         self.admit = admit
@@ -51,14 +49,15 @@ class StampedInput:
     def __call__(self, data: bytes) -> None:
         """Take one message (the hot subscription's callback)."""
         try:
-            stamp, *values = self.decode(data)
+            decoded = self.decode(data)
         except (CdrError, struct.error, ValueError):
             self.counts.drop(self.topic, "malformed message")
             return
-        for accept, reason in self.checks:
-            if not accept(*values):
-                self.counts.drop(self.topic, reason)
-                return
+        reason = self.problem(*decoded)
+        if reason is not None:
+            self.counts.drop(self.topic, reason)
+            return
+        stamp = decoded[0]
         if self.admit is not None:
             reason = self.admit(stamp)
             if reason is not None:
@@ -71,4 +70,4 @@ class StampedInput:
             self.on_new_run()  # the first sample of a new run (a restarted plant)
         self.counts.received[self.topic] += 1
         self.last = stamp
-        self.on_sample(stamp, *values)
+        self.on_sample(*decoded)
