@@ -20,8 +20,6 @@ from __future__ import annotations
 import sys
 from math import isfinite
 
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.serialization import deserialize_message
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
 from sc_model.metrics import TrackingErrors, final_error
@@ -36,11 +34,12 @@ from sc_runtime.cdr import (
 )
 from sc_runtime.component import Component
 from sc_runtime.messages import all_finite
+from sc_runtime.joins import drive_faults_for
 from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
-from sc_runtime.qos import DIAGNOSTICS_QOS, loop_qos
-from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_JOINTS
+from sc_runtime.qos import loop_qos
+from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_JOINTS
 from sensor_msgs.msg import JointState
 
 from sc_controller.config import computed_torque_gains, nominal_params
@@ -81,8 +80,8 @@ class PositionControllerNode(Component):
 
         self.drive_current_limit = float(values["drive_current_limit"])
         self.speed_filter = float(values["speed_filter_time_constant"])  # [s], 0: the joint's velocity
-        self.lockstep = bool(values["lockstep"])
-        qos = loop_qos(self.lockstep)
+        lockstep = bool(values["lockstep"])
+        qos = loop_qos(lockstep)
         self.command_pub = self.create_hot_publisher(CurrentCommand, TOPIC_CURRENT_COMMAND, qos,
                                                      int(values["expected_command_subscribers"]))
         self.state_pub = self.create_hot_publisher(ControllerState, TOPIC_CONTROLLER_STATE, qos,
@@ -90,17 +89,7 @@ class PositionControllerNode(Component):
         self.joints_in = StampedInput(self.counts, TOPIC_JOINTS, self._decode, joints_problem, self._on_joints,
                                       self._start_run)
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
-        # Real time: the drive's latched faults, from its nodes' /diagnostics (1 Hz and at once on a change, not
-        # a 5 kHz topic): while one is latched the drive does not apply iq*, and the estimates hold. Taken by the
-        # runtime within a millisecond (as a hot subscription: through rclpy's executor, served every 50 ms behind
-        # /clock, the news of a trip took ~0.4 s here, and gamma_hat wound up to 4 A meanwhile). (Lock-step
-        # keeps to its samples alone, so that a run is the same whatever the timing of /diagnostics.)
-        self.drive_faults: set[str] = set()
-        if not self.lockstep:
-            prefix = self.get_namespace().rstrip("/")
-            self._drive_nodes = {f"{prefix}/{name}".lstrip("/") for name in ("plant_node", "foc_node")}
-            self.create_hot_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diagnostics_data,
-                                         DIAGNOSTICS_QOS)
+        self.drive_faults = drive_faults_for(self, lockstep)  # real time: the drive's latched faults (pacing)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
         computed_torque_step(self.branch_angle, 0.0, 0.0, self.branch_angle, self.gains,
                              self.nominal_packed, None)  # the compiled model loaded now, not at a sample
@@ -125,16 +114,6 @@ class PositionControllerNode(Component):
         self.final: dict[str, float] = {}
         self.tracking = TrackingErrors()  # of the run: X - X_d and iq* at every sample
         self.runs += 1
-
-    def _on_diagnostics_data(self, data: bytes) -> None:
-        self._on_diagnostics(deserialize_message(data, DiagnosticArray))
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
-        for status in msg.status:
-            if status.name in self._drive_nodes:
-                fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
-                (self.drive_faults.add if fault != "0" else self.drive_faults.discard)(status.name)
 
     def _check_setting(self, setting: dict) -> None:
         """Raise ValueError when the run-time values ``setting`` (mode and CONTROLLER_RUNTIME's, in their units)
@@ -176,7 +155,7 @@ class PositionControllerNode(Component):
         target, target_angle = setpoint.position, setpoint.angle
         out, self.memory = computed_torque_step(
             theta, theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
-            setpoint.speed, setpoint.acceleration, drive_applying=not self.drive_faults)
+            setpoint.speed, setpoint.acceleration, drive_applying=not self.drive_faults.faulted)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
         self._last_position = (time_s, slider)
@@ -209,7 +188,7 @@ class PositionControllerNode(Component):
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
         final = self.final
         return {"mode": self.gains.mode, "runs started": self.runs,
-                "adaptation held (drive faults)": ", ".join(sorted(self.drive_faults)) or "no",
+                "adaptation held (drive faults)": ", ".join(sorted(self.drive_faults.faulted)) or "no",
                 "target position [m]": self._desired if self.goals.motion is not None else self.goals.hold_position,
                 "motion": "none" if self.goals.motion is None else type(self.goals.motion.motion).__name__,
                 "goals waiting": len(self.goals.pending),
