@@ -96,10 +96,11 @@ def test_twenty_runs_back_to_back(tmp_path):
     assert len(mapped) >= RUNS, mapped  # the sampler saw the runs' segments (each run maps its own)
     # Every run cleaned up its shared memory: none of the segments its participants mapped is left, unless it was
     # there before them or a live process (another test session's) still uses it. Fast DDS's port files
-    # (fastrtps_portNNNN) are not a run's own: every participant on the machine that uses the port opens the same
-    # file, in any domain (seen: fastrtps_port7006 left while another test SIGKILLed processes beside the soak), and
-    # the next participant reclaims one left by a dead process.
-    segments = {path for path in mapped if not pathlib.Path(path).name.startswith("fastrtps_port")}
+    # (fastrtps_portNNNN and their mutexes sem.fastrtps_portNNNN_mutex) are not a run's own: every participant on
+    # the machine that uses the port opens the same file, in any domain (seen twice: fastrtps_port7006, then its
+    # mutex, left while other tests killed processes beside the soak), and the next participant reclaims one left
+    # by a dead process.
+    segments = {path for path in mapped if "fastrtps_port" not in pathlib.Path(path).name}
     assert len(segments) >= RUNS, segments
     left = {path for path in segments if pathlib.Path(path).exists()} - before
     assert left - _mapped_by_any_process() == set()

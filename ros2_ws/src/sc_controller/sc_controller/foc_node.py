@@ -32,9 +32,9 @@ from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, command_over
 from sc_model.timing import seconds
 from sc_runtime.cdr import DriveSample, decode_current_command, decode_drive_state, encode_pwm
 from sc_runtime.faults import FaultChannel
+from sc_runtime.joins import join_for
 from sc_runtime.managed import ManagedComponent
 from sc_runtime.messages import all_finite
-from sc_runtime.joins import join_for
 from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main

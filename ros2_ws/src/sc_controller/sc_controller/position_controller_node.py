@@ -33,8 +33,8 @@ from sc_runtime.cdr import (
     joint_state_decoder,
 )
 from sc_runtime.component import Component
-from sc_runtime.messages import all_finite
 from sc_runtime.joins import drive_faults_for
+from sc_runtime.messages import all_finite
 from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main

@@ -29,8 +29,9 @@ from collections.abc import Callable, Sequence
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from sc_runtime.component import Component, HotSubscription
+from sc_runtime.component import Component
 from sc_runtime.guards import guard_services
+from sc_runtime.hot import HotSubscription
 
 # The longest single wait [s]. The middleware's wait set now and then misses the wake-up of a sample
 # that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
