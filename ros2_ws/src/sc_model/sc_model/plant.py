@@ -138,8 +138,3 @@ def drive_of(state: PlantState, packed: np.ndarray) -> DriveMeasurement:
     """:func:`measure_drive` with packed parameters."""
     return measure_drive(state, packed[0])
 
-
-@kernel
-def joints_of(state: PlantState, packed: np.ndarray) -> JointMeasurement:
-    """:func:`measure_joints` with packed parameters."""
-    return measure_joints(state, packed[0])

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import time
 
+from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT
+
 
 class LockstepJoin:
     """The current loop's join of its two inputs in lock-step (sc_runtime.lockstep): a sample at a position tick
@@ -21,7 +23,7 @@ class LockstepJoin:
     once with the command in force. The command watchdog does not run (a command is never late in lock-step)."""
 
     watchdog = False
-    attribution_timeout = 0.5  # [s] (see LockstepPacing)
+    attribution_timeout = LOCKSTEP_ATTRIBUTION_TIMEOUT
 
     def __init__(self, node, command_timeout: float, describe) -> None:
         self.wait = node.create_wait(command_timeout, describe)

@@ -24,6 +24,8 @@ from typing import Protocol
 from sc_model.protection import SAFE_DUTIES
 from sc_model.timing import StepSchedule, seconds
 
+# Lock-step: a command of a writer the graph has not attributed yet is held this long [s] (real time: dropped).
+LOCKSTEP_ATTRIBUTION_TIMEOUT = 0.5
 STALL_GAP = 0.002  # [s] between two deadlines served: the process did not run (the machine stalled it)
 
 Duties = tuple[float, float, float]
@@ -56,7 +58,7 @@ class LockstepPacing:
     """Lock-step: the command answering sample k advances the plant (see the module docstring)."""
 
     mode = "lock-step"
-    attribution_timeout = 0.5  # [s] a command of a writer the graph has not attributed yet is held this long
+    attribution_timeout = LOCKSTEP_ATTRIBUTION_TIMEOUT
 
     def __init__(self, node, step_timeout: float, describe) -> None:
         self.node = node
