@@ -7,8 +7,7 @@ import pathlib
 from sc_model.params import PlantParams, params_from_mapping
 from sc_runtime.config import load_node_parameters, package_config_path
 
-from sc_controller.laws.computed_torque import ComputedTorqueGains
-from sc_controller.laws.foc import FocGains, MotorModel, gains_from_bandwidth
+from sc_controller.laws.gains import ComputedTorqueGains, FocGains, MotorModel, gains_from_bandwidth
 
 CONTROLLER_KEY = "position_controller_node"
 FOC_KEY = "foc_node"

@@ -19,7 +19,7 @@ from sc_controller.config import (
     motor_model,
     nominal_params,
 )
-from sc_controller.laws.computed_torque import MODES
+from sc_controller.laws.gains import MODES
 
 # Changeable while running: name -> (description, low, high).
 CONTROLLER_RUNTIME = {

@@ -3,7 +3,8 @@
 import math
 
 import pytest
-from sc_controller.laws.computed_torque import ComputedTorqueGains, computed_torque_step, nominal_model
+from sc_controller.laws.computed_torque import computed_torque_step, nominal_model
+from sc_controller.laws.gains import ComputedTorqueGains
 from sc_model.kernel import pack
 from sc_model.mechanism import crank_dynamics
 from sc_model.params import nominal

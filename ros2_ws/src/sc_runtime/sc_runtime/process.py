@@ -3,19 +3,21 @@
     init rclpy (our own SIGINT/SIGTERM handling: a node finishes its step, reports and closes)
     create the components  (a refused start-up value: one line naming the node and the reason, exit 2)
     HotExecutor(components).spin(stop)
-    wait for the reports to be acknowledged, destroy the nodes, shut down; exit 0 if every run was ok
+    wait for the reports to be acknowledged, destroy the nodes, shut down; exit 0 if every run was ok, at once
 
 ``SC_PROFILE_DIR=DIR`` runs the loop under cProfile (stats to DIR/<first node's name>.prof).
 """
 
 from __future__ import annotations
 
+import atexit
 import faulthandler
 import os
 import pathlib
 import signal
 import sys
 from collections.abc import Callable, Sequence
+from typing import NoReturn
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
@@ -108,11 +110,22 @@ def run_components(factories: Sequence[Callable[[], Component]], args: Sequence[
     return 0 if ok else 1
 
 
-def component_main(component: Callable[[], Component]) -> Callable[..., int]:
+def exit_process(code: int) -> NoReturn:
+    """End the process with ``code`` now, its work done (every node destroyed, rclpy shut down, every file it
+    wrote closed): the exit handlers run and the output is flushed, but the interpreter's teardown of the
+    compiled kernels and the middleware's objects, one by one, is skipped (~0.9 s of a composed process here,
+    for nothing: docs/performance.md, "The start and the end of a run")."""
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def component_main(component: Callable[[], Component]) -> Callable[..., NoReturn]:
     """The ``main`` of a node's own executable: the component alone in its process."""
 
-    def main(args: Sequence[str] | None = None) -> int:
-        return run_components([component], sys.argv if args is None else args)
+    def main(args: Sequence[str] | None = None) -> NoReturn:
+        exit_process(run_components([component], sys.argv if args is None else args))
 
     main.__doc__ = f"Entry point of the {getattr(component, 'NODE_NAME', 'node')} executable."
     return main
@@ -135,7 +148,7 @@ def container_main(argv: Sequence[str] | None = None, default: Sequence[str] = (
         what = f"unknown component(s) {', '.join(unknown)}" if unknown else "no component named"
         print(f"container: {what}; installed: {', '.join(sorted(available)) or 'none'}", file=sys.stderr)
         return 2
-    return run_components([available[n].load() for n in names], argv)
+    exit_process(run_components([available[n].load() for n in names], argv))
 
 
 if __name__ == "__main__":

@@ -24,8 +24,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from sc_controller.laws.computed_torque import ControllerMemory, computed_torque_kernel, law_gains
+from sc_controller.laws.computed_torque import ControllerMemory, computed_torque_kernel
 from sc_controller.laws.foc import FocMemory, current_loop
+from sc_controller.laws.gains import law_gains
 from sc_model.drive import drive_advance, drive_config, drive_sample
 from sc_model.kernel import kernel, pack
 from sc_model.plant import DriveMeasurement, PlantState, initial_state, measure_drive
@@ -82,8 +83,8 @@ class LoopParameters(NamedTuple):
 
     plant: np.ndarray  # sc_model.params.PlantParams
     nominal: np.ndarray  # the law's nominal model (PlantParams)
-    foc: np.ndarray  # sc_controller.laws.foc.FocGains
-    law: np.ndarray  # sc_controller.laws.computed_torque.LawGains
+    foc: np.ndarray  # sc_controller.laws.gains.FocGains
+    law: np.ndarray  # sc_controller.laws.gains.LawGains
     drive: np.ndarray  # sc_model.drive.DriveConfig
 
 

@@ -24,8 +24,7 @@ from sc_controller.config import (
     nominal_params,
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
-from sc_controller.laws.computed_torque import MODES, ComputedTorqueGains
-from sc_controller.laws.foc import FocGains
+from sc_controller.laws.gains import MODES, ComputedTorqueGains, FocGains
 from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
 from sc_model.sensors import SensorParams, sensors_from_mapping

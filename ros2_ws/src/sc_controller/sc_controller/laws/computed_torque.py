@@ -28,41 +28,7 @@ import numpy as np
 from sc_model.kernel import kernel
 from sc_model.mechanism import crank_dynamics
 
-MODES = ("robust", "adaptive")
-
-
-class ComputedTorqueGains(NamedTuple):
-    """Gains and limits in force."""
-
-    mode: str  # "robust" or "adaptive"
-    lambda_e: float  # [1/s], eqn 30
-    k_gain: float  # K [A s/rad], eqn 38
-    eta_beta: float  # adaptation gain of beta_hat, eqn 48
-    eta_gamma: float  # adaptation gain of gamma_hat, eqn 49
-    current_limit: float  # |iq*| limit of the drive [A]
-    mode_switch_fade: float = 0.1  # [s] over which a change of mode fades in
-
-    @property
-    def adaptive(self) -> bool:
-        """The adaptive law (eqn 42), else the robust one (eqn 38): what :func:`computed_torque_law` reads."""
-        return self.mode == "adaptive"
-
-
-class LawGains(NamedTuple):
-    """The gains as compiled code takes them (the batch engine: a structured array's record of these fields)."""
-
-    adaptive: bool
-    lambda_e: float
-    k_gain: float
-    eta_beta: float
-    eta_gamma: float
-    current_limit: float
-    mode_switch_fade: float
-
-
-def law_gains(gains: ComputedTorqueGains) -> LawGains:
-    """The gains of :class:`ComputedTorqueGains` in the numbers-only form."""
-    return LawGains(gains.adaptive, *gains[1:])
+from sc_controller.laws.gains import ComputedTorqueGains
 
 
 class NominalModel(NamedTuple):

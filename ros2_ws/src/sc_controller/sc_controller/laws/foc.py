@@ -17,44 +17,10 @@ from typing import NamedTuple
 import numpy as np
 from sc_model.inverter import max_voltage
 from sc_model.kernel import kernel
-from sc_model.motor import magnet_flux
 from sc_model.transforms import clarke, inverse_park_at, park_at
 
+from sc_controller.laws.gains import FocGains
 from sc_controller.laws.svpwm import space_vector_duties
-
-
-class FocGains(NamedTuple):
-    """PI gains per axis and the limits of the current loop."""
-
-    kp_d: float  # [V/A]
-    ki_d: float  # [V/(A s)]
-    kp_q: float  # [V/A]
-    ki_q: float  # [V/(A s)]
-    voltage_limit: float  # |v_dq| limit [V]; the inverter's Vdc/sqrt(3) applies as well
-    d_inductance: float  # Ld for decoupling [H]
-    q_inductance: float  # Lq for decoupling [H]
-    magnet_flux: float  # lambda_m for back-EMF feed-forward [V s/rad]
-    pole_pairs: int  # P
-
-
-class MotorModel(NamedTuple):
-    """What the current loop knows of the motor: its own parameters (foc_node's motor.*)."""
-
-    stator_resistance: float  # Rs [ohm]
-    d_inductance: float  # Ld [H]
-    q_inductance: float  # Lq [H]
-    torque_constant: float  # Kt [N m/A]
-    pole_pairs: int  # P
-
-
-def gains_from_bandwidth(bandwidth_hz: float, voltage_limit: float, motor: MotorModel) -> FocGains:
-    """PI gains by pole-zero cancellation: Kp = L wc, Ki = Rs wc, wc = 2 pi bandwidth [Hz]."""
-    wc = 2.0 * math.pi * bandwidth_hz
-    return FocGains(
-        motor.d_inductance * wc, motor.stator_resistance * wc,
-        motor.q_inductance * wc, motor.stator_resistance * wc,
-        voltage_limit, motor.d_inductance, motor.q_inductance, magnet_flux(motor), motor.pole_pairs,
-    )
 
 
 class FocMemory(NamedTuple):

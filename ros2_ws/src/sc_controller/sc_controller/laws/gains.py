@@ -1,0 +1,89 @@
+"""The gains and models the control laws take, as plain numbers: no compiled code here, so that the tools that
+only check a setting (run_system before anything starts, the study's spec check) load no compiler
+(numba's import and its first kernel cost ~1 s of a run's start).
+
+    position laws (sc_controller.laws.computed_torque): ComputedTorqueGains, their numbers-only LawGains
+    current loop (sc_controller.laws.foc): FocGains, the motor model it is designed on, gains_from_bandwidth
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+MODES = ("robust", "adaptive")
+
+
+class ComputedTorqueGains(NamedTuple):
+    """Gains and limits in force."""
+
+    mode: str  # "robust" or "adaptive"
+    lambda_e: float  # [1/s], eqn 30
+    k_gain: float  # K [A s/rad], eqn 38
+    eta_beta: float  # adaptation gain of beta_hat, eqn 48
+    eta_gamma: float  # adaptation gain of gamma_hat, eqn 49
+    current_limit: float  # |iq*| limit of the drive [A]
+    mode_switch_fade: float = 0.1  # [s] over which a change of mode fades in
+
+    @property
+    def adaptive(self) -> bool:
+        """The adaptive law (eqn 42), else the robust one (eqn 38): what :func:`computed_torque_law` reads."""
+        return self.mode == "adaptive"
+
+
+class LawGains(NamedTuple):
+    """The gains as compiled code takes them (the batch engine: a structured array's record of these fields)."""
+
+    adaptive: bool
+    lambda_e: float
+    k_gain: float
+    eta_beta: float
+    eta_gamma: float
+    current_limit: float
+    mode_switch_fade: float
+
+
+def law_gains(gains: ComputedTorqueGains) -> LawGains:
+    """The gains of :class:`ComputedTorqueGains` in the numbers-only form."""
+    return LawGains(gains.adaptive, *gains[1:])
+
+
+class FocGains(NamedTuple):
+    """PI gains per axis and the limits of the current loop."""
+
+    kp_d: float  # [V/A]
+    ki_d: float  # [V/(A s)]
+    kp_q: float  # [V/A]
+    ki_q: float  # [V/(A s)]
+    voltage_limit: float  # |v_dq| limit [V]; the inverter's Vdc/sqrt(3) applies as well
+    d_inductance: float  # Ld for decoupling [H]
+    q_inductance: float  # Lq for decoupling [H]
+    magnet_flux: float  # lambda_m for back-EMF feed-forward [V s/rad]
+    pole_pairs: int  # P
+
+
+class MotorModel(NamedTuple):
+    """What the current loop knows of the motor: its own parameters (foc_node's motor.*)."""
+
+    stator_resistance: float  # Rs [ohm]
+    d_inductance: float  # Ld [H]
+    q_inductance: float  # Lq [H]
+    torque_constant: float  # Kt [N m/A]
+    pole_pairs: int  # P
+
+
+def gains_from_bandwidth(bandwidth_hz: float, voltage_limit: float, motor: MotorModel) -> FocGains:
+    """PI gains by pole-zero cancellation: Kp = L wc, Ki = Rs wc, wc = 2 pi bandwidth [Hz]."""
+    wc = 2.0 * math.pi * bandwidth_hz
+    return FocGains(
+        motor.d_inductance * wc, motor.stator_resistance * wc,
+        motor.q_inductance * wc, motor.stator_resistance * wc,
+        voltage_limit, motor.d_inductance, motor.q_inductance, _magnet_flux(motor), motor.pole_pairs,
+    )
+
+
+def _magnet_flux(motor: MotorModel) -> float:
+    """lambda_m of the motor model [V s/rad] (sc_model.motor.magnet_flux: a compiled kernel, loaded on first use)."""
+    from sc_model.motor import magnet_flux
+
+    return magnet_flux(motor)
