@@ -1,6 +1,6 @@
 """The paper's claims on the distributed lock-step system, its determinism and its reference loop: the
-composed deployment (the paper's six runs), the processes deployment pinned to one CPU, and the reference
-loop give the same bits."""
+composed deployment (the paper's six runs, and the cascade law beside them), the processes deployment pinned to one
+CPU, and the reference loop give the same bits."""
 
 from __future__ import annotations
 
@@ -33,9 +33,10 @@ def _recorded_run(out, controller, case, *extra, deployment="composed"):
 
 @pytest.fixture(scope="module")
 def paper_runs(tmp_path_factory):
-    """The six paper cases as distributed runs: (controller, case) -> (messages, run.json, stdout, run dir)."""
-    return {(c, k): _recorded_run(tmp_path_factory.mktemp(f"{c}_{k}"), c, k)
-            for k in CASES for c in ("robust", "adaptive")}
+    """The six paper cases as distributed runs, and the cascade law in the load case: (controller, case) ->
+    (messages, run.json, stdout, run dir)."""
+    runs = [(c, k) for k in CASES for c in ("robust", "adaptive")] + [("cascade", "load")]
+    return {(c, k): _recorded_run(tmp_path_factory.mktemp(f"{c}_{k}"), c, k) for c, k in runs}
 
 
 def _joints(messages):
@@ -62,14 +63,23 @@ def test_paper_claims_on_the_distributed_system(paper_runs, case):
         assert abs(errors["robust"]) > 1e-3
 
 
-@pytest.mark.parametrize("case", CASES)
-@pytest.mark.parametrize("controller", ["robust", "adaptive"])
+@pytest.mark.parametrize(("controller", "case"), [(c, k) for k in CASES for c in ("robust", "adaptive")]
+                         + [("cascade", "load")])
 def test_distributed_run_matches_the_reference_loop(paper_runs, controller, case):
     joints = _joints(paper_runs[(controller, case)][0])
     ref = run_reference(make_setup(controller, case), DURATION)
     np.testing.assert_array_equal(joints[:, 0], ref["time"])
     assert np.max(np.abs(joints[:, 1] - ref["crank_angle"])) <= 1e-9
     assert np.max(np.abs(joints[:, 2] - ref["slider_position"])) <= 1e-9
+
+
+def test_the_cascade_law_runs_distributed_and_keeps_the_step_promise(paper_runs):
+    """mode cascade (the industrial P-PI with feed-forward, beside the paper's laws), load case: every sample answered
+    by it, and the slider within 0.5 mm of the target at 3 s (the reference loop: +0.10 mm)."""
+    messages, run, _, _ = paper_runs[("cascade", "load")]
+    assert {m.mode for m in messages["/controller/state"]} == {"cascade"}
+    metrics = run["reports"]["position_controller_node"]["metrics"]
+    assert abs(metrics["final_error"]) < 0.5e-3 and metrics["peak_iq_ref"] < 8.0  # under current_limit: no saturation
 
 
 def _bag_data(out) -> dict[str, list[bytes]]:

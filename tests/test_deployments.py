@@ -106,7 +106,7 @@ BAD_PARAMS = [
     ("foc.current_bandwidth=-5.0", "current_bandwidth must be >= 1, got -5.0"),
     ("foc.kp=fast", "kp must be a double, got 'fast'"),
     ("foc.motor.pole_pairs=0", "motor.pole_pairs must be > 0"),
-    ("controller.mode=fuzzy", "mode must be one of robust, adaptive, got 'fuzzy'"),
+    ("controller.mode=fuzzy", "mode must be one of robust, adaptive, cascade, got 'fuzzy'"),
     ("controller.lambda_e=0.0", "lambda_e must be >= 1e-06, got 0.0"),
     ("controller.k_gain=nan", "k_gain must be finite, got nan"),
     ("controller.target_position=0.9", "outside the stroke"),

@@ -44,7 +44,9 @@ def namespaces_removed():
 
 
 def test_multihost_run_equals_the_single_host_run_bit_for_bit(tmp_path):
-    proc = _start(tmp_path / "multi", "--duration", "1.0", "--case", "load")
+    """Three hosts against the drive deployment on one, both with the cascade law (the paper's laws have their
+    deployments compared in test_closed_loop.py)."""
+    proc = _start(tmp_path / "multi", "--duration", "1.0", "--case", "load", "--controller", "cascade")
     try:
         stdout, _ = proc.communicate(timeout=180)
     finally:
@@ -59,7 +61,8 @@ def test_multihost_run_equals_the_single_host_run_bit_for_bit(tmp_path):
     routes = re.findall(r"run_multihost: routes of \S+: (.*)", stdout)
     assert len(routes) == 4 and all("default" not in r and "via" not in r for r in routes), routes
     # The same run in the drive deployment (plant and FOC in one process, the controller in its own).
-    single, _ = run_system(tmp_path / "single", "--duration", "1.0", "--case", "load", "--deployment", "drive")
+    single, _ = run_system(tmp_path / "single", "--duration", "1.0", "--case", "load", "--controller", "cascade",
+                           "--deployment", "drive")
     assert single.returncode == 0, single.stdout
     multi, one = _messages(tmp_path / "multi"), _messages(tmp_path / "single")
     assert len(multi["/drive/state"]) == 5001 and len(multi["/joint_states"]) == 1001

@@ -124,9 +124,10 @@ def _simulated_time_of_mode(probe, mode: str, timeout: float = 120.0) -> float:
 
 
 def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_command(tmp_path):
-    """Robust -> adaptive -> robust during a reciprocation: the step in iq* at each switch is no larger than twice
-    the largest step between the ten samples before it (or a cycle earlier at the same phase, where the trajectory
-    itself may step more): what the laws differ by fades out over 0.1 s."""
+    """Robust -> cascade -> adaptive -> robust during a reciprocation: the step in iq* at each switch is no larger
+    than twice the largest step between the ten samples before it (or a cycle earlier at the same phase, where the
+    trajectory itself may step more): what the laws differ by fades out over 0.1 s, or (entering the cascade) its
+    integral takes it."""
     goals = tmp_path / "goals.yaml"
     goals.write_text("- {time: 0.2, profile: reciprocate, target_position: 0.40, duration: 1.0}\n")  # until cancelled
     out = tmp_path / "run"
@@ -136,8 +137,9 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
                                "--duration", str(SWITCH_RUN), "--goals", str(goals))
         try:
             _wait_for_simulated_time(probe, 1.5)  # a cycle of the motion behind it, whatever the machine's speed
-            _param_set("mode", "adaptive")
-            _wait_for_simulated_time(probe, _simulated_time_of_mode(probe, "adaptive") + 1.0)
+            for mode in ("cascade", "adaptive"):
+                _param_set("mode", mode)
+                _wait_for_simulated_time(probe, _simulated_time_of_mode(probe, mode) + 1.0)
             _param_set("mode", "robust")
             output = run.communicate(timeout=240)[0]
             assert run.returncode == 0, output
@@ -145,11 +147,12 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
             stop(run)
     s = _states(out)
     switches = [k for k in range(1, len(s["mode"])) if s["mode"][k] != s["mode"][k - 1]]
-    assert [s["mode"][k] for k in switches] == ["adaptive", "robust"]
+    assert [s["mode"][k] for k in switches] == ["cascade", "adaptive", "robust"]
     # The analysis of the bag shows the switches as such (from /parameter_events and /controller/state).
     analysed = load_run(out)
-    assert analysed.mode == "robust" and [mode for _, mode in analysed.mode_changes] == ["adaptive", "robust"]
-    assert analysed.controller.startswith("robust -> adaptive at ")
+    assert analysed.mode == "robust"
+    assert [mode for _, mode in analysed.mode_changes] == ["cascade", "adaptive", "robust"]
+    assert analysed.controller.startswith("robust -> cascade at ")
     steps = np.abs(np.diff(s["iq_ref"]))  # steps[k - 1]: from sample k - 1 to k
     for k in switches:
         assert 1.3 < s["time"][k] < SWITCH_RUN - 1.0  # while the slider moves, a cycle after it started

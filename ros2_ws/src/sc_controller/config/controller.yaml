@@ -5,7 +5,7 @@
 # paper's cases the uncertainty is what the plant has and the model lacks.
 /**/position_controller_node:  # in any namespace (-r __ns:=/axis1)
   ros__parameters:
-    mode: adaptive              # robust (eqn 38) | adaptive (eqn 42)
+    mode: adaptive              # robust (eqn 38) | adaptive (eqn 42) | cascade (P-PI with feed-forward, beside the paper)
     lambda_e: 10.0              # lambda_e [1/s], paper eqn 58
     k_gain: 0.5                 # K [A s/rad] (assumed: illegible; gives a peak iq* near 5 A on the 0.1 m step)
     eta_beta: 1.0               # eta_beta, paper eqns 48-49 (unit gains)
@@ -13,6 +13,12 @@
     target_position: 0.4425     # slider target X* [m]: theta* = 5.760 rad, the paper's 0.1 m stroke
     current_limit: 8.0          # |iq*| limit [A] (assumed: about twice the 3.9 A rating), below drive_current_limit
     mode_switch_fade: 0.1       # [s] a change of mode fades in over this time: no step in iq* (bumpless)
+    cascade_kp: 4.0             # the cascade: omega* = d theta_d/dt + kp (theta_d - theta) [1/s]
+    cascade_kv: 1.2             # iq* = kv (omega* - theta_dot) + I + i_ff [A s/rad]
+    cascade_ki: 4.0             # dI/dt = ki (omega* - theta_dot) [A/rad]; I held while saturated, within current_limit
+    cascade_feedforward: true   # i_ff: the trajectory's current through the nominal model (eqn 23 solved for u)
+                                # (defaults: the robust law's position and speed gains near the target, K lambda_e
+                                # = kv kp = 5 A/rad, alpha lambda_e + K ~ kv; the speed loop 4x the position loop)
     drive_current_limit: 12.0   # the power stage's over-current trip [A] (sc_plant plant.yaml): read-only
     branch_angle: 4.712         # a crank angle on the half-turn the motion stays in (eqn 83's branch) until
                                 # the first sample; then the measured angle's [rad]

@@ -7,7 +7,7 @@ import pathlib
 from sc_model.params import PlantParams, params_from_mapping
 from sc_runtime.config import load_node_parameters, package_config_path
 
-from sc_controller.laws.gains import ComputedTorqueGains, FocGains, MotorModel, gains_from_bandwidth
+from sc_controller.laws.gains import FocGains, MotorModel, PositionGains, gains_from_bandwidth
 
 CONTROLLER_KEY = "position_controller_node"
 FOC_KEY = "foc_node"
@@ -38,12 +38,13 @@ def motor_model(values: dict) -> MotorModel:
                       float(fields["q_inductance"]), float(fields["torque_constant"]), int(fields["pole_pairs"]))
 
 
-def computed_torque_gains(values: dict) -> ComputedTorqueGains:
+def position_gains(values: dict) -> PositionGains:
     """The position controller's gains from its parameter values."""
-    return ComputedTorqueGains(
+    return PositionGains(
         str(values["mode"]), float(values["lambda_e"]), float(values["k_gain"]),
         float(values["eta_beta"]), float(values["eta_gamma"]), float(values["current_limit"]),
-        float(values["mode_switch_fade"]),
+        float(values["mode_switch_fade"]), float(values["cascade_kp"]), float(values["cascade_kv"]),
+        float(values["cascade_ki"]), bool(values["cascade_feedforward"]),
     )
 
 

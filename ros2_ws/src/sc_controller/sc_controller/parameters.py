@@ -30,6 +30,10 @@ CONTROLLER_RUNTIME = {
     "target_position": ("slider target X* [m]", -10.0, 10.0),
     "current_limit": ("|iq*| limit of the drive [A], below drive_current_limit", 1e-3, 100.0),
     "mode_switch_fade": ("a change of mode fades in over this time: no step in iq* [s]", 0.0, 10.0),
+    "cascade_kp": ("the cascade's position gain: omega* = d theta_d/dt + kp (theta_d - theta) [1/s]", 0.0, 1e4),
+    "cascade_kv": ("the cascade's speed-loop proportional gain [A s/rad]", 0.0, 1e3),
+    "cascade_ki": ("the cascade's speed-loop integral gain [A/rad]", 0.0, 1e5),
+    "cascade_feedforward": ("the cascade adds the trajectory's current through the nominal model", None, None),
 }
 CONTROLLER_SETTINGS = {
     "drive_current_limit": ("the power stage's over-current trip [A]: current_limit stays below it", 1e-3, None),
@@ -64,7 +68,8 @@ def _specs(defaults: dict, runtime: dict, settings: dict, model_prefix: str) -> 
         if name.startswith(model_prefix):
             return Spec(name, default, f"{name[len(model_prefix):]} {MODEL_TEXT}", True)
         if name == "mode":
-            return Spec(name, str(default), "the law: robust (eqn 38) or adaptive (eqn 42)", choices=MODES)
+            return Spec(name, str(default), "the law: robust (eqn 38), adaptive (eqn 42) or cascade (P-PI with "
+                        "feed-forward)", choices=MODES)
         return None
 
     return specs_from_file(defaults, runtime, settings, "controller.yaml", other)

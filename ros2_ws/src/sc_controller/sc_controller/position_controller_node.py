@@ -1,6 +1,8 @@
-"""position_controller_node: robust / adaptive computed-torque control of the slider position.
+"""position_controller_node: robust / adaptive computed-torque control of the slider position, or the industrial
+cascade beside them (sc_controller.laws.position).
 
-    parameters  mode (robust|adaptive), lambda_e [1/s], k_gain [A s/rad], eta_beta, eta_gamma,
+    parameters  mode (robust|adaptive|cascade), lambda_e [1/s], k_gain [A s/rad], eta_beta, eta_gamma,
+                cascade_kp [1/s], cascade_kv [A s/rad], cascade_ki [A/rad], cascade_feedforward,
                 target_position [m], current_limit [A] (all at run time); its nominal model
                 nominal.* (read-only; sc_controller.parameters)
     subscribes  /joint_states (sensor_msgs/JointState: crank_joint, slider_joint)
@@ -42,9 +44,10 @@ from sc_runtime.qos import loop_qos
 from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_JOINTS
 from sensor_msgs.msg import JointState
 
-from sc_controller.config import computed_torque_gains, nominal_params
+from sc_controller.config import nominal_params, position_gains
 from sc_controller.goals import GoalSchedule
-from sc_controller.laws.computed_torque import computed_torque_step
+from sc_controller.laws.gains import MODES
+from sc_controller.laws.position import position_step
 from sc_controller.move_slider_server import MoveSliderServer
 from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
 
@@ -74,7 +77,7 @@ class PositionControllerNode(Component):
         self.nominal_packed = pack(self.nominal)  # what the compiled nominal model takes
         self.branch_angle = float(values["branch_angle"])  # the measured angle's once a sample has come
         self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME)}
-        self.gains = computed_torque_gains(self.values)
+        self.gains = position_gains(self.values)
         self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters,
                                                               self._check_setting))
 
@@ -91,8 +94,9 @@ class PositionControllerNode(Component):
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
         self.drive_faults = drive_faults_for(self, lockstep)  # real time: the drive's latched faults (pacing)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
-        computed_torque_step(self.branch_angle, 0.0, 0.0, self.branch_angle, self.gains,
-                             self.nominal_packed, None)  # the compiled model loaded now, not at a sample
+        for mode in MODES:  # every law's compiled terms loaded now, not at a sample (a change of mode included)
+            position_step(self.branch_angle, 0.0, 0.0, self.branch_angle, self.gains._replace(mode=mode),
+                          self.nominal_packed, None)
         # Where the slider holds, the running motion, the goals waiting for their start time.
         self.goals = GoalSchedule(self.nominal, self.nominal_packed, self.values["target_position"], self.branch_angle)
         self._desired = 0.0  # [m] the desired slider position of a motion's last sample (diagnostics)
@@ -127,7 +131,7 @@ class PositionControllerNode(Component):
         values = {**self.values, **changes}
         changed_target = values["target_position"] != self.values["target_position"]
         self.values = values
-        self.gains = computed_torque_gains(values)
+        self.gains = position_gains(values)
         if changed_target:
             self.goals.hold(values["target_position"], self.branch_angle)  # a step to it (once no motion runs)
 
@@ -153,7 +157,7 @@ class PositionControllerNode(Component):
         if ended:
             self.move_slider.finish(ended)
         target, target_angle = setpoint.position, setpoint.angle
-        out, self.memory = computed_torque_step(
+        out, self.memory = position_step(
             theta, theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
             setpoint.speed, setpoint.acceleration, drive_applying=not self.drive_faults.faulted)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from sc_controller.config import CONTROLLER_KEY, computed_torque_gains, load_config, nominal_params
+from sc_controller.config import CONTROLLER_KEY, load_config, nominal_params, position_gains
 from sc_controller.goals import Goal, GoalSchedule, load_goals
 from sc_controller.motion import Motion, plan
 from sc_model.inverse_kinematics import crank_angle_for_slider
@@ -15,7 +15,7 @@ from sc_model.metrics import TrackingErrors
 
 CONFIG = load_config(CONTROLLER_KEY)
 MODEL = nominal_params(CONFIG)
-GAINS = computed_torque_gains({**CONFIG, "mode": "robust"})
+GAINS = position_gains({**CONFIG, "mode": "robust"})
 BRANCH = 4.712
 START = 0.3431  # [m] where the slider is
 

@@ -61,7 +61,7 @@ def test_goals_hold_the_slider_where_it_starts(tmp_path):
     ("plant.load_mass", "is not NODE.NAME=VALUE"),
     ("plant.load_mass=heavy", "load_mass must be a double, got 'heavy'"),
     ("plant.load_mass=nan", "load_mass must be finite, got nan"),
-    ("controller.mode=fuzzy", "mode must be one of robust, adaptive, got 'fuzzy'"),
+    ("controller.mode=fuzzy", "mode must be one of robust, adaptive, cascade, got 'fuzzy'"),
     ("controller.target_position=0.9", "position_controller_node: "),
 ])
 def test_a_bad_parameter_is_refused_with_its_reason(tmp_path, param, reason):

@@ -111,7 +111,7 @@ COMMON_SPECS = (REPORT_SUBSCRIBERS, Spec("use_sim_time", False, "follow /clock (
 def specs_from_file(defaults: dict, runtime: dict, settings: dict, source: str,
                     other: Callable[[str, object], Spec | None] | None = None) -> list[Spec]:
     """The specs of a node's parameters in the order of its parameter file ``defaults`` (name -> value):
-    ``runtime`` and ``settings`` map a name to (description, low, high), changeable while running (doubles)
+    ``runtime`` and ``settings`` map a name to (description, low, high), changeable while running (doubles, or switches)
     or read-only; ``other(name, default)`` gives the spec of any other name it knows, else None. The
     parameters every component has (COMMON_SPECS) are left out; a name nobody knows (a typo in ``source``)
     raises ValueError."""
@@ -122,7 +122,7 @@ def specs_from_file(defaults: dict, runtime: dict, settings: dict, source: str,
             continue
         if name in runtime:
             text, low, high = runtime[name]
-            specs.append(Spec(name, float(default), text, False, low, high))
+            specs.append(Spec(name, default if isinstance(default, bool) else float(default), text, False, low, high))
         elif name in settings:
             text, low, high = settings[name]
             specs.append(Spec(name, default, text, True, low, high))

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import atexit
+import ctypes
 import faulthandler
 import os
 import pathlib
@@ -112,13 +113,16 @@ def run_components(factories: Sequence[Callable[[], Component]], args: Sequence[
 
 def exit_process(code: int) -> NoReturn:
     """End the process with ``code`` now, its work done (every node destroyed, rclpy shut down, every file it
-    wrote closed): the exit handlers run and the output is flushed, but the interpreter's teardown of the
-    compiled kernels and the middleware's objects, one by one, is skipped (~0.9 s of a composed process here,
-    for nothing: docs/performance.md, "The start and the end of a run")."""
+    wrote closed): Python's exit handlers run and the output is flushed, then the C library's ``exit``, whose
+    handlers and static destructors remove the middleware's shared-memory segments; the interpreter's own
+    teardown, the compiled kernels' and the middleware's objects freed one by one, is skipped (~0.6 s of a
+    composed process here, for nothing: docs/performance.md, "The start and the end of a run"). ``os._exit``
+    would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it)."""
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
-    os._exit(code)
+    ctypes.CDLL(None).exit(code)
+    os._exit(code)  # (not reached)
 
 
 def component_main(component: Callable[[], Component]) -> Callable[..., NoReturn]:

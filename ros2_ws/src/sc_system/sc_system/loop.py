@@ -4,7 +4,7 @@
     1. drive_sample         the drive's sample of x_k: protection (an over-current latches), sensors  (sc_model.drive)
     2. at a position tick:
        crank_speed_estimate the law's speed: the joint's, or filtered from the measured angle      (sc_model.sensors)
-       computed_torque_law  iq* towards the setpoint (the goal schedule's at this sample)          (sc_controller.laws)
+       position_law         iq* towards the setpoint (the goal schedule's at this sample)          (sc_controller.laws)
     3. current_loop         the FOC's duties from the measured drive and the latest iq*             (sc_controller.laws)
     4. drive_advance        the actuation delay, the power stage (zero voltage while tripped), RK4 (sc_model.drive)
 
@@ -24,9 +24,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from sc_controller.laws.computed_torque import ControllerMemory, computed_torque_kernel
 from sc_controller.laws.foc import FocMemory, current_loop
 from sc_controller.laws.gains import law_gains
+from sc_controller.laws.position import PositionMemory, position_kernel
 from sc_model.drive import drive_advance, drive_config, drive_sample
 from sc_model.kernel import kernel, pack
 from sc_model.plant import DriveMeasurement, PlantState, initial_state, measure_drive
@@ -60,7 +60,7 @@ class LoopState(NamedTuple):
     foc_saturated: bool
     foc_time: float  # [s], NaN before the first sample
     law_started: bool  # the position law has a memory (a sample has been answered)
-    law_adaptive: bool  # its memory (sc_controller.laws.computed_torque.ControllerMemory)
+    law: int  # its memory (sc_controller.laws.position.PositionMemory): the law of the last sample
     beta_hat: float
     gamma_hat: float  # [A]
     sliding_surface: float  # [rad/s]
@@ -69,6 +69,8 @@ class LoopState(NamedTuple):
     law_integrate: bool
     switch_offset: float  # [A]
     switch_time: float  # [s]
+    law_speed_error: float  # the cascade's omega* - theta_dot [rad/s]
+    law_integral: float  # its integral I [A]
     speed_time: float  # the law's speed estimate (sc_model.sensors.SpeedSample) [s], NaN before the first sample
     speed_angle: float  # [rad]
     speed: float  # [rad/s]
@@ -101,7 +103,7 @@ def initial_loop_state(setup) -> np.ndarray:
     drive = measure_drive(state, setup.plant)
     return pack(LoopState(*state, *(float(v) for v in drive), FAULT_NONE, initial_noise_state(setup.sensors.noise_seed),
                           0.0, 0.0, 0.0, 0.0, False, math.nan,
-                          False, False, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0,
+                          False, 0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0,
                           math.nan, 0.0, 0.0, 0.0, *SAFE_DUTIES))
 
 
@@ -136,14 +138,15 @@ def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, pla
         joints = sample.joints
         speed = crank_speed_estimate(SpeedSample(r.speed_time, r.speed_angle, r.speed), t, joints.crank_angle,
                                      joints.crank_speed, speed_filter)
-        memory = ControllerMemory(r.law_adaptive, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
-                                  r.law_integrate, r.switch_offset, r.switch_time)
-        out, memory = computed_torque_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
+        memory = PositionMemory(r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
+                                r.law_integrate, r.switch_offset, r.switch_time, r.law_speed_error, r.law_integral)
+        out, memory = position_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
                                              setpoint[3], law[0], nominal, memory, r.law_started, True)
         r.law_started = True
-        r.law_adaptive, r.beta_hat, r.gamma_hat = memory.adaptive, memory.beta_hat, memory.gamma_hat
+        r.law, r.beta_hat, r.gamma_hat = memory.law, memory.beta_hat, memory.gamma_hat
         r.sliding_surface, r.f_n, r.law_time = memory.sliding_surface, memory.f_n, memory.time
         r.law_integrate, r.switch_offset, r.switch_time = memory.integrate, memory.switch_offset, memory.switch_time
+        r.law_speed_error, r.law_integral = memory.speed_error, memory.integral
         r.speed_time, r.speed_angle, r.speed = speed.time, speed.angle, speed.speed
         r.iq_ref = out.iq_ref
         row[0], row[1], row[2] = joints.crank_angle, joints.crank_speed, joints.slider_position

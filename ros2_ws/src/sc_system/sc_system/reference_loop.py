@@ -17,14 +17,14 @@ import numpy as np
 from sc_controller.config import (
     CONTROLLER_KEY,
     FOC_KEY,
-    computed_torque_gains,
     foc_gains,
     load_config,
     motor_model,
     nominal_params,
+    position_gains,
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
-from sc_controller.laws.gains import MODES, ComputedTorqueGains, FocGains
+from sc_controller.laws.gains import MODES, FocGains, PositionGains
 from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
 from sc_model.sensors import SensorParams, sensors_from_mapping
@@ -46,7 +46,7 @@ class Setup(NamedTuple):
     substeps: int
     initial_crank_angle: float
     branch_angle: float
-    gains: ComputedTorqueGains
+    gains: PositionGains
     target_position: float
     foc: FocGains
     drive_current_limit: float
@@ -77,7 +77,7 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
         substeps=int(plant_cfg["rk4_substeps"]),
         initial_crank_angle=float(plant_cfg["initial_crank_angle"]),
         branch_angle=float(ctrl_cfg["branch_angle"]),
-        gains=computed_torque_gains(ctrl_cfg),
+        gains=position_gains(ctrl_cfg),
         target_position=float(ctrl_cfg["target_position"]),
         foc=foc_gains(foc_cfg, motor_model(foc_cfg)),
         drive_current_limit=float(plant_cfg["drive_current_limit"]),

@@ -2,7 +2,7 @@
 only check a setting (run_system before anything starts, the study's spec check) load no compiler
 (numba's import and its first kernel cost ~1 s of a run's start).
 
-    position laws (sc_controller.laws.computed_torque): ComputedTorqueGains, their numbers-only LawGains
+    position laws (sc_controller.laws.position): PositionGains, their numbers-only LawGains
     current loop (sc_controller.laws.foc): FocGains, the motor model it is designed on, gains_from_bandwidth
 """
 
@@ -11,41 +11,51 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-MODES = ("robust", "adaptive")
+MODES = ("robust", "adaptive", "cascade")  # the position laws, by their code (the index)
+ROBUST, ADAPTIVE, CASCADE = range(3)
 
 
-class ComputedTorqueGains(NamedTuple):
-    """Gains and limits in force."""
+class PositionGains(NamedTuple):
+    """Gains and limits of the position law in force."""
 
-    mode: str  # "robust" or "adaptive"
+    mode: str  # one of MODES
     lambda_e: float  # [1/s], eqn 30
     k_gain: float  # K [A s/rad], eqn 38
     eta_beta: float  # adaptation gain of beta_hat, eqn 48
     eta_gamma: float  # adaptation gain of gamma_hat, eqn 49
     current_limit: float  # |iq*| limit of the drive [A]
-    mode_switch_fade: float = 0.1  # [s] over which a change of mode fades in
+    mode_switch_fade: float = 0.1  # [s] over which a change of law fades in
+    # The cascade's (the defaults here: none; a node's come from config/controller.yaml):
+    cascade_kp: float = 0.0  # position gain [1/s]: omega* = theta_dot_d + kp (theta_d - theta)
+    cascade_kv: float = 0.0  # the speed loop's proportional gain [A s/rad]
+    cascade_ki: float = 0.0  # the speed loop's integral gain [A/rad]
+    cascade_feedforward: bool = False  # add i_ff, the trajectory's current through the nominal model
 
     @property
-    def adaptive(self) -> bool:
-        """The adaptive law (eqn 42), else the robust one (eqn 38): what :func:`computed_torque_law` reads."""
-        return self.mode == "adaptive"
+    def law(self) -> int:
+        """The law's code (ROBUST, ADAPTIVE, CASCADE): what :func:`sc_controller.laws.position.position_law` reads."""
+        return MODES.index(self.mode)
 
 
 class LawGains(NamedTuple):
     """The gains as compiled code takes them (the batch engine: a structured array's record of these fields)."""
 
-    adaptive: bool
+    law: int
     lambda_e: float
     k_gain: float
     eta_beta: float
     eta_gamma: float
     current_limit: float
     mode_switch_fade: float
+    cascade_kp: float
+    cascade_kv: float
+    cascade_ki: float
+    cascade_feedforward: bool
 
 
-def law_gains(gains: ComputedTorqueGains) -> LawGains:
-    """The gains of :class:`ComputedTorqueGains` in the numbers-only form."""
-    return LawGains(gains.adaptive, *gains[1:])
+def law_gains(gains: PositionGains) -> LawGains:
+    """The gains of :class:`PositionGains` in the numbers-only form."""
+    return LawGains(gains.law, *gains[1:])
 
 
 class FocGains(NamedTuple):
