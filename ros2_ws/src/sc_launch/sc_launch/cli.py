@@ -54,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="MCAP chunk compression of the recording")
     parser.add_argument("--param", action="append", default=[], metavar="NODE.NAME=VALUE",
                         help="node parameter (NODE: plant, foc or controller); repeatable")
+    parser.add_argument("--params-file", metavar="FILE.yaml",
+                        help="a ROS 2 parameter file of the nodes (a section per node, as study.py --tune writes "
+                             "tuned.yaml): its values win over --controller and --case, --param wins over it")
     parser.add_argument("--keep-going", action="store_true",
                         help="carry on when a node other than the plant dies (it may be restarted by hand)")
     parser.add_argument("--netns", action="append", default=[], metavar="NODE=NAMESPACE",

@@ -53,7 +53,7 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
     if options.overwrite:
         clear_run(out)
     params_file = write_params_file(params, out / "params.yaml", options.namespace)
-    result = RunResult()
+    result = RunResult(controller=str(params["controller"]["mode"]))
     interrupted = []
     previous_handlers = {sig: signal.signal(sig, lambda *_: interrupted.append(True))
                          for sig in (signal.SIGINT, signal.SIGTERM)}

@@ -41,6 +41,7 @@ class RunOptions:
     recorder_placement: str = "composed"
     compression: str = "zstd"
     param: Sequence[str] = ()
+    params_file: str | None = None
     keep_going: bool = False
     netns: Sequence[str] = ()
     cpus: Sequence[str] = ()

@@ -53,6 +53,50 @@ def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
     return node, name, value
 
 
+def file_parameters(path: str, tables: dict) -> list[tuple[str, str, object]]:
+    """The (node, name, value) of a ROS 2 parameter file (``/**/position_controller_node: ros__parameters: ...``, a
+    section per node by its name, in any namespace; nested names flattened as ROS does, ``nominal.crank_mass``),
+    each checked as ``--param`` is; BadArgumentError naming the file and the key."""
+    from sc_runtime.cli import read_yaml
+    from sc_runtime.parameters import check_value
+
+    try:
+        document = read_yaml(path)
+    except ValueError as error:
+        raise BadArgumentError(f"--params-file {error}") from None
+    nodes = {name: short for short, name in NODE_NAMES.items() if short in tables}
+    if not isinstance(document, dict):
+        raise BadArgumentError(f"--params-file {path}: a mapping of node -> ros__parameters expected")
+    found = []
+    for section, body in document.items():
+        node = nodes.get(str(section).rstrip("/").rsplit("/", 1)[-1])
+        if node is None or not isinstance(body, dict) or set(body) != {"ros__parameters"}:
+            raise BadArgumentError(f"--params-file {path}: {section!r} is not a section of "
+                                   f"{', '.join(nodes)} with ros__parameters")
+        for name, value in _flat(body["ros__parameters"]):
+            spec = tables[node][0].get(name)
+            if spec is None:
+                raise BadArgumentError(f"--params-file {path}: {section}: {NODE_NAMES[node]} has no parameter "
+                                       f"{name!r}")
+            if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            reason = check_value(spec, value)
+            if reason:
+                raise BadArgumentError(f"--params-file {path}: {section}: {name} {reason}")
+            found.append((node, name, value))
+    return found
+
+
+def _flat(values: dict, prefix: str = "") -> list[tuple[str, object]]:
+    out = []
+    for name, value in (values or {}).items():
+        if isinstance(value, dict):
+            out += _flat(value, f"{prefix}{name}.")
+        else:
+            out.append((f"{prefix}{name}", value))
+    return out
+
+
 def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, object]]:
     """The ROS parameters each node is started with (the recorder's too, when recording), checked; ``tables``:
     sc_launch.names.node_parameter_tables()."""
@@ -78,8 +122,9 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
                               "lockstep": lockstep,
                               **counts["recorder"]}
     overrides: dict[str, dict[str, object]] = {}
-    for text in options.param:
-        node, name, value = parse_param(text, tables)
+    given = file_parameters(options.params_file, tables) if options.params_file else []
+    given += [parse_param(text, tables) for text in options.param]  # the command line last: it wins
+    for node, name, value in given:
         params[node][name] = value
         overrides.setdefault(NODE_NAMES[node], {})[name] = value
     if options.recording:  # what the run is, into the bag's metadata (custom_data), for sc_bag analyze

@@ -31,6 +31,7 @@ class RunResult:
     wall_time: float = 0.0
     goals: list[dict] = field(default_factory=list)  # --goals: each goal and its result (goals.goal_outcomes)
     phases: dict[str, float] = field(default_factory=dict)  # the run's phases: when each ended [s from the start]
+    controller: str = ""  # the law of the run (--controller, unless --params-file or --param set the mode)
 
     @property
     def ok(self) -> bool:
@@ -85,8 +86,8 @@ def summary(options: RunOptions, result: RunResult) -> str:
     """The one-screen summary of a run."""
     plant = result.reports.get("plant_node", {}).get("metrics", {})
     ctrl = result.reports.get("position_controller_node", {}).get("metrics", {})
-    lines = [f"run: {options.controller} controller, case {options.case}, {options.mode}, {options.deployment}, "
-             f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"]
+    lines = [f"run: {result.controller or options.controller} controller, case {options.case}, {options.mode}, "
+             f"{options.deployment}, ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"]
     if "final_slider_position" in ctrl:
         lines.append(f"  final slider position  {ctrl['final_slider_position']:.5f} m "
                      f"(error {ctrl['final_error'] * 1e3:+.3f} mm)")

@@ -157,7 +157,6 @@ def base_values(case: str, tables: dict) -> dict[str, object]:
 
 def load_study(path: str | pathlib.Path) -> Study:
     """The study of the spec file at ``path``; SpecError with one line when it cannot be run."""
-    from sc_plant.config import load_cases
     from sc_runtime.cli import read_yaml
 
     try:
@@ -166,6 +165,21 @@ def load_study(path: str | pathlib.Path) -> Study:
         raise SpecError(str(error)) from None
     if not isinstance(spec, dict):
         raise SpecError(f"{path}: a mapping expected ({', '.join(TOP_KEYS)})")
+    return _study(spec)
+
+
+def load_study_spec(spec: dict, where: str) -> Study:
+    """The study of a spec held inside another file at key ``where`` (a tuning problem's scenarios); its
+    SpecError names the key under ``where``."""
+    try:
+        return _study(spec)
+    except SpecError as error:
+        raise SpecError(f"{where}.{error}") from None
+
+
+def _study(spec: dict) -> Study:
+    from sc_plant.config import load_cases
+
     unknown = sorted(set(spec) - set(TOP_KEYS))
     if unknown:
         raise SpecError(f"{unknown[0]}: unknown key (one of {', '.join(TOP_KEYS)})")

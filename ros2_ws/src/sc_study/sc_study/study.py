@@ -1,4 +1,5 @@
 """study.py SPEC.yaml --out DIR: run a study's scenarios on the batch engine; a table of metrics per scenario.
+(study.py --tune TUNE.yaml --out DIR: tune a law's gains over a study's scenarios: sc_study.tune.)
 
 Writes DIR/scenarios.csv (one row per scenario: its varied values, then the metrics), DIR/summary.json
 (the spec, the project's version, the counts, the wall time, the share of scenarios within 0.5 mm per
@@ -207,8 +208,11 @@ def main(argv: list[str] | None = None) -> int:
     from sc_runtime.cli import OneLineParser
 
     parser = OneLineParser(prog="study", description=__doc__.splitlines()[0])
-    parser.add_argument("spec", help="the study's spec (YAML)")
-    parser.add_argument("--out", required=True, help="directory for scenarios.csv and summary.json")
+    parser.add_argument("spec", nargs="?", help="the study's spec (YAML)")
+    parser.add_argument("--tune", metavar="TUNE.yaml",
+                        help="tune a law's gains over a study's scenarios instead (sc_study.tune; no SPEC then)")
+    parser.add_argument("--out", required=True, help="directory for scenarios.csv and summary.json (--tune: "
+                        "tuned.yaml, generations.csv, before/, after/, summary.md)")
     parser.add_argument("--maps", default="final_error,settling_time,peak_iq_ref", metavar="METRIC[,METRIC]",
                         help="the metrics mapped in the report (of: " + ", ".join(METRICS[:-2]) + ")")
     parser.add_argument("--map-axes", metavar="X,Y", help="the two axes of the maps (default: the first two numeric)")
@@ -229,6 +233,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers < 0 or (args.workers and args.scheduler):
         print("study: --workers must be >= 0, and not given with --scheduler", file=sys.stderr)
         return 2
+    if (args.spec is None) == (args.tune is None):
+        print("study: give a study's SPEC, or --tune TUNE.yaml (one of them)", file=sys.stderr)
+        return 2
+    if args.tune is not None:
+        from sc_study.tune import main_tune
+
+        return main_tune(args.tune, out, (args.workers, args.scheduler))
     started = time.monotonic()
     try:
         study = load_study(args.spec)

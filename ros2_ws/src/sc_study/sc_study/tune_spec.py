@@ -1,0 +1,209 @@
+"""A tuning problem's spec (YAML): which gains, over which scenarios, judged how.
+
+    mode: cascade                      # the law whose gains are tuned (controller.mode of every candidate)
+    gains:                             # NODE.NAME: the bounds of the search; log: searched in log space (low > 0)
+      controller.cascade_kp: {low: 1.0, high: 40.0, log: true}
+      controller.cascade_kv: {low: 0.2, high: 10.0, log: true}
+    scenarios:                         # any study spec (sc_study.spec): the grid, Monte Carlo draws, a motion
+      duration: 3.0
+      axes:
+        plant.load_mass: {from: 0.0, to: 5.0, count: 5}
+    objective: {metric: final_error, aggregate: max}   # of |metric| over the scenarios: max, mean or pNN (p90)
+    constraints:                       # over every scenario of a candidate
+      tripped: false                   # no trip of the drive (diverged: false likewise)
+      peak_iq_ref: {max: 8.0}          # a metric's bound: {max: X} and/or {min: X}
+    search: {generations: 20, population: 16, seed: 1, sigma: 0.3}   # CMA-ES (sigma: in the unit box)
+
+:class:`SpecError` (sc_study.spec) is one line naming the key and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from typing import NamedTuple
+
+from sc_study.spec import SpecError, Study, _checked, _split, load_study_spec, study_tables
+
+TOP_KEYS = ("mode", "gains", "scenarios", "objective", "constraints", "search")
+FLAGS = ("tripped", "diverged")  # constraints that say "never"
+SEARCH_DEFAULTS = {"generations": 20, "population": 16, "seed": 1, "sigma": 0.3}
+
+
+class Gain(NamedTuple):
+    """One tuned parameter: its key, bounds and whether it is searched in log space."""
+
+    key: str
+    low: float
+    high: float
+    log: bool
+
+    def value(self, unit: float) -> float:
+        """The gain at ``unit`` in [0, 1] of its range (log: geometric)."""
+        unit = min(1.0, max(0.0, unit))
+        if self.log:
+            return self.low * (self.high / self.low) ** unit
+        return self.low + (self.high - self.low) * unit
+
+    def unit(self, value: float) -> float:
+        """Where ``value`` lies in [0, 1] of the range (clipped)."""
+        if self.log:
+            position = math.log(value / self.low) / math.log(self.high / self.low) if value > 0 else 0.0
+        else:
+            position = (value - self.low) / (self.high - self.low)
+        return min(1.0, max(0.0, position))
+
+
+class Objective(NamedTuple):
+    """The aggregate (max, mean or a percentile) of |metric| over a candidate's scenarios: smaller is better."""
+
+    metric: str
+    aggregate: str  # "max", "mean" or "pNN"
+
+    @property
+    def percentile(self) -> float | None:
+        return float(self.aggregate[1:]) if self.aggregate.startswith("p") else None
+
+
+class Bound(NamedTuple):
+    """A constraint on one metric over every scenario: low <= value <= high (None: no bound that side)."""
+
+    metric: str
+    low: float | None
+    high: float | None
+
+
+class Tuning(NamedTuple):
+    """A tuning spec, resolved."""
+
+    mode: str
+    gains: tuple[Gain, ...]
+    study: Study  # the scenarios a candidate is judged over
+    objective: Objective
+    flags: tuple[str, ...]  # of FLAGS: must be false in every scenario
+    bounds: tuple[Bound, ...]
+    generations: int
+    population: int
+    seed: int
+    sigma: float
+    spec: dict
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise SpecError(f"{where}: a finite number, got {value!r}")
+    return float(value)
+
+
+def _gain(key: str, raw, tables: dict) -> Gain:
+    where = f"gains.{key}"
+    _split(key, tables, where)
+    if not isinstance(raw, dict) or not {"low", "high"} <= set(raw) or not set(raw) <= {"low", "high", "log"}:
+        raise SpecError(f"{where}: {{low, high[, log]}}, got {raw!r}")
+    low, high = _number(raw["low"], f"{where}.low"), _number(raw["high"], f"{where}.high")
+    log = raw.get("log", False)
+    if not isinstance(log, bool):
+        raise SpecError(f"{where}.log: true or false, got {log!r}")
+    if not low < high:
+        raise SpecError(f"{where}: the bounds [{low:g}, {high:g}] are empty")
+    if log and low <= 0.0:
+        raise SpecError(f"{where}: log needs low > 0, got {low:g}")
+    for bound in (low, high):
+        if not isinstance(_checked(key, bound, tables, where), float):
+            raise SpecError(f"{where}: {key} is not a real-valued parameter")
+    return Gain(key, low, high, log)
+
+
+def _objective(raw, metrics: tuple[str, ...]) -> Objective:
+    if not isinstance(raw, dict) or set(raw) != {"metric", "aggregate"}:
+        raise SpecError(f"objective: {{metric, aggregate}}, got {raw!r}")
+    metric, aggregate = raw["metric"], str(raw["aggregate"])
+    if metric not in metrics:
+        raise SpecError(f"objective.metric: no metric {metric!r} (one of {', '.join(metrics)})")
+    if aggregate not in ("max", "mean"):
+        try:
+            percent = float(aggregate[1:]) if aggregate.startswith("p") else math.nan
+        except ValueError:
+            percent = math.nan
+        if not 0.0 <= percent <= 100.0:
+            raise SpecError(f"objective.aggregate: max, mean or pNN (a percentile, p90), got {aggregate!r}")
+    return Objective(metric, aggregate)
+
+
+def _constraints(raw, metrics: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[Bound, ...]]:
+    if not isinstance(raw, dict):
+        raise SpecError(f"constraints: a mapping of metric -> bound, got {raw!r}")
+    flags, bounds = [], []
+    for metric, bound in raw.items():
+        where = f"constraints.{metric}"
+        if metric in FLAGS:
+            if bound is not False:
+                raise SpecError(f"{where}: false (never), got {bound!r}")
+            flags.append(metric)
+            continue
+        if metric not in metrics:
+            raise SpecError(f"{where}: no metric {metric!r} (one of {', '.join((*FLAGS, *metrics))})")
+        if not isinstance(bound, dict) or not bound or not set(bound) <= {"min", "max"}:
+            raise SpecError(f"{where}: {{max: X}} and/or {{min: X}}, got {bound!r}")
+        low = _number(bound["min"], f"{where}.min") if "min" in bound else None
+        high = _number(bound["max"], f"{where}.max") if "max" in bound else None
+        if low is not None and high is not None and low > high:
+            raise SpecError(f"{where}: [{low:g}, {high:g}] is empty")
+        bounds.append(Bound(metric, low, high))
+    return tuple(flags), tuple(bounds)
+
+
+def _search(raw) -> dict:
+    if not isinstance(raw, dict):
+        raise SpecError(f"search: a mapping ({', '.join(SEARCH_DEFAULTS)}), got {raw!r}")
+    unknown = sorted(set(raw) - set(SEARCH_DEFAULTS))
+    if unknown:
+        raise SpecError(f"search.{unknown[0]}: unknown key (one of {', '.join(SEARCH_DEFAULTS)})")
+    search = {**SEARCH_DEFAULTS, **raw}
+    for key in ("generations", "population", "seed"):  # (cma takes a seed of 0 for "from the clock")
+        value = search[key]
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise SpecError(f"search.{key}: an integer >= 1, got {value!r}")
+    if search["population"] < 2:
+        raise SpecError(f"search.population: at least 2, got {search['population']}")
+    sigma = _number(search["sigma"], "search.sigma")
+    if not 0.0 < sigma <= 1.0:
+        raise SpecError(f"search.sigma: in (0, 1] of the unit box, got {sigma:g}")
+    return search
+
+
+def load_tuning(path: str | pathlib.Path, metrics: tuple[str, ...]) -> Tuning:
+    """The tuning spec at ``path`` (``metrics``: the names an objective or a constraint may use); SpecError."""
+    from sc_runtime.cli import read_yaml
+
+    try:
+        spec = read_yaml(path)
+    except ValueError as error:
+        raise SpecError(str(error)) from None
+    if not isinstance(spec, dict):
+        raise SpecError(f"{path}: a mapping expected ({', '.join(TOP_KEYS)})")
+    unknown = sorted(set(spec) - set(TOP_KEYS))
+    if unknown:
+        raise SpecError(f"{unknown[0]}: unknown key (one of {', '.join(TOP_KEYS)})")
+    for key in ("mode", "gains", "scenarios", "objective"):
+        if key not in spec:
+            raise SpecError(f"{key}: missing")
+    tables = study_tables()
+    mode = _checked("controller.mode", spec["mode"], tables, "mode")
+    if not isinstance(spec["gains"], dict) or not spec["gains"]:
+        raise SpecError(f"gains: a mapping of NODE.NAME -> {{low, high[, log]}}, got {spec['gains']!r}")
+    gains = tuple(_gain(key, raw, tables) for key, raw in spec["gains"].items())
+    if "controller.mode" in spec["gains"]:
+        raise SpecError("gains.controller.mode: the mode is the spec's mode, not a gain")
+    if not isinstance(spec["scenarios"], dict):
+        raise SpecError(f"scenarios: a study spec (duration, case, axes, random, fixed), got {spec['scenarios']!r}")
+    study = load_study_spec(spec["scenarios"], "scenarios")
+    tuned = {gain.key for gain in gains} | {"controller.mode"}
+    clash = sorted(tuned & set(study.keys) | tuned & set(spec["scenarios"].get("fixed", {}) or {}))
+    if clash:
+        raise SpecError(f"scenarios: {clash[0]} is tuned (or the mode); the scenarios may not set it")
+    objective = _objective(spec["objective"], metrics)
+    flags, bounds = _constraints(spec.get("constraints", {}) or {}, metrics)
+    search = _search(spec.get("search", {}) or {})
+    return Tuning(mode, gains, study, objective, flags, bounds, search["generations"], search["population"],
+                  search["seed"], float(search["sigma"]), spec)
