@@ -49,6 +49,6 @@ def test_ros2_run_sc_launch_run_system_is_the_same_command_line(tmp_path):
             outputs.append((done.returncode, done.stdout, done.stderr))
     assert outputs[:2] == outputs[2:]
     (help_code, help_text, _), (code, _, error) = outputs[:2]
-    assert help_code == 0 and "--controller {robust,adaptive}" in help_text and "--listen TOPIC" in help_text
+    assert help_code == 0 and "--controller {robust,adaptive,cascade}" in help_text and "--listen TOPIC" in help_text
     assert code == 2 and error == "run_system: --duration must be a finite number > 0, got 0.0\n"
     assert not (tmp_path / "run").exists()
