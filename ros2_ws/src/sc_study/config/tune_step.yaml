@@ -19,3 +19,9 @@ constraints:
   diverged: false
   peak_iq_ref: {max: 7.9}
 search: {generations: 20, population: 16, seed: 1, sigma: 0.3}
+maps:                                 # the shipped and the tuned gains over the whole 21 x 21 map (load_force.yaml's)
+  duration: 3.0
+  case: nominal
+  axes:
+    plant.load_mass: {from: 0.0, to: 5.0, count: 21}
+    plant.external_force: {from: -10.0, to: 10.0, count: 21}

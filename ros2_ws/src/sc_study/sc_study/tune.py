@@ -88,25 +88,28 @@ def judge(tuning: Tuning, gains: dict, rows: list[dict]) -> Judgement:
     return Judgement(gains, objective, misses, reasons, rows)
 
 
-def evaluate(tuning: Tuning, candidates: list[dict], client=None, threads: int = 0) -> list[Judgement]:
-    """Every candidate (NODE.NAME -> value) over every scenario of the tuning, as one study; their judgements."""
+def evaluate(tuning: Tuning, candidates: list[dict], client=None, threads: int = 0,
+             over: Study | None = None) -> list[Judgement]:
+    """Every candidate (NODE.NAME -> value) over every scenario of the tuning (or of ``over``), as one study; their
+    judgements."""
     from sc_study.study import run_study
 
+    over = tuning.study if over is None else over
     tables = study_tables()
-    base = base_values(tuning.study.case, tables)
-    per = len(tuning.study.scenarios)
+    base = base_values(over.case, tables)
+    per = len(over.scenarios)
     scenarios, usable, refused = [], [], {}
     for c, gains in enumerate(candidates):
-        values = [{**s.values, "controller.mode": tuning.mode, **gains} for s in tuning.study.scenarios]
+        values = [{**s.values, "controller.mode": tuning.mode, **gains} for s in over.scenarios]
         try:  # a candidate whose whole setting a node refuses is not run (nor any of its scenarios)
-            scenario_setup(Scenario(0, values[0]), tuning.study.case, tables, base)
+            scenario_setup(Scenario(0, values[0]), over.case, tables, base)
         except SpecError as error:
             refused[c] = str(error).split(": ", 1)[-1]
             continue
         usable.append(c)
         scenarios += [Scenario(len(scenarios) + j, v) for j, v in enumerate(values)]
-    keys = (*tuning.study.keys, "controller.mode", *(g.key for g in tuning.gains))
-    rows = run_study(Study(tuning.study.duration, tuning.study.case, keys, scenarios, tuning.spec),
+    keys = (*over.keys, "controller.mode", *(g.key for g in tuning.gains))
+    rows = run_study(Study(over.duration, over.case, keys, scenarios, tuning.spec),
                      client=client, threads=threads) if scenarios else []
     judgements = []
     for c, gains in enumerate(candidates):
@@ -189,19 +192,28 @@ def plot_history(history: list[dict], path: pathlib.Path, metric: str) -> None:
     plt.close(figure)
 
 
-def _write_rows(tuning: Tuning, judgement: Judgement, out: pathlib.Path, wall_time: float) -> dict:
+def map_gains(tuning: Tuning, shipped: Judgement, best: Judgement, out: pathlib.Path, client=None,
+              threads: int = 0) -> dict[str, int]:
+    """The shipped and the tuned gains over the tuning's maps (out/before, out/after: scenarios.csv, summary.md and
+    the maps of sc_study.maps); how many of the maps' scenarios each ends within 0.5 mm without a trip."""
     from sc_study.maps import report
-    from sc_study.study import write_results
+    from sc_study.study import TOLERANCE, write_results
 
-    study = tuning.study._replace(scenarios=[Scenario(i, s.values) for i, s in enumerate(tuning.study.scenarios)])
-    summary = write_results(study, judgement.rows, out, wall_time)
-    report(judgement.rows, summary, out)
-    return summary
+    within = {}
+    for name, judgement in (("before", shipped), ("after", best)):
+        started = time.monotonic()
+        rows = evaluate(tuning, [judgement.gains], client, threads, tuning.maps)[0].rows
+        if not rows:
+            continue
+        summary = write_results(tuning.maps, rows, out / name, time.monotonic() - started)
+        report(rows, summary, out / name)
+        within[name] = sum(not r["tripped"] and not r["diverged"] and abs(r["final_error"]) <= TOLERANCE for r in rows)
+    return within
 
 
 def write_tuning(tuning: Tuning, shipped: Judgement, best: Judgement, history: list[dict], out: pathlib.Path,
-                 wall_time: float) -> dict:
-    """Every file of the tuning into ``out``; returns the summary."""
+                 wall_time: float, within: dict[str, int]) -> dict:
+    """Every file of the tuning into ``out`` (the maps: :func:`map_gains`, first); returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
     parameter_file(tuning, best, out / "tuned.yaml")
     with open(out / "generations.csv", "w", newline="") as stream:
@@ -210,16 +222,14 @@ def write_tuning(tuning: Tuning, shipped: Judgement, best: Judgement, history: l
         writer.writerows(history)
     if history:
         plot_history(history, out / "objective.png", tuning.objective.metric)
-    for name, judgement in (("before", shipped), ("after", best)):
-        if judgement.rows:
-            _write_rows(tuning, judgement, out / name, wall_time)
     figures = {name: {"gains": j.gains, "objective": j.objective, "feasible": j.feasible, "reasons": j.reasons}
                for name, j in (("shipped", shipped), ("tuned", best))}
     summary = {"spec": tuning.spec, "mode": tuning.mode, "scenarios": len(tuning.study.scenarios),
                "generations": len(history), "population": tuning.population, "seed": tuning.seed,
-               "evaluated": sum(h["candidates"] for h in history), "wall_time": wall_time, **figures}
+               "evaluated": sum(h["candidates"] for h in history), "wall_time": wall_time, **figures,
+               "maps": {"scenarios": len(tuning.maps.scenarios), "within_0.5_mm": within}}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    objective = f"{tuning.objective.aggregate} of |{tuning.objective.metric}|"
+    objective = f"{tuning.objective.aggregate} of abs({tuning.objective.metric})"
     lines = [f"# Tuning the {tuning.mode} law's gains", "",
              f"{len(tuning.study.scenarios)} scenarios of {tuning.study.duration:g} s (case {tuning.study.case}); "
              f"objective: {objective}; constraints: "
@@ -234,8 +244,10 @@ def write_tuning(tuning: Tuning, shipped: Judgement, best: Judgement, history: l
         lines.append(f"| {name} | " + " | ".join(f"{j.gains[g.key]:.4g}" for g in tuning.gains)
                      + f" | {j.objective:.4g} | {'yes' if j.feasible else 'no: ' + '; '.join(j.reasons)} |")
     lines += ["", "![objective per generation](objective.png)", "",
-              "The maps: before/summary.md (shipped gains), after/summary.md (tuned). The gains as a ROS parameter "
-              "file: tuned.yaml (`run_system --params-file`, `ros2 run ... --ros-args --params-file`)."]
+              f"Over the maps' {len(tuning.maps.scenarios)} scenarios, within 0.5 mm at the end without a trip: "
+              f"shipped {within.get('before', 0)}, tuned {within.get('after', 0)} (before/summary.md, "
+              "after/summary.md). The gains as a ROS parameter file: tuned.yaml (`run_system --params-file`, "
+              "`ros2 run ... --ros-args --params-file`)."]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     return summary
 
@@ -260,17 +272,20 @@ def main_tune(spec_path: str, out: pathlib.Path, client_options: tuple[int, str 
         with cluster_client(workers, scheduler) as client:
             threads = max(1, (os.cpu_count() or 1) // workers) if workers else 0
             shipped, best, history = search(tuning, client, threads, show)
+            print(file=sys.stderr)
+            within = map_gains(tuning, shipped, best, out, client, threads)
     except SpecError as error:
         print(f"study: {error}", file=sys.stderr)
         return 2
     except OSError as error:
         print(f"study: --scheduler {scheduler}: {error}", file=sys.stderr)
         return 2
-    print(file=sys.stderr)
-    summary = write_tuning(tuning, shipped, best, history, out, time.monotonic() - started)
+    summary = write_tuning(tuning, shipped, best, history, out, time.monotonic() - started, within)
     described = ", ".join(f"{k} {v:.4g}" for k, v in best.gains.items())
     print(f"tune: {summary['evaluated']} candidates x {summary['scenarios']} scenarios in {summary['wall_time']:.1f} s;"
           f" shipped {shipped.objective:.4g}, tuned {best.objective:.4g} ({described}): {out / 'tuned.yaml'}")
+    print(f"tune: over the maps' {len(tuning.maps.scenarios)} scenarios within 0.5 mm: shipped "
+          f"{within.get('before', 0)}, tuned {within.get('after', 0)}")
     if not best.feasible:
         print(f"tune: NO candidate met the constraints; the best one: {'; '.join(best.reasons)}", file=sys.stderr)
         return EXIT_INFEASIBLE

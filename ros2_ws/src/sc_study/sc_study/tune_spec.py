@@ -13,6 +13,8 @@
       tripped: false                   # no trip of the drive (diverged: false likewise)
       peak_iq_ref: {max: 8.0}          # a metric's bound: {max: X} and/or {min: X}
     search: {generations: 20, population: 16, seed: 1, sigma: 0.3}   # CMA-ES (sigma: in the unit box)
+    maps:                              # optional: a study spec to map the shipped and the tuned gains over (judge
+      axes: ...                        # over a few scenarios, map over many); default: the scenarios
 
 :class:`SpecError` (sc_study.spec) is one line naming the key and the reason.
 """
@@ -25,7 +27,7 @@ from typing import NamedTuple
 
 from sc_study.spec import SpecError, Study, _checked, _split, load_study_spec, study_tables
 
-TOP_KEYS = ("mode", "gains", "scenarios", "objective", "constraints", "search")
+TOP_KEYS = ("mode", "gains", "scenarios", "objective", "constraints", "search", "maps")
 FLAGS = ("tripped", "diverged")  # constraints that say "never"
 SEARCH_DEFAULTS = {"generations": 20, "population": 16, "seed": 1, "sigma": 0.3}
 
@@ -79,6 +81,7 @@ class Tuning(NamedTuple):
     mode: str
     gains: tuple[Gain, ...]
     study: Study  # the scenarios a candidate is judged over
+    maps: Study  # the scenarios the shipped and the tuned gains are mapped over
     objective: Objective
     flags: tuple[str, ...]  # of FLAGS: must be false in every scenario
     bounds: tuple[Bound, ...]
@@ -195,15 +198,18 @@ def load_tuning(path: str | pathlib.Path, metrics: tuple[str, ...]) -> Tuning:
     gains = tuple(_gain(key, raw, tables) for key, raw in spec["gains"].items())
     if "controller.mode" in spec["gains"]:
         raise SpecError("gains.controller.mode: the mode is the spec's mode, not a gain")
-    if not isinstance(spec["scenarios"], dict):
-        raise SpecError(f"scenarios: a study spec (duration, case, axes, random, fixed), got {spec['scenarios']!r}")
-    study = load_study_spec(spec["scenarios"], "scenarios")
     tuned = {gain.key for gain in gains} | {"controller.mode"}
-    clash = sorted(tuned & set(study.keys) | tuned & set(spec["scenarios"].get("fixed", {}) or {}))
-    if clash:
-        raise SpecError(f"scenarios: {clash[0]} is tuned (or the mode); the scenarios may not set it")
+    studies = {}
+    for key in ("scenarios", "maps"):
+        raw = spec.get(key, spec["scenarios"])
+        if not isinstance(raw, dict):
+            raise SpecError(f"{key}: a study spec (duration, case, axes, random, fixed), got {raw!r}")
+        studies[key] = load_study_spec(raw, key)
+        clash = sorted(tuned & set(studies[key].keys) | tuned & set(raw.get("fixed", {}) or {}))
+        if clash:
+            raise SpecError(f"{key}: {clash[0]} is tuned (or the mode); the scenarios may not set it")
     objective = _objective(spec["objective"], metrics)
     flags, bounds = _constraints(spec.get("constraints", {}) or {}, metrics)
     search = _search(spec.get("search", {}) or {})
-    return Tuning(mode, gains, study, objective, flags, bounds, search["generations"], search["population"],
-                  search["seed"], float(search["sigma"]), spec)
+    return Tuning(mode, gains, studies["scenarios"], studies["maps"], objective, flags, bounds, search["generations"],
+                  search["population"], search["seed"], float(search["sigma"]), spec)
