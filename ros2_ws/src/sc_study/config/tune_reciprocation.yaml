@@ -1,7 +1,7 @@
 # Shipped tuning problem 2 (study.py --tune): the cascade's gains for tracking the 1 Hz reciprocation of the goals
 # example (0.343 <-> 0.4425 m from rest, to the end of the run) in the paper's three cases (no load; the 1.4 kg load;
-# the load and +5 N) and the force without the load, the worst RMS tracking error over 3 s, never a trip, within a
-# current budget of 6 A.
+# the load and +5 N) and the force without the load, measured by a 4096-count encoder, the worst RMS tracking error
+# over 3 s, never a trip, within a current budget of 6 A.
 mode: cascade
 gains:
   controller.cascade_kp: {low: 1.0, high: 100.0, log: true}    # [1/s]
@@ -14,6 +14,8 @@ scenarios:
     plant.load_mass: [0.0, 1.4]
     plant.external_force: [0.0, 5.0]
   fixed:
+    plant.encoder_resolution: 4096             # a real drive's measurement: 4096 counts per revolution, the speed
+    controller.speed_filter_time_constant: 0.002   # from it by a 2 ms filtered difference (what limits the gains)
     motion.profile: reciprocate
     motion.target_position: 0.4425
     motion.duration: 1.0
