@@ -1,12 +1,21 @@
-# Shipped tuning problem 2 (study.py --tune): the cascade's gains for tracking the 1 Hz reciprocation of the goals
+# Shipped tuning problem 2 (study.py --tune): the three laws' gains for tracking the 1 Hz reciprocation of the goals
 # example (0.343 <-> 0.4425 m from rest, to the end of the run) in the paper's three cases (no load; the 1.4 kg load;
 # the load and +5 N) and the force without the load, measured by a 4096-count encoder, the worst RMS tracking error
 # over 3 s, never a trip, within a current budget of 6 A.
-mode: cascade
+mode: [robust, adaptive, cascade]    # each law tuned in turn over the same scenarios (runs/tune/<law>/)
 gains:
-  controller.cascade_kp: {low: 1.0, high: 100.0, log: true}    # [1/s]
-  controller.cascade_kv: {low: 0.2, high: 20.0, log: true}     # [A s/rad]
-  controller.cascade_ki: {low: 0.1, high: 500.0, log: true}    # [A/rad]
+  robust:
+    controller.lambda_e: {low: 1.0, high: 100.0, log: true}     # [1/s]
+    controller.k_gain: {low: 0.05, high: 20.0, log: true}       # [A s/rad]
+  adaptive:
+    controller.lambda_e: {low: 1.0, high: 100.0, log: true}     # [1/s]
+    controller.k_gain: {low: 0.05, high: 20.0, log: true}       # [A s/rad]
+    controller.eta_beta: {low: 0.01, high: 100.0, log: true}
+    controller.eta_gamma: {low: 0.01, high: 100.0, log: true}
+  cascade:
+    controller.cascade_kp: {low: 1.0, high: 100.0, log: true}    # [1/s]
+    controller.cascade_kv: {low: 0.2, high: 20.0, log: true}     # [A s/rad]
+    controller.cascade_ki: {low: 0.1, high: 500.0, log: true}    # [A/rad]
 scenarios:
   duration: 3.0
   case: nominal

@@ -1,12 +1,21 @@
-# Shipped tuning problem 1 (study.py --tune): the cascade's gains for the paper's 0.1 m step, judged over a 5 x 5
+# Shipped tuning problem 1 (study.py --tune): the three laws' gains for the paper's 0.1 m step, judged over a 5 x 5
 # grid of the load x force map (0-5 kg x -10 ... +10 N: its corners, edges and middle), the worst |final error|
 # after 3 s, never a trip, the command at most 7.9 A (below current_limit 8 A: no saturation). The full 21 x 21
 # map before and after: docs/studies.md, "Tuning".
-mode: cascade
+mode: [robust, adaptive, cascade]    # each law tuned in turn over the same scenarios (runs/tune/<law>/)
 gains:
-  controller.cascade_kp: {low: 1.0, high: 40.0, log: true}     # [1/s]
-  controller.cascade_kv: {low: 0.2, high: 10.0, log: true}     # [A s/rad]
-  controller.cascade_ki: {low: 0.1, high: 200.0, log: true}    # [A/rad]
+  robust:
+    controller.lambda_e: {low: 1.0, high: 100.0, log: true}     # [1/s]
+    controller.k_gain: {low: 0.05, high: 20.0, log: true}       # [A s/rad]
+  adaptive:
+    controller.lambda_e: {low: 1.0, high: 100.0, log: true}     # [1/s]
+    controller.k_gain: {low: 0.05, high: 20.0, log: true}       # [A s/rad]
+    controller.eta_beta: {low: 0.01, high: 100.0, log: true}
+    controller.eta_gamma: {low: 0.01, high: 100.0, log: true}
+  cascade:
+    controller.cascade_kp: {low: 1.0, high: 40.0, log: true}     # [1/s]
+    controller.cascade_kv: {low: 0.2, high: 10.0, log: true}     # [A s/rad]
+    controller.cascade_ki: {low: 0.1, high: 200.0, log: true}    # [A/rad]
 scenarios:
   duration: 3.0
   case: nominal

@@ -253,11 +253,12 @@ def write_tuning(tuning: Tuning, shipped: Judgement, best: Judgement, history: l
 
 
 def main_tune(spec_path: str, out: pathlib.Path, client_options: tuple[int, str | None]) -> int:
-    """study.py --tune: the command (exit 0, 2 for a bad spec, 3 when no candidate met the constraints)."""
+    """study.py --tune: the command (exit 0, 2 for a bad spec, 3 when, for some law, no candidate met the
+    constraints). Several laws: each into out/<law>/, and out/summary.md compares them."""
     import os
 
     from sc_study.study import METRICS, cluster_client
-    from sc_study.tune_spec import load_tuning
+    from sc_study.tune_spec import load_tunings
 
     workers, scheduler = client_options
     started = time.monotonic()
@@ -268,25 +269,53 @@ def main_tune(spec_path: str, out: pathlib.Path, client_options: tuple[int, str 
               end="", file=sys.stderr, flush=True)
 
     try:
-        tuning = load_tuning(spec_path, METRICS[:-2])
+        tunings = load_tunings(spec_path, METRICS[:-2])
+        results = []
         with cluster_client(workers, scheduler) as client:
             threads = max(1, (os.cpu_count() or 1) // workers) if workers else 0
-            shipped, best, history = search(tuning, client, threads, show)
-            print(file=sys.stderr)
-            within = map_gains(tuning, shipped, best, out, client, threads)
+            for tuning in tunings:
+                law_out = out if len(tunings) == 1 else out / tuning.mode
+                law_started = time.monotonic()
+                shipped, best, history = search(tuning, client, threads, show)
+                print(file=sys.stderr)
+                within = map_gains(tuning, shipped, best, law_out, client, threads)
+                results.append((tuning, shipped, best, history, law_out, time.monotonic() - law_started, within))
     except SpecError as error:
         print(f"study: {error}", file=sys.stderr)
         return 2
     except OSError as error:
         print(f"study: --scheduler {scheduler}: {error}", file=sys.stderr)
         return 2
-    summary = write_tuning(tuning, shipped, best, history, out, time.monotonic() - started, within)
-    described = ", ".join(f"{k} {v:.4g}" for k, v in best.gains.items())
-    print(f"tune: {summary['evaluated']} candidates x {summary['scenarios']} scenarios in {summary['wall_time']:.1f} s;"
-          f" shipped {shipped.objective:.4g}, tuned {best.objective:.4g} ({described}): {out / 'tuned.yaml'}")
-    print(f"tune: over the maps' {len(tuning.maps.scenarios)} scenarios within 0.5 mm: shipped "
-          f"{within.get('before', 0)}, tuned {within.get('after', 0)}")
-    if not best.feasible:
-        print(f"tune: NO candidate met the constraints; the best one: {'; '.join(best.reasons)}", file=sys.stderr)
-        return EXIT_INFEASIBLE
-    return 0
+    infeasible = []
+    for tuning, shipped, best, history, law_out, wall_time, within in results:
+        summary = write_tuning(tuning, shipped, best, history, law_out, wall_time, within)
+        described = ", ".join(f"{k} {v:.4g}" for k, v in best.gains.items())
+        print(f"tune: {tuning.mode}: {summary['evaluated']} candidates x {summary['scenarios']} scenarios in "
+              f"{wall_time:.1f} s; shipped {shipped.objective:.4g}, tuned {best.objective:.4g} ({described}): "
+              f"{law_out / 'tuned.yaml'}")
+        print(f"tune: {tuning.mode}: over the maps' {len(tuning.maps.scenarios)} scenarios within 0.5 mm: shipped "
+              f"{within.get('before', 0)}, tuned {within.get('after', 0)}")
+        if not best.feasible:
+            infeasible.append(tuning.mode)
+            print(f"tune: {tuning.mode}: NO candidate met the constraints; the best one: {'; '.join(best.reasons)}",
+                  file=sys.stderr)
+    if len(results) > 1:
+        compare(results, out)
+    return EXIT_INFEASIBLE if infeasible else 0
+
+
+def compare(results: list, out: pathlib.Path) -> None:
+    """out/summary.md: the laws side by side, each with its shipped and its tuned gains."""
+    first = results[0][0]
+    lines = [f"# Which law, which gains: {', '.join(r[0].mode for r in results)}", "",
+             f"Each law tuned over the same {len(first.study.scenarios)} scenarios (objective: "
+             f"{first.objective.aggregate} of abs({first.objective.metric})), and mapped over "
+             f"{len(first.maps.scenarios)}.", "",
+             f"| law | gains | objective, shipped | objective, tuned | meets the constraints | within 0.5 mm "
+             f"(of {len(first.maps.scenarios)}), shipped | tuned |", "|---|---|---|---|---|---|---|"]
+    for tuning, shipped, best, _, law_out, _, within in results:
+        gains = ", ".join(f"{k.split('.', 1)[1]} {v:.4g}" for k, v in best.gains.items())
+        lines.append(f"| [{tuning.mode}]({law_out.name}/summary.md) | {gains} | {shipped.objective:.4g} | "
+                     f"{best.objective:.4g} | {'yes' if best.feasible else 'no: ' + '; '.join(best.reasons)} | "
+                     f"{within.get('before', 0)} | {within.get('after', 0)} |")
+    (out / "summary.md").write_text("\n".join(lines) + "\n")

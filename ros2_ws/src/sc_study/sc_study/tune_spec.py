@@ -1,6 +1,7 @@
 """A tuning problem's spec (YAML): which gains, over which scenarios, judged how.
 
-    mode: cascade                      # the law whose gains are tuned (controller.mode of every candidate)
+    mode: cascade                      # the law whose gains are tuned (controller.mode of every candidate); or a
+                                       # list of laws, gains then a mapping law -> its gains: each tuned in turn
     gains:                             # NODE.NAME: the bounds of the search; log: searched in log space (low > 0)
       controller.cascade_kp: {low: 1.0, high: 40.0, log: true}
       controller.cascade_kv: {low: 0.2, high: 10.0, log: true}
@@ -98,8 +99,7 @@ def _number(value, where: str) -> float:
     return float(value)
 
 
-def _gain(key: str, raw, tables: dict) -> Gain:
-    where = f"gains.{key}"
+def _gain(key: str, raw, tables: dict, where: str) -> Gain:
     _split(key, tables, where)
     if not isinstance(raw, dict) or not {"low", "high"} <= set(raw) or not set(raw) <= {"low", "high", "log"}:
         raise SpecError(f"{where}: {{low, high[, log]}}, got {raw!r}")
@@ -175,8 +175,10 @@ def _search(raw) -> dict:
     return search
 
 
-def load_tuning(path: str | pathlib.Path, metrics: tuple[str, ...]) -> Tuning:
-    """The tuning spec at ``path`` (``metrics``: the names an objective or a constraint may use); SpecError."""
+def load_tunings(path: str | pathlib.Path, metrics: tuple[str, ...]) -> list[Tuning]:
+    """The tuning problems of the spec at ``path`` (``metrics``: the names an objective or a constraint may use): one,
+    or, where ``mode`` is a list of laws and ``gains`` maps each law to its gains, one per law over the same
+    scenarios, objective and constraints (the laws compared at their best). SpecError."""
     from sc_runtime.cli import read_yaml
 
     try:
@@ -192,12 +194,24 @@ def load_tuning(path: str | pathlib.Path, metrics: tuple[str, ...]) -> Tuning:
         if key not in spec:
             raise SpecError(f"{key}: missing")
     tables = study_tables()
-    mode = _checked("controller.mode", spec["mode"], tables, "mode")
-    if not isinstance(spec["gains"], dict) or not spec["gains"]:
-        raise SpecError(f"gains: a mapping of NODE.NAME -> {{low, high[, log]}}, got {spec['gains']!r}")
-    gains = tuple(_gain(key, raw, tables) for key, raw in spec["gains"].items())
-    if "controller.mode" in spec["gains"]:
-        raise SpecError("gains.controller.mode: the mode is the spec's mode, not a gain")
+    if not isinstance(spec["mode"], list):
+        return [_tuning(spec, _checked("controller.mode", spec["mode"], tables, "mode"), spec["gains"], "gains",
+                        tables, metrics)]
+    laws = [_checked("controller.mode", law, tables, "mode") for law in spec["mode"]]
+    if not laws or len(set(laws)) != len(laws):
+        raise SpecError(f"mode: a law or a list of different laws, got {spec['mode']!r}")
+    if not isinstance(spec["gains"], dict) or sorted(spec["gains"]) != sorted(laws):
+        raise SpecError(f"gains: with a list of laws, a mapping of each law ({', '.join(laws)}) to its gains, got "
+                        f"{sorted(spec['gains']) if isinstance(spec['gains'], dict) else spec['gains']!r}")
+    return [_tuning(spec, law, spec["gains"][law], f"gains.{law}", tables, metrics) for law in laws]
+
+
+def _tuning(spec: dict, mode: str, raw_gains, where: str, tables: dict, metrics: tuple[str, ...]) -> Tuning:
+    if not isinstance(raw_gains, dict) or not raw_gains:
+        raise SpecError(f"{where}: a mapping of NODE.NAME -> {{low, high[, log]}}, got {raw_gains!r}")
+    if "controller.mode" in raw_gains:
+        raise SpecError(f"{where}.controller.mode: the mode is the spec's mode, not a gain")
+    gains = tuple(_gain(key, raw, tables, f"{where}.{key}") for key, raw in raw_gains.items())
     tuned = {gain.key for gain in gains} | {"controller.mode"}
     studies = {}
     for key in ("scenarios", "maps"):

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from sc_study.study import main
 from sc_study.tune import aggregate, judge
-from sc_study.tune_spec import load_tuning
+from sc_study.tune_spec import load_tunings
 
 SMALL = """mode: cascade
 gains:
@@ -67,7 +67,23 @@ def test_a_search_in_which_no_candidate_meets_the_constraints_says_so_and_exits_
     assert not summary["tuned"]["feasible"] and (out / "tuned.yaml").read_text().count("NOT meeting") == 1
 
 
+def test_several_laws_are_tuned_in_turn_and_compared(tmp_path):
+    spec = yaml.safe_load(SMALL)
+    spec["mode"] = ["robust", "cascade"]
+    spec["gains"] = {"robust": {"controller.k_gain": {"low": 0.1, "high": 5.0, "log": True}},
+                     "cascade": spec["gains"]}
+    spec["search"] = {"generations": 1, "population": 3, "seed": 2}
+    code, out = _tune(tmp_path, "laws", yaml.safe_dump(spec))
+    assert code == 0
+    robust = yaml.safe_load((out / "robust" / "tuned.yaml").read_text())["/**/position_controller_node"]
+    assert robust["ros__parameters"]["mode"] == "robust" and set(robust["ros__parameters"]) == {"mode", "k_gain"}
+    assert (out / "cascade" / "tuned.yaml").is_file()
+    table = (out / "summary.md").read_text()
+    assert "| [robust](robust/summary.md) | k_gain " in table and "| [cascade](cascade/summary.md) | " in table
+
+
 BAD = [
+    ("mode: [robust, cascade]", "gains: with a list of laws, a mapping of each law (robust, cascade)"),
     ("gains:\n  controller.cascade_kq: {low: 1.0, high: 2.0}", "gains.controller.cascade_kq"),
     ("gains:\n  controller.cascade_kp: {low: 2.0, high: 1.0}", "gains.controller.cascade_kp: the bounds"),
     ("gains:\n  controller.cascade_kp: {low: 0.0, high: 1.0, log: true}", "log needs low > 0"),
@@ -100,7 +116,7 @@ def test_the_objective_and_the_constraints_of_a_candidate():
     assert aggregate(np.array([1.0, 3.0, 2.0]), "mean") == 2.0
     assert aggregate(np.array([1.0, 2.0, 3.0, 4.0]), "p50") == 3.0  # the higher of the two middle ones
     assert aggregate(np.array([1.0, np.nan]), "mean") == np.inf  # a scenario without a figure is the worst
-    tuning = load_tuning(_spec_file(SMALL), ("final_error", "peak_iq_ref"))
+    tuning = load_tunings(_spec_file(SMALL), ("final_error", "peak_iq_ref"))[0]
     rows = [{"final_error": -2e-3, "peak_iq_ref": 5.0, "tripped": False, "diverged": False},
             {"final_error": 1e-3, "peak_iq_ref": 9.0, "tripped": True, "diverged": False}]
     judged = judge(tuning, {}, rows)
