@@ -115,6 +115,40 @@ def study_speed() -> dict[str, float]:
             "scenarios": len(rows), **engine_speed(setup)}
 
 
+TUNE_SPEC = """mode: cascade
+gains:
+  controller.cascade_kp: {low: 1.0, high: 40.0, log: true}
+  controller.cascade_kv: {low: 0.2, high: 10.0, log: true}
+  controller.cascade_ki: {low: 0.1, high: 200.0, log: true}
+scenarios:
+  duration: 3.0
+  axes:
+    plant.load_mass: {from: 0.0, to: 5.0, count: 10}
+    plant.external_force: {from: -10.0, to: 10.0, count: 5}
+objective: {metric: final_error, aggregate: max}
+constraints: {tripped: false, diverged: false, peak_iq_ref: {max: 7.9}}
+search: {generations: 20, population: 16, seed: 1}
+"""  # 20 generations x 16 candidates x 50 scenarios of 3 s
+
+
+def tuning_speed() -> dict[str, float]:
+    """study.py --tune's search (sc_study.tune.search) on TUNE_SPEC, in this process: its wall time [s]."""
+    import tempfile
+
+    from sc_study.study import METRICS
+    from sc_study.tune import search
+    from sc_study.tune_spec import load_tunings
+
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml") as spec:
+        spec.write(TUNE_SPEC)
+        spec.flush()
+        tuning = load_tunings(spec.name, METRICS[:-2])[0]
+    start = time.perf_counter()
+    _, best, history = search(tuning)
+    scenarios = sum(h["candidates"] for h in history) * len(tuning.study.scenarios)
+    return {"whole": time.perf_counter() - start, "scenarios": scenarios, "objective": best.objective}
+
+
 def engine_speed(setup) -> dict[str, float]:
     """The compiled batch loop alone (no setup, no metrics): 64 scenarios of 3 s on one thread and on every
     thread, [ms] per scenario."""
@@ -199,9 +233,11 @@ RUNS = {  # row key -> (label, duration key, run_system arguments, with an obser
     "processes": ("processes lock-step + recorder", "lockstep", ("--deployment", "processes"), False),
     "processes_pin": ("processes --pin lock-step + recorder", "lockstep", ("--deployment", "processes", "--pin"),
                       False),
+    "drive": ("drive lock-step + recorder", "lockstep", ("--deployment", "drive"), False),
     "composed_10s": ("composed lock-step + recorder, 10 s", "realtime", ("--deployment", "composed"), False),
     "rt_composed": ("real time composed", "realtime", ("--deployment", "composed", "--mode", "realtime"), False),
     "rt_processes": ("real time processes", "realtime", ("--deployment", "processes", "--mode", "realtime"), False),
+    "rt_drive": ("real time drive", "realtime", ("--deployment", "drive", "--mode", "realtime"), False),
 }
 
 
@@ -225,9 +261,12 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         "study: batch loop alone, every thread [ms per 3 s scenario]": stats(
             [r["engine_all_threads_ms"] for r in rows["study"]]),
     }
-    for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin"):
+    for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin", "drive"):
         label, r = RUNS[key][0], rows[key]
         table[f"{label}: real-time factor"] = stats([x["real_time_factor"] for x in r])
+        # The same speed as a share of the reference loop's of the same trial: what compares across machines.
+        table[f"{label}: speed / the reference loop's"] = stats(
+            [x["real_time_factor"] / ref["real_time_factor"] for x, ref in zip(r, rows["reference"], strict=True)])
         table[f"{label}: step (plant->FOC->plant) p50 [us]"] = stats([x["exchange_p50"] * 1e6 for x in r])
         table[f"{label}: position tick (+ controller) p50 [us]"] = stats(
             [x["exchange_position_tick_p50"] * 1e6 for x in r])
@@ -247,7 +286,7 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         [x["whole"] for x in rows["composed_1s"]])
     for key in ("composed", "processes", "processes_pin", "composed_10s"):
         table[f"messages lost, {RUNS[key][0]}"] = stats([float(x["lost"]) for x in rows[key]])
-    for key in ("rt_composed", "rt_processes"):
+    for key in ("rt_composed", "rt_processes", "rt_drive"):
         label, r = RUNS[key][0], rows[key]
         table[f"{label}: achieved rate [% of 5 kHz]"] = stats([100 * x["achieved_rate"] / 5000.0 for x in r])
         table[f"{label}: command latency p50 [us]"] = stats([x.get("latency_p50", math.nan) * 1e6 for x in r])
@@ -282,7 +321,14 @@ def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
                                                                                  "error [mm]")
     processes_trips = m("real time processes: trips and watchdogs (0 = none)")
     batch, study = m("study: batch / sequential reference loop [x]"), m("study: 1000 scenarios of 3 s, whole [s]")
+    tuning = next(v["median"] for k, v in table.items() if k.startswith("tuning: "))
+    composed_share = m("composed lock-step + recorder: speed / the reference loop's")
+    drive_share = m("drive lock-step + recorder: speed / the reference loop's")
     return [
+        (f"tuning: 20 x 16 candidates x 50 scenarios of 3 s in <= 600 s: {tuning:.0f} s", tuning <= 600.0),
+        (f"composed lock-step + recorder >= 0.35 of the reference loop's speed: {composed_share:.3f}",
+         composed_share >= 0.35),
+        (f"drive lock-step + recorder >= 0.25 of the reference loop's speed: {drive_share:.3f}", drive_share >= 0.25),
         (f"studies: the batch engine >= 50x the sequential reference loop's scenarios per second: {batch:.1f}x",
          batch >= 50.0),
         (f"studies: 1000 scenarios of 3 s in <= 60 s: {study:.1f} s", study <= 60.0),
@@ -319,7 +365,10 @@ def main(argv: list[str] | None = None) -> int:
         for key, (_, duration, extra, observer) in RUNS.items():
             rows[key].append(run(f"{key}_{trial}", durations[duration], *extra, observer=observer))
     speed = analysis_speed(rows["composed"][0]["out"])
+    tuning = tuning_speed()  # once: it takes minutes
     table = table_of(rows)
+    table[f"tuning: 20 generations x 16 candidates x 50 scenarios of 3 s ({tuning['scenarios']}), whole [s]"] = \
+        stats([tuning["whole"]])
     table[f"analysis: sc_bag read+decode {speed['messages']} msgs [s]"] = stats([speed["sc_bag_s"]])
     table["analysis: rosbags AnyReader read+decode [s]"] = stats([speed["rosbags_s"]])
     width = max(len(k) for k in table)
