@@ -242,7 +242,7 @@ class FocNode(ManagedComponent):
                 **self.join.diagnostic_values()}
 
     def metrics(self) -> dict[str, float]:
-        return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history))}
+        return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history)), **self.join.metrics()}
 
 
 main = component_main(FocNode)

@@ -104,6 +104,11 @@ def summary(options: RunOptions, result: RunResult) -> str:
                          f"commands late "
                          f"{100 * plant['commands_late'] / steps:.1f} %, latency p50 "
                          f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
+        foc = result.reports.get("foc_node", {}).get("metrics", {})
+        if "controller_link_p50" in foc:
+            lines.append(f"  controller link        p50 {foc['controller_link_p50'] * 1e6:.0f} us, p99 "
+                         f"{foc['controller_link_p99'] * 1e6:.0f} us, max {foc['controller_link_max'] * 1e6:.0f} us "
+                         "(a position sample at the FOC to its command's receipt)")
     for number, outcome in enumerate(result.goals, 1):
         g = outcome["goal"]
         what = f"{g['profile'] or 'point_to_point'} to {g['target_position']:.4f} m at {g['start_time']:g} s"

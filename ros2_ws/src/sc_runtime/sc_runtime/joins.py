@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 
-from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT
+from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT, percentile
 
 
 class LockstepJoin:
@@ -60,21 +60,37 @@ class LockstepJoin:
         return {"lock-step: waits for a current command": self.waits,
                 "lock-step: longest wait [ms]": self.longest_wait * 1e3}
 
+    def metrics(self) -> dict[str, float]:
+        return {}
+
 
 class RealtimeJoin:
     """The current loop's join in real time: every sample answered at once with the newest command, under the
-    command watchdog (iq* ramps to zero when commands stop)."""
+    command watchdog (iq* ramps to zero when commands stop).
+
+    It also measures the controller's link on the drive's own clock: from a position tick's sample reaching the
+    current loop to the receipt of the command answering it (the joints' way out to the controller, its law, the
+    command's way back), p50 / p99 / max [s]."""
 
     watchdog = True
     attribution_timeout = 0.0
 
     def __init__(self, node, command_timeout: float, describe) -> None:  # noqa: ARG002
         self.held = None
+        self._ticks: dict[int, float] = {}  # a position tick's stamp [ns] -> when its sample came [s, monotonic]
+        self.link_latencies: list[float] = []  # [s]
 
     def sample(self, stamp_ns: int, position_tick: bool, command_stamp: int | None, sample: tuple) -> bool:  # noqa: ARG002
+        if position_tick:
+            self._ticks[stamp_ns] = time.perf_counter()
         return True
 
-    def command(self, stamp_ns: int) -> None:  # noqa: ARG002
+    def command(self, stamp_ns: int) -> None:
+        came = self._ticks.pop(stamp_ns, None)
+        if came is not None:
+            self.link_latencies.append(time.perf_counter() - came)
+        if len(self._ticks) > 8:  # ticks no command answered (a lost controller, a newer answer first)
+            self._ticks = {s: t for s, t in self._ticks.items() if s > stamp_ns}
         return None
 
     def release(self) -> None:
@@ -84,7 +100,16 @@ class RealtimeJoin:
         return 0
 
     def diagnostic_values(self) -> dict[str, object]:
-        return {}
+        return {f"controller link latency {name} [us]": value * 1e6 for name, value in self._link().items()}
+
+    def metrics(self) -> dict[str, float]:
+        return {f"controller_link_{name}": value for name, value in self._link().items()}
+
+    def _link(self) -> dict[str, float]:
+        values = self.link_latencies
+        if not values:
+            return {}
+        return {"p50": percentile(values, 0.5), "p99": percentile(values, 0.99), "max": max(values)}
 
 
 def join_for(node, lockstep: bool, command_timeout: float, describe):
