@@ -155,8 +155,9 @@ def base_values(case: str, tables: dict) -> dict[str, object]:
     return values
 
 
-def load_study(path: str | pathlib.Path) -> Study:
-    """The study of the spec file at ``path``; SpecError with one line when it cannot be run."""
+def read_spec(path: str | pathlib.Path, keys: tuple[str, ...]) -> dict:
+    """The mapping of the YAML spec file at ``path`` (``keys``: the top-level keys it may have, named when it is not a
+    mapping); SpecError with one line when it cannot be read, is not YAML or not a mapping."""
     from sc_runtime.cli import read_yaml
 
     try:
@@ -164,8 +165,13 @@ def load_study(path: str | pathlib.Path) -> Study:
     except ValueError as error:
         raise SpecError(str(error)) from None
     if not isinstance(spec, dict):
-        raise SpecError(f"{path}: a mapping expected ({', '.join(TOP_KEYS)})")
-    return _study(spec)
+        raise SpecError(f"{path}: a mapping expected ({', '.join(keys)})")
+    return spec
+
+
+def load_study(path: str | pathlib.Path) -> Study:
+    """The study of the spec file at ``path``; SpecError with one line when it cannot be run."""
+    return _study(read_spec(path, TOP_KEYS))
 
 
 def load_study_spec(spec: dict, where: str) -> Study:

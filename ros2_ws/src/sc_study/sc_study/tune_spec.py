@@ -26,7 +26,7 @@ import math
 import pathlib
 from typing import NamedTuple
 
-from sc_study.spec import SpecError, Study, _checked, _split, load_study_spec, study_tables
+from sc_study.spec import SpecError, Study, _checked, _split, load_study_spec, read_spec, study_tables
 
 TOP_KEYS = ("mode", "gains", "scenarios", "objective", "constraints", "search", "maps")
 FLAGS = ("tripped", "diverged")  # constraints that say "never"
@@ -179,14 +179,7 @@ def load_tunings(path: str | pathlib.Path, metrics: tuple[str, ...]) -> list[Tun
     """The tuning problems of the spec at ``path`` (``metrics``: the names an objective or a constraint may use): one,
     or, where ``mode`` is a list of laws and ``gains`` maps each law to its gains, one per law over the same
     scenarios, objective and constraints (the laws compared at their best). SpecError."""
-    from sc_runtime.cli import read_yaml
-
-    try:
-        spec = read_yaml(path)
-    except ValueError as error:
-        raise SpecError(str(error)) from None
-    if not isinstance(spec, dict):
-        raise SpecError(f"{path}: a mapping expected ({', '.join(TOP_KEYS)})")
+    spec = read_spec(path, TOP_KEYS)
     unknown = sorted(set(spec) - set(TOP_KEYS))
     if unknown:
         raise SpecError(f"{unknown[0]}: unknown key (one of {', '.join(TOP_KEYS)})")
