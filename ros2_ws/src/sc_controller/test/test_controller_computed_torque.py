@@ -7,7 +7,7 @@ import math
 import pytest
 from sc_controller.laws.computed_torque import nominal_model
 from sc_controller.laws.gains import MODES, PositionGains
-from sc_controller.laws.position import position_step
+from sc_controller.laws.position import GAP_HOLD, position_step
 from sc_model.kernel import pack
 from sc_model.mechanism import crank_dynamics
 from sc_model.params import nominal
@@ -107,6 +107,33 @@ def test_the_estimates_hold_while_the_drive_does_not_apply_the_command():
     moving = [(a.beta_hat, a.gamma_hat) != (b.beta_hat, b.gamma_hat) for a, b in zip(outs, outs[1:], strict=False)]
     # Sample k integrates the interval after sample k - 1: held for k - 1 in 5..11, i.e. k in 6..12.
     assert [k + 1 for k, m in enumerate(moving) if not m] == list(range(6, 13))
+
+
+def _memory_moves(gains, times):
+    """Over each interval between ``times`` (a motion as SAMPLES', longer): whether the adaptive estimates (adaptive)
+    or the cascade's integral (cascade) moved (the k-th: over the interval that ends at sample k + 1)."""
+    memory, kept = None, []
+    for k, t in enumerate(times):
+        _, memory = position_step(4.712 + 0.01 * k, 1.0 + 0.1 * k, t, 5.760, gains, PACKED, memory)
+        kept.append((memory.beta_hat, memory.gamma_hat) if gains.mode == "adaptive" else memory.integral)
+    return [a != b for a, b in zip(kept, kept[1:], strict=False)]
+
+
+@pytest.mark.parametrize("mode", ["adaptive", "cascade"])
+def test_the_estimates_and_the_integral_hold_over_a_gap_in_the_samples_and_the_hold_after_it(mode):
+    """A controller stopped for 0.5 s (real time): no wind-up over the gap (more than GAP of the run's shortest
+    intervals), nor over the GAP_HOLD intervals after it (while the drive's news, a latched fault, comes); then they
+    move again. Evenly spaced samples (as lock-step's) are never a gap, whatever their rate."""
+    gains = GAINS._replace(mode=mode, current_limit=1e9)
+    after = [0.509 + k * 1e-3 for k in range(GAP_HOLD + 10)]
+    paused = _memory_moves(gains, [k * 1e-3 for k in range(10)] + after)
+    assert [k + 1 for k, moved in enumerate(paused) if not moved] == list(range(10, 11 + GAP_HOLD))
+    # Resumed, the controller may first take a sample stamped within the pause (the last its transport kept), then
+    # the newest: two long intervals in a row, both gaps; the hold counts from the second.
+    paused = _memory_moves(gains, [k * 1e-3 for k in range(10)] + [0.266] + after)
+    assert [k + 1 for k, moved in enumerate(paused) if not moved] == list(range(10, 12 + GAP_HOLD))
+    for period in (1e-3, 0.1, 1.0):  # a position loop at 1 kHz, 10 Hz, 1 Hz
+        assert all(_memory_moves(gains, [k * period for k in range(30)])), period
 
 
 @pytest.mark.parametrize(("before", "after"), list(itertools.permutations(MODES, 2)))

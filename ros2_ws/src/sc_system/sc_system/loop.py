@@ -71,6 +71,8 @@ class LoopState(NamedTuple):
     switch_time: float  # [s]
     law_speed_error: float  # the cascade's omega* - theta_dot [rad/s]
     law_integral: float  # its integral I [A]
+    law_period: float  # the shortest interval between its samples so far [s]
+    law_hold: int  # intervals still to hold after a gap in its samples
     speed_time: float  # the law's speed estimate (sc_model.sensors.SpeedSample) [s], NaN before the first sample
     speed_angle: float  # [rad]
     speed: float  # [rad/s]
@@ -103,7 +105,7 @@ def initial_loop_state(setup) -> np.ndarray:
     drive = measure_drive(state, setup.plant)
     return pack(LoopState(*state, *(float(v) for v in drive), FAULT_NONE, initial_noise_state(setup.sensors.noise_seed),
                           0.0, 0.0, 0.0, 0.0, False, math.nan,
-                          False, 0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0,
+                          False, 0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0,
                           math.nan, 0.0, 0.0, 0.0, *SAFE_DUTIES))
 
 
@@ -139,7 +141,8 @@ def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, pla
         speed = crank_speed_estimate(SpeedSample(r.speed_time, r.speed_angle, r.speed), t, joints.crank_angle,
                                      joints.crank_speed, speed_filter)
         memory = PositionMemory(r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
-                                r.law_integrate, r.switch_offset, r.switch_time, r.law_speed_error, r.law_integral)
+                                r.law_integrate, r.switch_offset, r.switch_time, r.law_speed_error, r.law_integral,
+                                r.law_period, r.law_hold)
         out, memory = position_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
                                              setpoint[3], law[0], nominal, memory, r.law_started, True)
         r.law_started = True
@@ -147,6 +150,7 @@ def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, pla
         r.sliding_surface, r.f_n, r.law_time = memory.sliding_surface, memory.f_n, memory.time
         r.law_integrate, r.switch_offset, r.switch_time = memory.integrate, memory.switch_offset, memory.switch_time
         r.law_speed_error, r.law_integral = memory.speed_error, memory.integral
+        r.law_period, r.law_hold = memory.period, memory.hold
         r.speed_time, r.speed_angle, r.speed = speed.time, speed.angle, speed.speed
         r.iq_ref = out.iq_ref
         row[0], row[1], row[2] = joints.crank_angle, joints.crank_speed, joints.slider_position

@@ -10,7 +10,9 @@ Memory advances on the sample stamps (forward Euler over the last interval, with
 the law needs no rate parameter. Two things the paper leaves out, neither active in its (unsaturated, single-mode)
 runs:
   anti-windup   the adaptive estimates and the cascade's integral hold over an interval whose command was
-                saturated (|u| > current_limit) or that the drive did not apply (``drive_applying`` false)
+                saturated (|u| > current_limit) or that the drive did not apply (``drive_applying`` false), and
+                over a gap in the samples (an interval more than GAP times the shortest of the run: the
+                controller stopped, or its samples did) and over the GAP_HOLD intervals after it
   bumpless      at a change of law, what the old law and the new one differ by at that sample is added to the new
                 one and fades out linearly over ``mode_switch_fade`` [s]; entering the cascade, its integral takes
                 that difference instead (within +-current_limit), so iq* is continuous and nothing fades
@@ -30,6 +32,18 @@ from sc_controller.laws.cascade import advanced_integral, cascade_command, casca
 from sc_controller.laws.computed_torque import adapted_estimates, computed_torque_command, nominal_model
 from sc_controller.laws.gains import ADAPTIVE, CASCADE, PositionGains
 
+# An interval more than GAP times the shortest of the run (the position loop's period, as the law learns it from its
+# stamps) is a gap in the samples: over 10 ms at the shipped 1 kHz; lock-step's samples are evenly spaced and never
+# make one, at any rate. What the drive applied over a gap is not known, nor, for a while after it, whether it applies
+# now: in real time a drive whose commands stopped for its command watchdog's 50 ms has latched its fault, and the
+# news of it (/diagnostics, sent during the gap) reaches the controller 1-3 samples after it resumed, or once the
+# writer's next heartbeat (50 ms, sc_runtime's Fast DDS profile) has repaired what the transport lost (51 ms seen).
+# So the estimates and the integral hold over the gap and over the GAP_HOLD intervals after it (100 ms at 1 kHz), and
+# from then on as the drive's faults say: no wind-up across a pause of the controller. (The first samples it answers
+# after a pause may be stamped within it, the last its transport kept: each is a gap of its own, or within the hold.)
+GAP = 10
+GAP_HOLD = 100
+
 
 class PositionMemory(NamedTuple):
     """What the law carries between samples."""
@@ -40,11 +54,13 @@ class PositionMemory(NamedTuple):
     sliding_surface: float  # S at the previous sample [rad/s]
     f_n: float  # f_n at the previous sample [rad/s^2]
     time: float  # previous sample time [s]
-    integrate: bool = True  # the previous sample's command was applied unsaturated: estimates and integral advance
+    integrate: bool = True  # the previous sample's command was applied unsaturated, after a gap's hold: they advance
     switch_offset: float = 0.0  # old law's u - new law's u at the last change of law [A]
     switch_time: float = 0.0  # when that change happened [s]
     speed_error: float = 0.0  # the cascade's omega* - theta_dot at the previous sample [rad/s]
     integral: float = 0.0  # the cascade's integral I [A]
+    period: float = 0.0  # the shortest interval between two samples of the run so far [s] (0: none yet)
+    hold: int = 0  # intervals still to hold after a gap in the samples (GAP_HOLD)
 
 
 class ControlOutput(NamedTuple):
@@ -59,7 +75,7 @@ class ControlOutput(NamedTuple):
     iq_ref: float  # u limited to +-current_limit [A]
 
 
-NO_MEMORY = PositionMemory(0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0)  # before the first sample
+NO_MEMORY = PositionMemory(0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0)  # before the first sample
 
 
 def position_step(
@@ -109,21 +125,27 @@ def position_law(theta: float, theta_dot: float, time: float, target_crank_angle
         feedforward = cascade_feedforward(target_crank_angle, target_crank_speed, target_crank_acceleration, nominal)
     integral = 0.0
     switch_offset, switch_time = 0.0, time
+    period = 0.0
+    hold = 0
     if started:
         switch_offset, switch_time = memory.switch_offset, memory.switch_time
         dt = time - memory.time
+        period = dt if memory.period == 0.0 else min(memory.period, dt)
+        gap = memory.period > 0.0 and dt > GAP * memory.period  # this sample ends a gap in the samples
+        hold = GAP_HOLD if gap else max(memory.hold - 1, 0)
+        advance = memory.integrate and not gap
         old_beta, old_gamma = beta, gamma  # the estimates the previous sample's law has now
         old_integral = 0.0
         if memory.law == ADAPTIVE:
             old_beta, old_gamma = memory.beta_hat, memory.gamma_hat  # held (anti-windup) unless:
-            if memory.integrate:  # eqns 48-49
+            if advance:  # eqns 48-49
                 old_beta, old_gamma = adapted_estimates(memory.beta_hat, memory.gamma_hat, memory.sliding_surface,
                                                         memory.f_n, dt, alpha, gains.eta_beta, gains.eta_gamma)
             if law == ADAPTIVE:
                 beta_hat, gamma_hat = old_beta, old_gamma
         elif memory.law == CASCADE:
             old_integral = memory.integral  # held (anti-windup) unless:
-            if memory.integrate:
+            if advance:
                 old_integral = advanced_integral(memory.integral, memory.speed_error, dt, gains.cascade_ki,
                                                  gains.current_limit)
             integral = old_integral
@@ -152,11 +174,11 @@ def position_law(theta: float, theta_dot: float, time: float, target_crank_angle
     if switch_offset:
         u += switch_offset * _fade(time - switch_time, gains.mode_switch_fade)
     iq_ref = min(gains.current_limit, max(-gains.current_limit, u))
-    integrate = drive_applying and abs(u) <= gains.current_limit
+    integrate = drive_applying and abs(u) <= gains.current_limit and hold == 0
     return (
         ControlOutput(error, error_rate, sliding_surface, beta_hat, gamma_hat, u, iq_ref),
         PositionMemory(law, beta_hat, gamma_hat, sliding_surface, model.f_n, time, integrate, switch_offset,
-                       switch_time, omega_error, integral),
+                       switch_time, omega_error, integral, period, hold),
     )
 
 
