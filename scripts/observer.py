@@ -10,6 +10,7 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from sc_interfaces.msg import ControllerState
 from sc_runtime.qos import LOCKSTEP_QOS
 from sensor_msgs.msg import JointState
@@ -26,10 +27,10 @@ def main(argv: list[str]) -> int:
     executor.add_node(node)
     end = time.monotonic() + float(argv[0])
     try:
-        while time.monotonic() < end:
+        while time.monotonic() < end and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):  # SIGINT / SIGTERM: the bench is done with it
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException, _rclpy.RCLError):  # SIGINT / SIGTERM: the bench is done
+        pass  # with it (rclpy's handler may have shut the context down inside spin_once: RCLError)
     print(json.dumps(counts), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
