@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 RUN := source ./env.sh &&
 
-.PHONY: setup demo test test-realtime test-unit test-system test-durations lint bench profile clean
+.PHONY: setup demo test test-realtime test-unit test-system test-durations lint bench profile tune clean
 
 setup:
 	@bash scripts/setup.sh
@@ -37,6 +37,12 @@ test-system: setup
 
 bench: setup
 	@$(RUN) python scripts/bench.py
+
+# The shipped tuning problems (each tunes the three laws) and the laws side by side (README, "Which law, which gains").
+tune: setup
+	@$(RUN) python launch_scripts/study.py --tune ros2_ws/src/sc_study/config/tune_step.yaml --out runs/tune/step
+	@$(RUN) python launch_scripts/study.py --tune ros2_ws/src/sc_study/config/tune_reciprocation.yaml --out runs/tune/reciprocation
+	@$(RUN) python scripts/compare_laws.py --step-tuned runs/tune/step --tracking-tuned runs/tune/reciprocation
 
 profile: setup
 	@$(RUN) python scripts/profile_run.py -- --deployment composed
