@@ -121,6 +121,7 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
     from action_msgs.msg import GoalStatus
     from conftest import Probe
     from rclpy.action import ActionClient
+    from rclpy.qos import QoSProfile
     from rclpy.serialization import deserialize_message
     from sc_interfaces.action import MoveSlider
     from sc_runtime.qos import loop_qos
@@ -132,7 +133,8 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
         with Probe("motion_probe") as probe:
             joints: list[bytes] = []  # every sample, undecoded (not probe.record: a 120 s run would never drain)
             probe.node.create_subscription(JointState, "/joint_states", joints.append, loop_qos(True), raw=True)
-            client = ActionClient(probe.node, MoveSlider, "/position_controller_node/move_slider")
+            client = ActionClient(probe.node, MoveSlider, "/position_controller_node/move_slider",  # (a second of
+                                  feedback_sub_qos_profile=QoSProfile(depth=100))  # feedback kept, as the server)
             assert client.wait_for_server(timeout_sec=60.0)
             # The server's side of the discovery may lag this side's on a loaded machine: Fast DDS drops a response
             # to a client whose reader it has not matched yet ("failed to send response (timeout)").

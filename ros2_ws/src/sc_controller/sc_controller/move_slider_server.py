@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from rclpy.action import ActionServer, CancelResponse
+from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from sc_interfaces.action import MoveSlider
 from sc_runtime.messages import to_stamp
@@ -20,6 +21,7 @@ from sc_controller.goals import Ended, Goal, GoalSchedule
 from sc_controller.motion import MotionResult
 
 FEEDBACK_EVERY = 10  # position samples between two MoveSlider feedbacks (100 Hz of simulated time at 1 kHz)
+FEEDBACK_DEPTH = 100  # feedback messages kept for a reader that lags (1 s of them)
 
 
 class MoveSliderServer:
@@ -33,8 +35,11 @@ class MoveSliderServer:
         self._handles: dict[bytes, tuple] = {}  # goal id -> (goal handle, Future of its MotionResult)
         self._feedback_key: bytes | None = None
         self._samples = 0  # of the motion that has the feedback
+        # Feedback at 100 Hz of simulated time: a second of it kept for a reader that lags (rclpy's default, 10, lost
+        # samples to a client starved for 60 ms on a busy machine: reliable, but overwritten before acknowledged).
         self.server = ActionServer(node, MoveSlider, "~/move_slider", execute_callback=self._execute,
-                                   handle_accepted_callback=self._on_accepted, cancel_callback=self._on_cancel)
+                                   handle_accepted_callback=self._on_accepted, cancel_callback=self._on_cancel,
+                                   feedback_pub_qos_profile=QoSProfile(depth=FEEDBACK_DEPTH))
 
     def _on_accepted(self, goal_handle) -> None:
         """Check the goal (refused: its execution aborts at once with the reason); it starts at its start time."""
