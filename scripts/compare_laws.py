@@ -15,9 +15,8 @@ import numpy as np
 import yaml
 from sc_controller.goals import load_goals
 from sc_controller.laws.gains import MODES
-from sc_study.batch import simulate, times
 from sc_study.spec import Scenario, load_study_spec, scenario_setup
-from sc_study.study import TOLERANCE, scenario_metrics
+from sc_study.study import TOLERANCE, run_study
 from sc_system.reference_loop import held_where_it_starts, run_reference
 
 CASES = ("nominal", "load", "load_disturbance")
@@ -37,13 +36,9 @@ def tuned_gains(directory: pathlib.Path | None, law: str) -> dict | None:
 
 
 def over(spec: dict, values: dict) -> list[dict]:
-    """The metrics of every scenario of the study ``spec`` with ``values`` on top (batch engine)."""
+    """The rows (values and metrics) of every scenario of the study ``spec`` with ``values`` on top (batch engine)."""
     study = load_study_spec(spec, "compare")
-    built = [scenario_setup(Scenario(s.index, {**s.values, **values}), study.case) for s in study.scenarios]
-    setups, goals = zip(*built, strict=True)
-    t = times(setups[0].schedule, study.duration)
-    return [scenario_metrics(t, trace, setup) for setup, trace in zip(setups, simulate(setups, study.duration, goals),
-                                                                      strict=True)]
+    return run_study(study._replace(scenarios=[Scenario(s.index, {**s.values, **values}) for s in study.scenarios]))
 
 
 def step_row(values: dict) -> list[str]:

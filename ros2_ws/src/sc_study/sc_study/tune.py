@@ -21,6 +21,7 @@ import math
 import pathlib
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,11 +33,16 @@ EXIT_INFEASIBLE = 3  # no candidate met the constraints
 NODE_SECTIONS = {"plant": "/**/plant_node", "foc": "/**/foc_node", "controller": "/**/position_controller_node"}
 
 
+@dataclass
 class Judgement:
-    """A candidate's figures: its gains, objective, misses of the constraints (0: it meets them all), why."""
+    """A candidate's figures: its gains, objective, misses of the constraints (0: it meets them all), why, and its
+    scenarios' rows."""
 
-    def __init__(self, gains: dict, objective: float, misses: float, reasons: list[str], rows: list[dict]) -> None:
-        self.gains, self.objective, self.misses, self.reasons, self.rows = gains, objective, misses, reasons, rows
+    gains: dict
+    objective: float
+    misses: float
+    reasons: list[str]
+    rows: list[dict]
 
     @property
     def feasible(self) -> bool:
