@@ -93,7 +93,7 @@ def test_a_controller_host_needs_no_plant_simulator():
 BAD_PARAMS = [
     ("plant.load_mass=-3", "load_mass must be >= 0, got -3.0"),
     ("plant.nonsense=1.0", "plant_node has no parameter 'nonsense'"),
-    ("pump.load_mass=1.0", "NODE must be one of plant, foc, controller"),
+    ("pump.load_mass=1.0", "NODE must be one of plant, foc, controller, link"),
     ("plant.load_mass", "is not NODE.NAME=VALUE"),
     ("plant.load_mass=heavy", "load_mass must be a double, got 'heavy'"),
     ("plant.load_mass=nan", "load_mass must be finite, got nan"),

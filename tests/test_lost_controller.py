@@ -28,8 +28,8 @@ DURATION = 6.0  # [s] simulated (room for a reset of a trip at the start, below)
 PAUSE = 0.5  # how long the controller's process stays stopped after the drive tripped [s of wall time]
 SETTLE = 0.02  # [s of simulated time] after the ramp, for the current loop to bring the current to zero (~1 ms)
 ZERO_TORQUE = 0.02  # [N m]: "zero", under 1 % of the motor's rated 2.6 N m (as tests/test_watchdogs.py)
-TRIP = re.compile(r"foc_node at (\d+\.\d+) s: no current command for more than 50 ms \(last at (\d+\.\d+) s\): "
-                  r"iq\* ramps to zero")
+TRIP = re.compile(r"foc_node at (\d+\.\d+) s: no current command for more than 50 ms "
+                  r"\(the last came due at (\d+\.\d+) s\): iq\* ramps to zero")
 FOC_TRIP_LOGGED = "[foc_node]: fault at "  # the drive's log line of a trip of the FOC
 
 

@@ -41,6 +41,11 @@ BAD_VALUES = [
     ("foc_node", "voltage_limit", -1.0),
     ("foc_node", "ki", math.inf),
     ("foc_node", "lockstep", False),  # read-only
+    ("foc_node", "link.latency", -0.001),  # the link's (sc_model.link): a negative latency
+    ("position_controller_node", "link.sample_loss", 1.5),  # a probability above 1
+    ("foc_node", "link.command_loss", math.nan),
+    ("position_controller_node", "link.outage_ends", [0.5]),  # an end with no start
+    ("foc_node", "link.outage_starts", ["soon"]),  # not an array of doubles
 ]
 
 
@@ -84,8 +89,10 @@ def test_gain_and_load_changes_take_effect_and_bad_values_are_refused(tmp_path):
                 "plant_node": {"load_mass": 1.4, "friction_coefficient": 0.1, "external_force": 0.0,
                                "current_loop_rate": 5000.0},
                 "position_controller_node": {"lambda_e": 10.0, "k_gain": 0.8, "target_position": 0.4425,
-                                             "mode": "adaptive", "current_limit": 8.0, "eta_beta": 1.0},
-                "foc_node": {"voltage_limit": 179.0, "current_bandwidth": 500.0, "kp": 0.0},
+                                             "mode": "adaptive", "current_limit": 8.0, "eta_beta": 1.0,
+                                             "link.sample_loss": 0.0},
+                "foc_node": {"voltage_limit": 179.0, "current_bandwidth": 500.0, "kp": 0.0, "link.latency": 0.0,
+                             "link.command_loss": 0.0},
             }
             for node, expected in kept.items():
                 got = probe.call(clients[node].get_parameters(list(expected))).values

@@ -57,7 +57,7 @@
     lockstep: true              # wait for the current command at position ticks (false: real time)
     use_sim_time: true          # its clock follows the plant's /clock (rclpy's parameter)
     command_timeout: 10.0       # lock-step: wall-clock seconds to wait for a current command [s]
-    command_watchdog: 0.05      # real time: no new current command for this long [s] -> iq* ramps to 0 (latched)
+    command_watchdog: 0.05      # no current command came due for this long [s] -> iq* ramps to 0 (latched)
     ramp_rate: 2000.0           # [A/s] of that ramp to zero (5 A in 2.5 ms)
     expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])
     command_publisher_node: position_controller_node  # /drive/current_command is accepted from this node only

@@ -20,6 +20,12 @@ def default_config_path() -> pathlib.Path:
     return package_config_path("sc_controller", "controller.yaml", pathlib.Path(__file__).resolve().parents[1])
 
 
+def load_link_config() -> dict:
+    """The link's defaults, config/link.yaml (keyed ``/**``: both ends load it), with flat names (``link.latency``)."""
+    path = package_config_path("sc_controller", "link.yaml", pathlib.Path(__file__).resolve().parents[1])
+    return load_node_parameters(path, "/**")
+
+
 def load_config(node_key: str, path: str | pathlib.Path | None = None) -> dict:
     """Every parameter of ``node_key`` in controller.yaml, with flat names (``nominal.crank_mass``)."""
     return load_node_parameters(path if path is not None else default_config_path(), node_key)

@@ -1,17 +1,21 @@
 """foc_node: the field-oriented current loop of the drive.
 
-    parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V] (run time);
-                lockstep, command_timeout, command_watchdog [s], ramp_rate [A/s], its motor model
-                motor.* (read-only; sc_controller.parameters)
+    parameters  current_bandwidth [Hz] or kp [V/A] / ki [V/(A s)], voltage_limit [V], the controller's link
+                link.* (sc_model.link: latency, jitter [s], sample_loss, command_loss, outage_starts,
+                outage_ends [s], seed) (run time); lockstep, command_timeout, command_watchdog [s],
+                ramp_rate [A/s], its motor model motor.* (read-only; sc_controller.parameters)
     services    ~/reset_fault (std_srvs/Trigger): clear a latched command-timeout fault; the lifecycle
                 services (a managed node, sc_runtime.managed)
     subscribes  /drive/state (sc_interfaces/DriveState), /drive/current_command (CurrentCommand) from
                 command_publisher_node's writer only
     publishes   /drive/pwm_command (sc_interfaces/PwmCommand) answering every DriveState,
                 /diagnostics (diagnostic_msgs/DiagnosticArray) when its fault state changes
-In real time, when current commands stop for longer than command_watchdog, iq* ramps to zero
-at ramp_rate and stays there (a latched fault) until ~/reset_fault succeeds with commands back.
-In lock-step, a DriveState with position_tick waits for the current command of the same stamp.
+The drive's end of the controller's link (sc_model.link): each current command goes into its delay line (unless
+the link loses it) and takes force at its due time, t_k + latency + jitter_k; when no command has come due for
+longer than command_watchdog, iq* ramps to zero at ramp_rate and stays there (a latched fault) until
+~/reset_fault succeeds with commands back; in lock-step and real time alike (the ideal link: every command in
+force at its sample's period). In lock-step, a DriveState with position_tick waits for the current command of the
+same stamp, unless the link loses that sample (position_controller_node does not answer it).
 A sample (or the current command answering it) stamped 0 after others is a new run (a restarted
 plant): the loop starts again from rest
 (PI memory, command in force, stamps); a latched fault stays latched until reset. A current command
@@ -28,7 +32,22 @@ from math import isfinite
 
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_model.kernel import pack
-from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, command_overdue, ramp_to_zero
+from sc_model.link import (
+    FULL,
+    LOST,
+    NO_STAMP,
+    CommandState,
+    delay_line,
+    drive_command,
+    drive_send,
+    grown,
+    link_config,
+    link_from_mapping,
+    load_blocks,
+    outage_table,
+    sample_lost,
+)
+from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES
 from sc_model.timing import seconds
 from sc_runtime.cdr import DriveSample, decode_current_command, decode_drive_state, encode_pwm
 from sc_runtime.faults import FaultChannel
@@ -44,7 +63,7 @@ from sc_runtime.writer_filter import WriterFilter
 
 from sc_controller.config import foc_gains, motor_model
 from sc_controller.laws.foc import FocMemory, current_loop
-from sc_controller.parameters import FOC_RUNTIME, check_foc, foc_specs
+from sc_controller.parameters import FOC_RUNTIME, LINK_RUNTIME, check_foc, check_link_setting, foc_specs
 
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
 
@@ -67,6 +86,11 @@ def state_problem(stamp: int, sample: DriveSample, position_tick: bool, fault: i
     return "non-finite value or no DC bus"
 
 
+def check_foc_setting(setting: dict) -> None:
+    """Raise ValueError when the run-time values ``setting`` are not a usable setting (the link's, checked whole)."""
+    check_link_setting(setting)
+
+
 class FocNode(ManagedComponent):
     """Answers every DriveState sample with PWM duty cycles."""
 
@@ -77,16 +101,17 @@ class FocNode(ManagedComponent):
         specs = foc_specs()
         values = declare_all(self, specs)
         check_foc(values)
-        self.values = {name: values[name] for name in FOC_RUNTIME}
+        self.values = {name: values[name] for name in (*FOC_RUNTIME, *LINK_RUNTIME)}
         lockstep = bool(values["lockstep"])
         self.command_watchdog = float(values["command_watchdog"])
         self.command_watchdog_ns = round(self.command_watchdog * 1e9)
         self.ramp_rate = float(values["ramp_rate"])
+        self._take_link(self.values)
         self.command_publisher_node = str(values["command_publisher_node"])
         self.motor = motor_model(values)
         self.gains = foc_gains(self.values, self.motor)
         self.gains_packed = pack(self.gains)  # what the compiled law takes
-        self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters))
+        self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters, check_foc_setting))
 
         # How a sample meets its command: the runtime's (sc_runtime.pacing: lock-step waits at position ticks).
         self.join = join_for(self, lockstep, float(values["command_timeout"]), self._awaited)
@@ -100,6 +125,7 @@ class FocNode(ManagedComponent):
                                   lambda: self.last_stamp or 0)
         for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
             current_loop((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, False, self.gains_packed, memory)
+        load_blocks()  # the link's compiled blocks loaded now, not at a sample
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
         self.configured = False  # configured once: samples are taken (and answered)
@@ -138,16 +164,32 @@ class FocNode(ManagedComponent):
         self.configured = False
         self._start_run()
 
+    def _take_link(self, values: dict) -> None:
+        """The link from the ``link.*`` among ``values``, with this drive's watchdog (sc_model.link)."""
+        self.link = link_from_mapping(values)
+        self.link_packed = pack(link_config(self.link, self.command_watchdog, self.ramp_rate))
+        self.link_ideal = bool(self.link_packed["ideal"][0])
+        self.outages = outage_table(self.link)
+        if not hasattr(self, "line") or self.line.shape[0] < delay_line(self.link, 1e-3).shape[0]:
+            self.line = delay_line(self.link, 1e-3)  # (grown when a faster position loop fills it)
+
     def _start_run(self) -> None:
         """The loop from rest, for a run that starts at stamp 0."""
-        self.applied_iq = 0.0  # iq* applied (the command, or its ramp to zero under a fault) [A]
+        self.command_state = pack(CommandState())  # the link's drive end: the command in force, the watchdog
+        self.line[0] = 0.0  # the delay line empty
+        self.lost_commands = 0  # lost on the link this run
+        self.link_mismatch = False  # a command came for a sample this end's link loses
         self.memory = FocMemory()
-        self.command = (0.0, 0.0)  # (iq*, id*) in force [A]
+        self.command = (0.0, 0.0)  # (iq*, id*) the newest command received [A]
         self.command_in.forget()
         self.state_in.forget()
-        self.last_stamp_applied: int | None = None
         self.join.release()
         self.runs += 1
+
+    @property
+    def applied_iq(self) -> float:
+        """iq* the current loop applies [A]: the command in force, or its ramp to zero under a fault."""
+        return float(self.command_state["applied_iq"][0])
 
     @property
     def command_stamp(self) -> int | None:
@@ -167,18 +209,33 @@ class FocNode(ManagedComponent):
 
     def _apply_parameters(self, changes: dict[str, float]) -> None:
         """Checked run-time changes (current_bandwidth [Hz], kp [V/A], ki [V/(A s)], voltage_limit [V];
-        sc_runtime.parameters.RuntimeParameters): the gains from them, in force from the next sample."""
+        sc_runtime.parameters.RuntimeParameters), and the link's link.*: in force from the next sample."""
         self.values = {**self.values, **changes}
         self.gains = foc_gains(self.values, self.motor)
         self.gains_packed = pack(self.gains)
+        if any(name in LINK_RUNTIME for name in changes):
+            self._take_link(self.values)
 
     def _awaited(self) -> str:
+        link = "" if self.link_ideal else " (a sample this node's link keeps: are both ends' link.* the same?)"
         return (f"{self.resolve_topic_name(TOPIC_CURRENT_COMMAND)} from {self.command_publisher_node} with stamp "
-                f"{seconds(self.join.awaited_stamp()):.6f} s")
+                f"{seconds(self.join.awaited_stamp()):.6f} s{link}")
 
     def _on_command(self, stamp: int, iq_ref: float, id_ref: float) -> None:
-        """A checked current command (sc_runtime.ports): in force from now; it answers a sample waiting for it."""
+        """A checked current command (sc_runtime.ports): into the link's delay line (in force at its due time); it
+        answers a sample waiting for it."""
         self.command = (iq_ref, id_ref)
+        sent = drive_send(self.command_state, stamp, iq_ref, self.line, self.link_packed, self.outages)
+        while sent == FULL:
+            self.line = grown(self.line)
+            sent = drive_send(self.command_state, stamp, iq_ref, self.line, self.link_packed, self.outages)
+        self.lost_commands += sent == LOST
+        if not self.link_ideal and not self.link_mismatch and sample_lost(stamp, self.link_packed, self.outages):
+            self.link_mismatch = True  # said once: the run is not the link's model
+            self.get_logger().error(
+                f"a current command answers the sample at {seconds(stamp):.6f} s, which this node's link.* lose: "
+                f"position_controller_node's link.* differ from this node's (set both from one file, or run_system "
+                f"--param link.NAME=VALUE)")
         held = self.join.command(stamp)
         if held is not None:
             self._answer(*held)
@@ -186,6 +243,8 @@ class FocNode(ManagedComponent):
     def _on_state(self, stamp: int, sample: DriveSample, position_tick: bool, power_stage_fault: int) -> None:
         """A checked drive sample (sc_runtime.ports): answered now, or once its command is there (the join)."""
         fault = bool(power_stage_fault)
+        if position_tick and not self.link_ideal and sample_lost(stamp, self.link_packed, self.outages):
+            position_tick = False  # the controller never sees this sample: no command answers it
         if not self.controlling or self.join.sample(stamp, position_tick, self.command_stamp, (sample, fault)):
             self._answer(stamp, sample, fault)
 
@@ -197,10 +256,9 @@ class FocNode(ManagedComponent):
             self.pwm_pub.publish(encode_pwm(stamp, *SAFE_DUTIES))
             self.counts.published[TOPIC_PWM] += 1
             return
-        iq_ref, id_ref = self.command
-        if self.join.watchdog:
-            iq_ref = self._watchdog(stamp)
-            id_ref = 0.0 if self.fault.latch.active else id_ref
+        iq_ref, id_ref = self._command_in_force(stamp), self.command[1]
+        if self.fault.latch.active:
+            id_ref = 0.0
         out, self.memory = current_loop(
             (sample.i_a, sample.i_b, sample.i_c), sample.electrical_angle, sample.rotor_speed, sample.dc_bus_voltage,
             iq_ref, id_ref, seconds(stamp), power_stage_fault, self.gains_packed, self.memory,
@@ -208,24 +266,25 @@ class FocNode(ManagedComponent):
         self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
         self.counts.published[TOPIC_PWM] += 1
 
-    def _watchdog(self, stamp: int) -> float:
-        """Real time: the iq* to apply at ``stamp`` [ns]; latches a fault when commands have stopped."""
-        if command_overdue(stamp, self.command_stamp, self.command_watchdog_ns):
+    def _command_in_force(self, stamp: int) -> float:
+        """The iq* to apply at ``stamp`` [ns] (sc_model.link.command_in_force: the newest command due, under the
+        watchdog); a trip of the watchdog latches the node's fault, and a reset of it clears the watchdog's."""
+        state = self.command_state
+        latched = state["watchdog_latched"]
+        if latched[0] and not self.fault.latch.active:  # ~/reset_fault since the last period
+            latched[0] = False
+        iq_ref = drive_command(state, stamp, self.line, self.link_packed)
+        if latched[0] and not self.fault.latch.active:
+            due = int(state["command_due"][0])
             self.fault.trip(FAULT_COMMAND_TIMEOUT,
                             f"no current command for more than {self.command_watchdog * 1e3:g} ms "
-                            f"(last at {seconds(self.command_stamp):.4f} s): iq* ramps to zero", stamp)
-        if not self.fault.latch.active:
-            self.applied_iq = self.command[0]
-        else:
-            dt = seconds(stamp - self.last_stamp_applied) if self.last_stamp_applied is not None else 0.0
-            self.applied_iq = ramp_to_zero(self.applied_iq, self.ramp_rate, dt)
-        self.last_stamp_applied = stamp
-        return self.applied_iq
+                            f"(the last came due at {seconds(due):.4f} s): iq* ramps to zero", stamp)
+        return iq_ref
 
     def _fault_cause_remaining(self) -> str | None:
         """Why a reset must wait (current commands not back), or None (see FaultChannel)."""
-        if self.command_stamp is None or self.last_stamp is None or \
-                command_overdue(self.last_stamp, self.command_stamp, self.command_watchdog_ns):
+        due = int(self.command_state["command_due"][0])
+        if due == NO_STAMP or self.last_stamp is None or self.last_stamp - due > self.command_watchdog_ns:
             return "current commands have not returned"
         return None
 
@@ -237,12 +296,13 @@ class FocNode(ManagedComponent):
 
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
         return {**self.fault.diagnostic_values(),
-                "iq* applied [A]": self.applied_iq if self.join.watchdog else self.command[0],
+                "iq* applied [A]": self.applied_iq, "current commands lost on the link": self.lost_commands,
                 "current bandwidth [Hz]": self.values["current_bandwidth"], "runs started": self.runs,
                 **self.join.diagnostic_values()}
 
     def metrics(self) -> dict[str, float]:
-        return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history)), **self.join.metrics()}
+        return {"fault": float(self.fault.latch.code), "faults": float(len(self.fault.history)),
+                "link_lost_commands": float(self.lost_commands), **self.join.metrics()}
 
 
 main = component_main(FocNode)

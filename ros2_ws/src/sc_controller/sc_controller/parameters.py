@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 
 from sc_model.inverse_kinematics import crank_angle_for_slider
+from sc_model.link import PREFIX as LINK_PREFIX
+from sc_model.link import LinkParams, check_link, link_from_mapping, link_specs_table
 from sc_runtime.parameters import Spec, specs_from_file
 
 from sc_controller.config import (
@@ -16,6 +18,7 @@ from sc_controller.config import (
     MOTOR_PREFIX,
     NOMINAL_PREFIX,
     load_config,
+    load_link_config,
     motor_model,
     nominal_params,
 )
@@ -54,7 +57,7 @@ FOC_RUNTIME = {
 FOC_SETTINGS = {
     "lockstep": ("wait for current commands at position ticks (false: real time)", None, None),
     "command_timeout": ("lock-step wait for a current command [s]", 1e-3, None),
-    "command_watchdog": ("real time: current-command timeout [s]", 1e-6, None),
+    "command_watchdog": ("no current command due for this long -> iq* ramps to zero, latched [s]", 1e-6, None),
     "ramp_rate": ("ramp of iq* to zero after a command timeout [A/s]", 1e-3, None),
     "expected_pwm_subscribers": ("subscribers of /drive/pwm_command to wait for", 0, None),
     "command_publisher_node": ("the node whose current commands are accepted", None, None),
@@ -75,15 +78,41 @@ def _specs(defaults: dict, runtime: dict, settings: dict, model_prefix: str) -> 
     return specs_from_file(defaults, runtime, settings, "controller.yaml", other)
 
 
+def link_specs() -> list[Spec]:
+    """The link's parameters (``link.*``, defaults from config/link.yaml, changeable while running), which both its
+    ends declare: foc_node and position_controller_node (sc_model.link)."""
+    defaults = load_link_config()
+    table = link_specs_table()
+    specs = []
+    for name, default in zip(LinkParams._fields, LinkParams(), strict=True):
+        text, low, high = table[name]
+        value = defaults.get(LINK_PREFIX + name, default)
+        value = tuple(float(v) for v in value) if isinstance(default, tuple) else type(default)(value)
+        specs.append(Spec(LINK_PREFIX + name, value, text, False, low, high))
+    unknown = set(defaults) - {spec.name for spec in specs}
+    if unknown:
+        raise ValueError(f"link.yaml: {', '.join(sorted(unknown))} is not a parameter")
+    return specs
+
+
+LINK_RUNTIME = tuple(LINK_PREFIX + name for name in LinkParams._fields)
+
+
 def controller_specs(defaults: dict | None = None) -> list[Spec]:
-    """Every parameter position_controller_node declares (defaults from controller.yaml)."""
-    return _specs(load_config(CONTROLLER_KEY) if defaults is None else defaults, CONTROLLER_RUNTIME,
-                  CONTROLLER_SETTINGS, NOMINAL_PREFIX)
+    """Every parameter position_controller_node declares (defaults from controller.yaml and link.yaml)."""
+    return [*_specs(load_config(CONTROLLER_KEY) if defaults is None else defaults, CONTROLLER_RUNTIME,
+                    CONTROLLER_SETTINGS, NOMINAL_PREFIX), *link_specs()]
 
 
 def foc_specs(defaults: dict | None = None) -> list[Spec]:
-    """Every parameter foc_node declares (defaults from controller.yaml)."""
-    return _specs(load_config(FOC_KEY) if defaults is None else defaults, FOC_RUNTIME, FOC_SETTINGS, MOTOR_PREFIX)
+    """Every parameter foc_node declares (defaults from controller.yaml and link.yaml)."""
+    return [*_specs(load_config(FOC_KEY) if defaults is None else defaults, FOC_RUNTIME, FOC_SETTINGS, MOTOR_PREFIX),
+            *link_specs()]
+
+
+def check_link_setting(values: dict) -> None:
+    """Raise ValueError naming the parameter when the ``link.*`` among ``values`` are not a link."""
+    check_link(link_from_mapping(values))
 
 
 def check_controller(values: dict) -> None:
@@ -101,6 +130,7 @@ def check_controller(values: dict) -> None:
         raise ValueError(f"current_limit must be below the drive's over-current trip drive_current_limit "
                          f"{values['drive_current_limit']:g} A, got {values['current_limit']}")
     crank_angle_for_slider(values["target_position"], nominal_params(values), values["branch_angle"])  # reachable?
+    check_link_setting(values)
 
 
 def check_foc(values: dict) -> None:
@@ -109,3 +139,4 @@ def check_foc(values: dict) -> None:
     for name in ("stator_resistance", "d_inductance", "q_inductance", "torque_constant", "pole_pairs"):
         if not getattr(motor, name) > 0:
             raise ValueError(f"motor.{name} must be > 0, got {getattr(motor, name)}")
+    check_link_setting(values)

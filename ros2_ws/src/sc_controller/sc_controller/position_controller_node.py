@@ -3,8 +3,8 @@ cascade beside them (sc_controller.laws.position).
 
     parameters  mode (robust|adaptive|cascade), lambda_e [1/s], k_gain [A s/rad], eta_beta, eta_gamma,
                 cascade_kp [1/s], cascade_kv [A s/rad], cascade_ki [A/rad], cascade_feedforward,
-                target_position [m], current_limit [A] (all at run time); its nominal model
-                nominal.* (read-only; sc_controller.parameters)
+                target_position [m], current_limit [A], the link link.* (sc_model.link) (all at run time); its
+                nominal model nominal.* (read-only; sc_controller.parameters)
     subscribes  /joint_states (sensor_msgs/JointState: crank_joint, slider_joint)
     publishes   /drive/current_command (sc_interfaces/CurrentCommand), /controller/state
                 (sc_interfaces/ControllerState), both stamped with the JointState answered
@@ -12,9 +12,10 @@ cascade beside them (sc_controller.laws.position).
                 tracked with the law's desired trajectory (sc_controller.goals, .motion); a goal starts at
                 the first sample at or after its start_time and preempts the running one; feedback at
                 its first sample, every FEEDBACK_EVERY samples and its last; a cancel decelerates and holds
-Every sample is answered at once (lock-step and real time alike). A sample stamped 0 after others is
-a new run (a restarted plant): the law starts again from its initial state (beta_hat, gamma_hat, the
-branch of branch_angle), with the parameters in force.
+Every sample is answered at once (lock-step and real time alike), unless the controller's link loses it
+(sc_model.link: a pure draw of its stamp, which foc_node makes too): a lost sample is counted and moves nothing.
+A sample stamped 0 after others is a new run (a restarted plant): the law starts again from its initial state
+(beta_hat, gamma_hat, the branch of branch_angle), with the parameters in force.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from math import isfinite
 
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
+from sc_model.link import link_config, link_from_mapping, load_blocks, outage_table, sample_lost
 from sc_model.metrics import TrackingErrors, final_error
 from sc_model.sensors import NO_SPEED_SAMPLE, crank_speed_estimate
 from sc_model.timing import seconds
@@ -49,7 +51,7 @@ from sc_controller.goals import GoalSchedule
 from sc_controller.laws.gains import MODES
 from sc_controller.laws.position import position_step
 from sc_controller.move_slider_server import MoveSliderServer
-from sc_controller.parameters import CONTROLLER_RUNTIME, check_controller, controller_specs
+from sc_controller.parameters import CONTROLLER_RUNTIME, LINK_RUNTIME, check_controller, controller_specs
 
 JOINT_NAMES = ["crank_joint", "slider_joint"]
 
@@ -76,8 +78,10 @@ class PositionControllerNode(Component):
         self.nominal = nominal_params(values)
         self.nominal_packed = pack(self.nominal)  # what the compiled nominal model takes
         self.branch_angle = float(values["branch_angle"])  # the measured angle's once a sample has come
-        self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME)}
+        self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME, *LINK_RUNTIME)}
         self.gains = position_gains(self.values)
+        self._take_link(self.values)
+        load_blocks()  # the link's compiled blocks loaded now, not at a sample
         self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters,
                                                               self._check_setting))
 
@@ -106,6 +110,13 @@ class PositionControllerNode(Component):
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
 
+    def _take_link(self, values: dict) -> None:
+        """The link from the ``link.*`` among ``values`` (sc_model.link: which samples it loses)."""
+        link = link_from_mapping(values)
+        self.link_packed = pack(link_config(link, 1.0, 1.0))
+        self.link_ideal = bool(self.link_packed["ideal"][0])
+        self.outages = outage_table(link)
+
     def _start_run(self) -> None:
         """The law from its initial state (beta_hat, gamma_hat, the branch), for a run that starts at stamp 0."""
         self.branch_angle = float(self.get_parameter("branch_angle").value)
@@ -117,6 +128,7 @@ class PositionControllerNode(Component):
         self.joints_in.forget()
         self.final: dict[str, float] = {}
         self.tracking = TrackingErrors()  # of the run: X - X_d and iq* at every sample
+        self.lost_samples = 0  # lost on the link this run
         self.runs += 1
 
     def _check_setting(self, setting: dict) -> None:
@@ -132,6 +144,8 @@ class PositionControllerNode(Component):
         changed_target = values["target_position"] != self.values["target_position"]
         self.values = values
         self.gains = position_gains(values)
+        if any(name in LINK_RUNTIME for name in changes):
+            self._take_link(values)
         if changed_target:
             self.goals.hold(values["target_position"], self.branch_angle)  # a step to it (once no motion runs)
 
@@ -149,6 +163,9 @@ class PositionControllerNode(Component):
 
     def _on_joints(self, stamp: int, layout: bool, theta: float, theta_dot: float, slider: float) -> None:  # noqa: ARG002
         """A checked sample of the joints (sc_runtime.ports): the law's answer, the goals' progress, the state."""
+        if not self.link_ideal and sample_lost(stamp, self.link_packed, self.outages):
+            self.lost_samples += 1  # the link lost it: it never came
+            return
         self.branch_angle = theta
         time_s = seconds(stamp)
         self.speed = crank_speed_estimate(self.speed, time_s, theta, theta_dot, self.speed_filter)  # the law's speed
@@ -187,7 +204,7 @@ class PositionControllerNode(Component):
             return {}
         t = self.tracking
         return {**self.final, "peak_iq_ref": t.peak_current, "rms_tracking_error": t.rms_tracking_error,
-                "max_tracking_error": t.max_tracking_error}
+                "max_tracking_error": t.max_tracking_error, "link_lost_samples": float(self.lost_samples)}
 
     def diagnostic_values(self, elapsed: float) -> dict[str, object]:
         final = self.final
@@ -198,7 +215,8 @@ class PositionControllerNode(Component):
                 "goals waiting": len(self.goals.pending),
                 "slider error [mm]": final.get("final_error", 0.0) * 1e3,
                 "sliding surface S [1/s]": final.get("final_sliding_surface", 0.0),
-                "peak iq* [A]": self.tracking.peak_current, "beta_hat": final.get("final_beta_hat", 0.0),
+                "peak iq* [A]": self.tracking.peak_current, "joint samples lost on the link": self.lost_samples,
+                "beta_hat": final.get("final_beta_hat", 0.0),
                 "gamma_hat [A]": final.get("final_gamma_hat", 0.0)}
 
 

@@ -16,6 +16,8 @@ from sc_launch.deployment import NODE_NAMES
 from sc_launch.errors import BadArgumentError
 from sc_launch.topology import listeners, participants, subscriber_counts
 
+LINK_PREFIX = "link."
+
 if TYPE_CHECKING:
     from sc_launch.options import RunOptions
 
@@ -24,7 +26,7 @@ START_TIMEOUT = 30.0  # [s] the plant waits for every peer of a launched run bef
 
 def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
     """'NODE.NAME=VALUE' -> (node, name, value of the parameter's type), or BadArgumentError with the reason."""
-    from sc_runtime.parameters import check_value
+    from sc_runtime.parameters import as_value, check_value
 
     try:
         target, raw = text.split("=", 1)
@@ -32,10 +34,10 @@ def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
     except ValueError:
         raise BadArgumentError(f"--param {text!r} is not NODE.NAME=VALUE") from None
     if node not in tables:
-        raise BadArgumentError(f"--param {text!r}: NODE must be one of plant, foc, controller")
+        raise BadArgumentError(f"--param {text!r}: NODE must be one of {', '.join(tables)}")
     specs = tables[node][0]
     if name not in specs:
-        raise BadArgumentError(f"--param {text!r}: {NODE_NAMES[node]} has no parameter {name!r}")
+        raise BadArgumentError(f"--param {text!r}: {NODE_NAMES.get(node, node)} has no parameter {name!r}")
     try:
         value = yaml.safe_load(raw)
     except yaml.YAMLError:
@@ -47,6 +49,9 @@ def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
         value = float(value)
     if specs[name].type is str and value is not None and not isinstance(value, str):
         value = raw
+    if specs[name].type is tuple and isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (float(value),)  # one element: link.outage_starts=2.5
+    value = as_value(specs[name].type, value)
     reason = check_value(specs[name], value)
     if reason:
         raise BadArgumentError(f"--param {text!r}: {name} {reason}")
@@ -55,10 +60,11 @@ def parse_param(text: str, tables: dict) -> tuple[str, str, object]:
 
 def file_parameters(path: str, tables: dict) -> list[tuple[str, str, object]]:
     """The (node, name, value) of a ROS 2 parameter file (``/**/position_controller_node: ros__parameters: ...``, a
-    section per node by its name, in any namespace; nested names flattened as ROS does, ``nominal.crank_mass``),
-    each checked as ``--param`` is; BadArgumentError naming the file and the key."""
+    section per node by its name, in any namespace, or ``/**`` for every node that has the parameter; nested names
+    flattened as ROS does, ``nominal.crank_mass``), each checked as ``--param`` is; BadArgumentError naming the file
+    and the key. The link's ``link.NAME`` go to the group ``link`` (both its ends)."""
     from sc_runtime.cli import read_yaml
-    from sc_runtime.parameters import check_value
+    from sc_runtime.parameters import as_value, check_value
 
     try:
         document = read_yaml(path)
@@ -70,16 +76,22 @@ def file_parameters(path: str, tables: dict) -> list[tuple[str, str, object]]:
     found = []
     for section, body in document.items():
         node = nodes.get(str(section).rstrip("/").rsplit("/", 1)[-1])
-        if node is None or not isinstance(body, dict) or set(body) != {"ros__parameters"}:
+        every = str(section) == "/**"
+        if (node is None and not every) or not isinstance(body, dict) or set(body) != {"ros__parameters"}:
             raise BadArgumentError(f"--params-file {path}: {section!r} is not a section of "
-                                   f"{', '.join(nodes)} with ros__parameters")
+                                   f"{', '.join(nodes)} (or /**) with ros__parameters")
         for name, value in _flat(body["ros__parameters"]):
+            if name.startswith(LINK_PREFIX) and "link" in tables:
+                node, name = "link", name[len(LINK_PREFIX):]
+            elif every:
+                node = next((n for n in nodes.values() if name in tables[n][0]), None)
+                if node is None:
+                    raise BadArgumentError(f"--params-file {path}: {section}: no node has a parameter {name!r}")
             spec = tables[node][0].get(name)
             if spec is None:
-                raise BadArgumentError(f"--params-file {path}: {section}: {NODE_NAMES[node]} has no parameter "
-                                       f"{name!r}")
-            if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
+                raise BadArgumentError(f"--params-file {path}: {section}: {NODE_NAMES.get(node, node)} has no "
+                                       f"parameter {name!r}")
+            value = as_value(spec.type, value)
             reason = check_value(spec, value)
             if reason:
                 raise BadArgumentError(f"--params-file {path}: {section}: {name} {reason}")
@@ -101,7 +113,7 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
     """The ROS parameters each node is started with (the recorder's too, when recording), checked; ``tables``:
     sc_launch.names.node_parameter_tables()."""
     from sc_plant.config import load_cases
-    from sc_system.parameters import couple
+    from sc_system.parameters import couple, link_to_ends
 
     lockstep = options.lockstep
     # The drive brings itself up (autostart) unless scripted goals must reach the controller before its power
@@ -116,6 +128,7 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
         "foc": {"lockstep": lockstep, "use_sim_time": True, "autostart": autostart, **counts["foc"]},
         "controller": {"mode": options.controller, "lockstep": lockstep, "use_sim_time": True,
                        **counts["controller"]},
+        "link": {},  # both ends' link.* (sc_system.parameters.link_to_ends)
     }
     if options.recording:
         params["recorder"] = {"output": str(pathlib.Path(options.out).resolve()), "compression": options.compression,
@@ -126,7 +139,11 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
     given += [parse_param(text, tables) for text in options.param]  # the command line last: it wins
     for node, name, value in given:
         params[node][name] = value
-        overrides.setdefault(NODE_NAMES[node], {})[name] = value
+        overrides.setdefault(NODE_NAMES.get(node, node), {})[name] = value
+    try:
+        link_to_ends(params)
+    except ValueError as error:
+        raise BadArgumentError(str(error)) from None
     if options.recording:  # what the run is, into the bag's metadata (custom_data), for sc_bag analyze
         params["recorder"]["run_metadata"] = json.dumps({
             "case": options.case, "controller": params["controller"]["mode"], "deployment": options.deployment,
@@ -135,6 +152,8 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
     if options.goals and not any(text.startswith("controller.target_position=") for text in options.param):
         params["controller"]["target_position"] = initial_slider_position(params["plant"], tables["plant"][0])
     for node, (specs, check) in tables.items():  # the whole setting of each node, as the node will check it
+        if node not in params:
+            continue  # (a group, checked with the nodes that hold it)
         values = {name: spec.default for name, spec in specs.items()}
         values.update(params[node])
         try:
@@ -164,6 +183,7 @@ def write_params_file(params: dict[str, dict[str, object]], path: pathlib.Path,
     (what every process loads)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     prefix = namespace.rstrip("/")
-    path.write_text(yaml.safe_dump({f"{prefix}/{NODE_NAMES[short]}": {"ros__parameters": values}
-                                    for short, values in params.items()}, sort_keys=False))
+    path.write_text(yaml.safe_dump({f"{prefix}/{NODE_NAMES[short]}": {"ros__parameters": {
+        name: list(value) if isinstance(value, tuple) else value for name, value in values.items()}}
+        for short, values in params.items()}, sort_keys=False))
     return path

@@ -109,6 +109,10 @@ def summary(options: RunOptions, result: RunResult) -> str:
             lines.append(f"  controller link        p50 {foc['controller_link_p50'] * 1e6:.0f} us, p99 "
                          f"{foc['controller_link_p99'] * 1e6:.0f} us, max {foc['controller_link_max'] * 1e6:.0f} us "
                          "(a position sample at the FOC to its command's receipt)")
+    foc = result.reports.get("foc_node", {}).get("metrics", {})
+    if ctrl.get("link_lost_samples") or foc.get("link_lost_commands"):
+        lines.append(f"  link losses            {ctrl.get('link_lost_samples', 0):.0f} joint samples, "
+                     f"{foc.get('link_lost_commands', 0):.0f} current commands (sc_model.link's draws and outages)")
     for number, outcome in enumerate(result.goals, 1):
         g = outcome["goal"]
         what = f"{g['profile'] or 'point_to_point'} to {g['target_position']:.4f} m at {g['start_time']:g} s"

@@ -15,6 +15,17 @@ Pure numpy and math, no ROS; times in s, positions in m, currents in A.
     sliding_surface_settle_time  [s]  from t[0] until |S| enters and stays below 1 % of |S(0)|
     current_ripple               [A]  standard deviation of i_q over the last RIPPLE_WINDOW of a run
     saturation_time              [s]  time the unsaturated command |iq*| spends above the current limit
+    error_envelope               [rad] the crank angle error's envelope (half its peak-to-peak) over the last
+                                      GROWTH_WINDOW of a run (the crank's: the slider's position is bounded by the
+                                      mechanism, a crank that spins away is not)
+    error_envelope_growth        [-]  that envelope over the one of the window before
+    unstable                          the loop lost stability: diverged, the crank more than pi off its setpoint
+                                      in the last GROWTH_WINDOW, or the error's envelope over it above GROWTH_FLOOR
+                                      (a settled error's ripple, an encoder's counts, do not count) and either
+                                      above GROWTH_LARGE or not shrinking: error_envelope_growth >= GROWTH_DECAY (a
+                                      current-limited loop's limit cycle neither grows nor dies). A periodic motion
+                                      repeats its tracking error: there the error's change over one period of the
+                                      motion, e(t) - e(t - T), is what must not grow
 
 A goal's tracking is accumulated sample by sample in the controller (it never holds the trace) and computed from
 the recorded series in analyze and the studies, both by :class:`TrackingErrors`: the same rule, written once.
@@ -28,6 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 RIPPLE_WINDOW = 1.0  # [s] at the end of a run over which current_ripple is taken
+GROWTH_WINDOW = 1.0  # [s] the windows error_envelope_growth compares
+GROWTH_FLOOR = 1e-3  # [rad] an envelope below 1 mrad (~0.1 mm of the slider) is no oscillation of the loop's
+GROWTH_LARGE = 0.1  # [rad] (~10 mm of the slider) an envelope this large at a run's end is a loop that does not hold
+GROWTH_DECAY = 0.95  # an envelope that shrinks by less than 5 % in a window is not dying out
 
 
 def final_error(position: float, target: float) -> float:
@@ -147,3 +162,31 @@ def saturation_time(t: np.ndarray, iq_ref_unsaturated: np.ndarray, current_limit
     if len(t) <= 1:
         return 0.0
     return float(np.count_nonzero(np.abs(np.asarray(iq_ref_unsaturated, float)) > current_limit) * (t[1] - t[0]))
+
+
+def error_envelope_growth(t: np.ndarray, e: np.ndarray, window: float = GROWTH_WINDOW) -> tuple[float, float]:
+    """(the error's envelope over the last ``window`` [s] of the run, its growth over the window before: the
+    ratio of the two envelopes [-]; inf from a zero one). The envelope is half the peak-to-peak [unit of e].
+    NaN, NaN for a run shorter than two windows."""
+    end = t[-1]
+    last, before = e[t > end - window], e[(t > end - 2 * window) & (t <= end - window)]
+    if t[-1] - t[0] < 2 * window - 1e-9 or not len(last) or not len(before):
+        return math.nan, math.nan
+    envelope = 0.5 * float(np.ptp(last))
+    previous = 0.5 * float(np.ptp(before))
+    return envelope, (envelope / previous if previous > 0.0 else (math.inf if envelope > 0.0 else 1.0))
+
+
+def unstable(t: np.ndarray, e: np.ndarray, diverged: bool, period: float = 0.0) -> bool:
+    """True when the loop lost stability (see the module's table): ``diverged``, the crank angle error ``e`` [rad]
+    beyond pi in the last window, or its envelope not shrinking; ``period`` [s] > 0: of a periodic motion, whose
+    error's change over one period is taken instead."""
+    if diverged or not np.all(np.isfinite(e)):
+        return True
+    if np.max(np.abs(e[t > t[-1] - GROWTH_WINDOW])) > math.pi:
+        return True
+    if period > 0.0:
+        lag = int(round(period / (t[1] - t[0])))
+        t, e = t[lag:], e[lag:] - e[:-lag]
+    envelope, growth = error_envelope_growth(t, e)
+    return bool(envelope > GROWTH_FLOOR and (envelope > GROWTH_LARGE or growth >= GROWTH_DECAY))

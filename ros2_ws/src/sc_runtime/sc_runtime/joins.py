@@ -1,8 +1,8 @@
 """How a node that follows the time master meets its inputs, in lock-step or in real time.
 
     foc_node      how a drive sample meets its current command (:class:`LockstepJoin`: a sample at a position
-                  tick waits for the command with its stamp; :class:`RealtimeJoin`: at once with the newest, under
-                  the command watchdog)
+                  tick waits for the command with its stamp; :class:`RealtimeJoin`: at once with the command in
+                  force; in both the link's delay line and the command watchdog decide which, sc_model.link)
     controller    what it knows of the drive's faults (:class:`DriveFaultListener` from /diagnostics in real
                   time; :class:`NoDriveFaults` in lock-step, whose runs keep to their samples alone)
 
@@ -20,9 +20,9 @@ from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT, percentile
 class LockstepJoin:
     """The current loop's join of its two inputs in lock-step (sc_runtime.lockstep): a sample at a position tick
     waits for the command with its stamp (a wait with a wall-clock timeout); every other sample is answered at
-    once with the command in force. The command watchdog does not run (a command is never late in lock-step)."""
+    once with the command in force (the link's: sc_model.link). A sample the link loses is no position tick here:
+    the controller does not answer it."""
 
-    watchdog = False
     attribution_timeout = LOCKSTEP_ATTRIBUTION_TIMEOUT
 
     def __init__(self, node, command_timeout: float, describe) -> None:
@@ -65,14 +65,13 @@ class LockstepJoin:
 
 
 class RealtimeJoin:
-    """The current loop's join in real time: every sample answered at once with the newest command, under the
-    command watchdog (iq* ramps to zero when commands stop).
+    """The current loop's join in real time: every sample answered at once with the command in force (the link's:
+    sc_model.link, under the command watchdog).
 
     It also measures the controller's link on the drive's own clock: from a position tick's sample reaching the
     current loop to the receipt of the command answering it (the joints' way out to the controller, its law, the
     command's way back), p50 / p99 / max [s]."""
 
-    watchdog = True
     attribution_timeout = 0.0
 
     def __init__(self, node, command_timeout: float, describe) -> None:  # noqa: ARG002

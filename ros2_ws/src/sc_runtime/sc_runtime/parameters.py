@@ -8,6 +8,7 @@ checks the node's changes while it runs (:class:`RuntimeParameters`).
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -20,7 +21,19 @@ if TYPE_CHECKING:
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
-_TYPE_NAMES = {bool: "a bool", int: "an integer", float: "a double", str: "a string"}
+_TYPE_NAMES = {bool: "a bool", int: "an integer", float: "a double", str: "a string",
+               tuple: "an array of doubles"}
+
+
+def as_value(spec_type: type, value: object) -> object:
+    """A ROS parameter's ``value`` in the spec's type where ROS gives another form of it: an integer for a
+    double, a list or array.array (or an integer array) for an array of doubles (a tuple of floats)."""
+    if spec_type is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec_type is tuple and isinstance(value, (list, tuple, array.array)) and \
+            all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return tuple(float(v) for v in value)
+    return value
 
 
 @dataclass(frozen=True)
@@ -29,7 +42,7 @@ class Spec:
     whether it may change while running, and its range (inclusive) or allowed strings."""
 
     name: str
-    default: bool | int | float | str
+    default: bool | int | float | str | tuple[float, ...]
     description: str
     read_only: bool = False
     low: float | None = None
@@ -42,11 +55,17 @@ class Spec:
 
 
 def check_value(spec: Spec, value: object) -> str | None:
-    """Why ``value`` is not acceptable for ``spec`` (type, finiteness, range, choices), or None."""
-    if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
+    """Why ``value`` is not acceptable for ``spec`` (type, finiteness, range, choices), or None (an array of
+    doubles: every element's)."""
+    value = as_value(spec.type, value)
     if type(value) is not spec.type:
         return f"must be {_TYPE_NAMES[spec.type]}, got {value!r}"
+    if spec.type is tuple:
+        for element in value:
+            reason = check_value(Spec(spec.name, 0.0, spec.description, low=spec.low, high=spec.high), element)
+            if reason:
+                return f"element {reason}"
+        return None
     if isinstance(value, float) and not math.isfinite(value):
         return f"must be finite, got {value}"
     if spec.low is not None and value < spec.low:
@@ -61,6 +80,8 @@ def check_value(spec: Spec, value: object) -> str | None:
 def descriptor(spec: Spec) -> ParameterDescriptor:
     """The ROS parameter descriptor of ``spec``."""
     text = spec.description + (f" (one of: {', '.join(spec.choices)})" if spec.choices else "")
+    if spec.type is tuple:  # an empty array has no ROS type: typed by its value (checked by check_value)
+        return ParameterDescriptor(name=spec.name, description=text, read_only=spec.read_only, dynamic_typing=True)
     out = ParameterDescriptor(name=spec.name, type=_TYPES[spec.type], description=text, read_only=spec.read_only)
     if spec.low is not None or spec.high is not None:
         if spec.type is float:
@@ -72,6 +93,10 @@ def descriptor(spec: Spec) -> ParameterDescriptor:
                 from_value=-(2**63) if spec.low is None else int(spec.low),
                 to_value=2**63 - 1 if spec.high is None else int(spec.high), step=1)]
     return out
+
+
+def _ros_default(spec: Spec) -> object:
+    return list(spec.default) if spec.type is tuple else spec.default
 
 
 def declare_all(node, specs: list[Spec]) -> dict:
@@ -86,9 +111,7 @@ def declare_all(node, specs: list[Spec]) -> dict:
             reason = check_value(spec, overrides[spec.name].value)
             if reason:
                 raise ValueError(f"{spec.name} {reason}")
-        value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
-        if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
+        value = as_value(spec.type, node.declare_parameter(spec.name, _ros_default(spec), descriptor(spec)).value)
         reason = check_value(spec, value)
         if reason:
             raise ValueError(f"{spec.name} {reason}")
@@ -122,15 +145,24 @@ def specs_from_file(defaults: dict, runtime: dict, settings: dict, source: str,
             continue
         if name in runtime:
             text, low, high = runtime[name]
-            specs.append(Spec(name, default if isinstance(default, bool) else float(default), text, False, low, high))
+            specs.append(Spec(name, _typed(default), text, False, low, high))
         elif name in settings:
             text, low, high = settings[name]
-            specs.append(Spec(name, default, text, True, low, high))
+            specs.append(Spec(name, tuple(default) if isinstance(default, list) else default, text, True, low, high))
         elif other is not None and (spec := other(name, default)) is not None:
             specs.append(spec)
         else:
             raise ValueError(f"{source}: {name} is not a parameter")
     return specs
+
+
+def _typed(default: object) -> object:
+    """A run-time parameter's default from its file: a switch, a double, or an array of doubles."""
+    if isinstance(default, bool):
+        return default
+    if isinstance(default, list):
+        return tuple(float(v) for v in default)
+    return float(default)
 
 
 def specs_by_name(specs: list[Spec]) -> dict[str, Spec]:
@@ -168,7 +200,7 @@ class RuntimeParameters:
             reason = check_value(spec, param.value)
             if reason:
                 return SetParametersResult(successful=False, reason=f"{param.name} {reason}")
-            changes[param.name] = float(param.value) if spec.type is float else param.value
+            changes[param.name] = as_value(spec.type, param.value)
         if self.check is not None:
             try:
                 self.check({**self.values, **changes})

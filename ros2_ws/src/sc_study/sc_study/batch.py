@@ -22,21 +22,22 @@ from numba import njit, prange
 from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
 from sc_model.timing import StepSchedule, seconds
-from sc_system.loop import TRACE, initial_loop_state, loop_joints, loop_parameters, loop_period
+from sc_system.loop import TRACE, initial_delay_line, initial_loop_state, loop_joints, loop_parameters, loop_period
 
 
 @njit(parallel=True, cache=True)
-def _simulate(states, plants, nominals, focs, laws, drives, filters, setpoints, period_ns, divider, substeps, steps,
-              trace) -> None:
+def _simulate(states, plants, nominals, focs, laws, drives, links, outages, lines, filters, setpoints, period_ns,
+              divider, substeps, steps, trace) -> None:
     """Every scenario i over ``steps`` current-loop periods from ``states[i]``; its samples into ``trace[i]``."""
     for i in prange(states.shape[0]):
         x, plant, nominal, foc = states[i:i + 1], plants[i:i + 1], nominals[i:i + 1], focs[i:i + 1]
-        law, drive, speed_filter = laws[i:i + 1], drives[i:i + 1], filters[i]
+        law, drive, link, speed_filter = laws[i:i + 1], drives[i:i + 1], links[i:i + 1], filters[i]
+        outage, line = outages[i], lines[i]
         for k in range(steps + 1):
             row = k // divider
             desired = setpoints[i, row]  # X_d, theta_d, d theta_d / dt, d2 theta_d / dt2 (read at ticks)
             loop_period(k, x, (desired[0], desired[1], desired[2], desired[3]), trace[i, row], plant, nominal,
-                        foc, law, drive, speed_filter, period_ns, divider, substeps)
+                        foc, law, drive, link, outage, line, speed_filter, period_ns, divider, substeps)
 
 
 def setpoints(setup, goals: Sequence, duration: float) -> np.ndarray:
@@ -90,11 +91,22 @@ def simulate(setups: Sequence, duration: float, goals: Sequence[Sequence] | None
     goals = goals if goals is not None else [()] * len(setups)
     desired = np.array([setpoints(s, g, duration) for s, g in zip(setups, goals, strict=True)])
     params = [loop_parameters(s) for s in setups]
+    columns = list(zip(*params, strict=True))
     _simulate(np.concatenate([initial_loop_state(s) for s in setups]),
-              *(np.concatenate(column) for column in zip(*params, strict=True)),
-              np.array([s.speed_filter for s in setups]), desired, schedule.period_ns, schedule.position_divider,
-              first.substeps, schedule.steps_for(duration), trace)
+              *(np.concatenate(column) for column in columns[:-1]), _stacked(columns[-1]),
+              _stacked([initial_delay_line(s) for s in setups]), np.array([s.speed_filter for s in setups]), desired,
+              schedule.period_ns, schedule.position_divider, first.substeps, schedule.steps_for(duration), trace)
     return trace
+
+
+def _stacked(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """Per-scenario 2-D arrays (outage tables, delay lines) as one 3-D array, each padded with zero rows (an empty
+    outage [0, 0); a delay line's free rows)."""
+    rows = max(a.shape[0] for a in arrays)
+    out = np.zeros((len(arrays), rows, arrays[0].shape[1]), dtype=arrays[0].dtype)
+    for i, a in enumerate(arrays):
+        out[i, :a.shape[0]] = a
+    return out
 
 
 def sample_count(schedule: StepSchedule, duration: float) -> int:

@@ -31,7 +31,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-NODES = ("plant", "controller", "foc", "motion")  # "motion": what the slider is asked to do (not a node)
+NODES = ("plant", "controller", "foc", "link", "motion")  # "link": the controller's link (both its ends, one value);
+# "motion": what the slider is asked to do (not a node)
 PROFILES = ("step", "point_to_point", "reciprocate")
 TOP_KEYS = ("duration", "case", "axes", "random", "fixed")
 DISTRIBUTIONS = ("uniform", "normal", "relative")
@@ -81,6 +82,8 @@ def _split(key: str, tables: dict, where: str) -> tuple[str, str]:
     node, _, name = str(key).partition(".")
     if node not in NODES or not name:
         raise SpecError(f"{where}: {key!r} is not NODE.NAME with NODE one of {', '.join(NODES)}")
+    if node in ("foc", "controller") and name.startswith("link."):
+        raise SpecError(f"{where}: {key!r}: the link has two ends, set it once as {name!r}")
     if name not in tables[node][0]:
         raise SpecError(f"{where}: {key!r}: {node} has no parameter {name!r}")
     return node, name
@@ -249,7 +252,7 @@ def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, ba
             raise SpecError(f"scenario {scenario.index} ({scenario.values}): {node}: {error}") from None
     mode = overrides["controller"].pop("mode", base["controller.mode"])
     motion = {name: overrides["motion"].get(name, base[f"motion.{name}"]) for name in tables["motion"][0]}
-    setup = make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"])
+    setup = make_setup(mode, case, overrides["plant"], overrides["controller"], overrides["foc"], overrides["link"])
     if motion["profile"] == "step":
         return setup, ()
     from sc_controller.goals import Goal

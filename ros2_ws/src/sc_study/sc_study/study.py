@@ -43,10 +43,12 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
         TrackingErrors,
         current_ripple,
         effort_metrics,
+        error_envelope_growth,
         final_error,
         integral_errors,
         saturation_time,
         step_metrics,
+        unstable,
     )
 
     x, desired = trace[:, COLUMN["slider_position"]], trace[:, COLUMN["desired_position"]]
@@ -70,6 +72,9 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     out["final_gamma_hat"] = float(trace[-1, COLUMN["gamma_hat"]])
     out["tripped"] = bool(np.any(trace[:, COLUMN["fault"]] != 0.0))
     out["diverged"] = not finite or bool(np.any((x < low) | (x > high)))
+    crank_error = trace[:, COLUMN["error"]]
+    out["error_envelope"], out["error_envelope_growth"] = error_envelope_growth(t, crank_error)
+    out["unstable"] = unstable(t, crank_error, out["diverged"])
     return out
 
 

@@ -182,3 +182,46 @@ def test_motions_as_study_axes_equal_the_reference_loop_with_the_same_goal(tmp_p
                     "  motion.duration: 0.02\n")
     with pytest.raises(SpecError, match="scenario 0 .*motion: .*predicts a peak current"):
         run_study(load_study(spec))
+
+
+def test_the_stability_metric_tells_a_dying_error_from_a_limit_cycle_and_a_growing_one():
+    """sc_model.metrics.unstable on signals of known behaviour (crank angle errors [rad], 1 kHz, 4 s)."""
+    import math
+
+    from sc_model.metrics import error_envelope_growth, unstable
+
+    t = np.arange(4001) * 1e-3
+    dying = 0.2 * np.exp(-3.0 * t) * np.sin(2 * math.pi * 3 * t)
+    cycle = 0.05 * np.sin(2 * math.pi * 7 * t)  # a current-limited loop's limit cycle: neither grows nor dies
+    growing = 0.01 * np.exp(0.5 * t) * np.sin(2 * math.pi * 5 * t)
+    ripple = 5e-4 * np.sin(2 * math.pi * 50 * t)  # a settled error's ripple, below the floor
+    tracking = 0.02 * np.sin(2 * math.pi * 1.0 * t)  # a periodic motion's steady tracking error, period 1 s
+    assert not unstable(t, dying, False) and error_envelope_growth(t, dying)[1] < 0.1
+    assert unstable(t, cycle, False) and error_envelope_growth(t, cycle)[1] == pytest.approx(1.0, abs=1e-3)
+    assert unstable(t, growing, False)
+    assert error_envelope_growth(t, growing)[1] == pytest.approx(math.exp(0.5), rel=0.05)
+    assert not unstable(t, ripple, False)
+    assert not unstable(t, tracking, False, period=1.0)  # its change over one period is nil
+    assert unstable(t, tracking + 0.05 * np.sin(2 * math.pi * 2.7 * t), False, period=1.0)  # a cycle beside it
+    assert unstable(t, dying, True)  # diverged
+    assert unstable(t, np.where(t > 3.5, 4.0, dying), False)  # the crank more than pi off its setpoint
+    assert math.isnan(error_envelope_growth(t[:1500], dying[:1500])[1])  # shorter than two windows
+
+
+def test_the_link_is_an_axis_of_a_study_set_once_for_both_its_ends(tmp_path):
+    from sc_study.spec import load_study_spec
+
+    study = load_study_spec({"duration": 1.0, "case": "load", "axes": {
+        "link.latency": [0.0, 0.02], "link.outage_ends": [[0.42], [0.48]]},
+        "fixed": {"controller.mode": "robust", "link.outage_starts": [0.4]}}, "spec")
+    rows = run_study(study)
+    assert len(rows) == 4
+    for row in rows:
+        link = {"latency": row["link.latency"], "outage_starts": (0.4,), "outage_ends": tuple(row["link.outage_ends"])}
+        ref = run_reference(make_setup("robust", "load", link_overrides=link), 1.0)
+        assert row["final_error"] == pytest.approx(ref["slider_position"][-1] - ref["desired_position"][-1], abs=1e-12)
+        assert row["tripped"] == (link["outage_ends"] == (0.48,))  # 80 ms trips the drive's 50 ms watchdog, 20 ms not
+    with pytest.raises(SpecError, match="the link has two ends, set it once as 'link.latency'"):
+        load_study_spec({"duration": 1.0, "axes": {"controller.link.latency": [0.0, 0.01]}}, "spec")
+    with pytest.raises(SpecError, match="link.sample_loss must be <= 1"):
+        load_study_spec({"duration": 1.0, "axes": {"link.sample_loss": [0.5, 1.5]}}, "spec")

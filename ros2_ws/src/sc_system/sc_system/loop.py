@@ -2,16 +2,19 @@
 
     period k, t_k = k Tc (the lock-step protocol's order: sc_runtime.lockstep, docs/architecture.md)
     1. drive_sample         the drive's sample of x_k: protection (an over-current latches), sensors  (sc_model.drive)
-    2. at a position tick:
+    2. at a position tick, unless the link loses the sample (sample_lost, sc_model.link):
        crank_speed_estimate the law's speed: the joint's, or filtered from the measured angle      (sc_model.sensors)
        position_law         iq* towards the setpoint (the goal schedule's at this sample)          (sc_controller.laws)
-    3. current_loop         the FOC's duties from the measured drive and the latest iq*             (sc_controller.laws)
+       send_command         the command into the link: the drive's delay line, unless lost          (sc_model.link)
+    3. command_in_force     the newest command due by t_k, under the communication-loss watchdog    (sc_model.link)
+       current_loop         the FOC's duties from the measured drive and that iq*                   (sc_controller.laws)
     4. drive_advance        the actuation delay, the power stage (zero voltage while tripped), RK4 (sc_model.drive)
 
-One source for every caller: plant_node runs 1 and 4, position_controller_node 2, foc_node 3 (each adds only
-ports, parameters and time); the reference loop (sc_system.reference_loop) iterates this function, the goal
-schedule answering at each tick; the batch engine (sc_study.batch) compiles it into its loop over scenarios,
-the schedule planned ahead. A new block of the loop is one change here and in the node that runs it.
+One source for every caller: plant_node runs 1 and 4, position_controller_node 2 (sample_lost and the law),
+foc_node 2's send_command and 3 (each adds only ports, parameters and time); the reference loop
+(sc_system.reference_loop) iterates this function, the goal schedule answering at each tick; the batch engine
+(sc_study.batch) compiles it into its loop over scenarios, the schedule planned ahead. A new block of the loop is
+one change here and in the node that runs it.
 
 The loop's memory is one record (:class:`LoopState`, packed: a compiled call passes it in ~0.3 us, a NamedTuple
 of NamedTuples in ~25 us) that :func:`loop_period` advances in place; its parameters are packed records too
@@ -29,8 +32,9 @@ from sc_controller.laws.gains import law_gains
 from sc_controller.laws.position import PositionMemory, position_kernel
 from sc_model.drive import drive_advance, drive_config, drive_sample
 from sc_model.kernel import kernel, pack
+from sc_model.link import NO_STAMP, command_in_force, delay_line, link_config, outage_table, sample_lost, send_command
 from sc_model.plant import DriveMeasurement, PlantState, initial_state, measure_drive
-from sc_model.protection import FAULT_NONE, SAFE_DUTIES
+from sc_model.protection import FAULT_COMMAND_TIMEOUT, FAULT_NONE, SAFE_DUTIES
 from sc_model.sensors import SpeedSample, crank_speed_estimate, initial_noise_state
 
 # The columns of a trace, one row per position-loop sample (the reference loop adds the time in front).
@@ -76,7 +80,13 @@ class LoopState(NamedTuple):
     speed_time: float  # the law's speed estimate (sc_model.sensors.SpeedSample) [s], NaN before the first sample
     speed_angle: float  # [rad]
     speed: float  # [rad/s]
-    iq_ref: float  # the latest current command [A]
+    iq_ref: float  # the law's latest command [A]
+    command_iq: float  # the drive's end of the link (sc_model.link.CommandState): the command in force [A]
+    command_stamp: int  # the stamp of the sample it answers [ns]
+    command_due: int  # when it came due [ns]
+    watchdog_latched: bool  # the communication-loss watchdog tripped
+    applied_iq: float  # iq* the current loop applies [A]
+    applied_time: int  # the period it did [ns]
     delayed_a: float  # the answer kept under the actuation delay (duty cycles)
     delayed_b: float
     delayed_c: float
@@ -90,12 +100,21 @@ class LoopParameters(NamedTuple):
     foc: np.ndarray  # sc_controller.laws.gains.FocGains
     law: np.ndarray  # sc_controller.laws.gains.LawGains
     drive: np.ndarray  # sc_model.drive.DriveConfig
+    link: np.ndarray  # sc_model.link.LinkConfig
+    outages: np.ndarray  # the link's outages (sc_model.link.outage_table)
 
 
 def loop_parameters(setup) -> LoopParameters:
     """The packed parameters of ``setup`` (sc_system.reference_loop.Setup)."""
     return LoopParameters(pack(setup.plant), pack(setup.nominal), pack(setup.foc), pack(law_gains(setup.gains)),
-                          pack(drive_config(setup.drive_current_limit, setup.sensors, setup.actuation_delay)))
+                          pack(drive_config(setup.drive_current_limit, setup.sensors, setup.actuation_delay)),
+                          pack(link_config(setup.link, setup.command_watchdog, setup.ramp_rate)),
+                          outage_table(setup.link))
+
+
+def initial_delay_line(setup) -> np.ndarray:
+    """The drive's empty delay line for ``setup``'s link (sc_model.link.delay_line)."""
+    return delay_line(setup.link, setup.schedule.position_divider / setup.schedule.current_loop_rate)
 
 
 def initial_loop_state(setup) -> np.ndarray:
@@ -106,7 +125,7 @@ def initial_loop_state(setup) -> np.ndarray:
     return pack(LoopState(*state, *(float(v) for v in drive), FAULT_NONE, initial_noise_state(setup.sensors.noise_seed),
                           0.0, 0.0, 0.0, 0.0, False, math.nan,
                           False, 0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0,
-                          math.nan, 0.0, 0.0, 0.0, *SAFE_DUTIES))
+                          math.nan, 0.0, 0.0, 0.0, 0.0, NO_STAMP, NO_STAMP, False, 0.0, NO_STAMP, *SAFE_DUTIES))
 
 
 @kernel
@@ -120,17 +139,18 @@ def loop_joints(x, params_plant, params_drive):
 
 
 @kernel
-def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, plant, nominal, foc, law, drive,
-                speed_filter: float, period_ns: int, divider: int, substeps: int) -> None:
+def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, plant, nominal, foc, law, drive, link,
+                outages, line, speed_filter: float, period_ns: int, divider: int, substeps: int) -> None:
     """Period k of the closed loop: advance ``x`` (packed LoopState) in place from t_k to t_k+1; at a position
     tick (k % ``divider`` == 0) write the sample into ``row`` (the columns of :data:`TRACE`).
 
     ``setpoint``: what the law tracks at this tick (X_d [m], theta_d [rad], d theta_d/dt [rad/s], d2 theta_d/dt2
-    [rad/s^2]; read at ticks only). ``plant`` .. ``drive``: the packed records of :class:`LoopParameters`;
-    ``speed_filter``: the law's speed filter time constant [s] (0: the joint's velocity).
-    ``period_ns``: Tc [ns]; ``substeps``: RK4 steps per period."""
+    [rad/s^2]; read at ticks only). ``plant`` .. ``outages``: :class:`LoopParameters`; ``line``: the drive's delay
+    line (:func:`initial_delay_line`); ``speed_filter``: the law's speed filter time constant [s] (0: the joint's
+    velocity). ``period_ns``: Tc [ns]; ``substeps``: RK4 steps per period."""
     r = x[0]
-    t = (k * period_ns) * 1e-9  # sc_model.timing.seconds of the exact stamp
+    stamp = k * period_ns
+    t = stamp * 1e-9  # sc_model.timing.seconds of the exact stamp
     state = PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q)
     true_drive = DriveMeasurement(r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque)
     tick = k % divider == 0
@@ -138,29 +158,37 @@ def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, pla
     fault = sample.fault
     if tick:  # 2
         joints = sample.joints
-        speed = crank_speed_estimate(SpeedSample(r.speed_time, r.speed_angle, r.speed), t, joints.crank_angle,
-                                     joints.crank_speed, speed_filter)
-        memory = PositionMemory(r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
-                                r.law_integrate, r.switch_offset, r.switch_time, r.law_speed_error, r.law_integral,
-                                r.law_period, r.law_hold)
-        out, memory = position_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
-                                             setpoint[3], law[0], nominal, memory, r.law_started, True)
-        r.law_started = True
-        r.law, r.beta_hat, r.gamma_hat = memory.law, memory.beta_hat, memory.gamma_hat
-        r.sliding_surface, r.f_n, r.law_time = memory.sliding_surface, memory.f_n, memory.time
-        r.law_integrate, r.switch_offset, r.switch_time = memory.integrate, memory.switch_offset, memory.switch_time
-        r.law_speed_error, r.law_integral = memory.speed_error, memory.integral
-        r.law_period, r.law_hold = memory.period, memory.hold
-        r.speed_time, r.speed_angle, r.speed = speed.time, speed.angle, speed.speed
-        r.iq_ref = out.iq_ref
-        row[0], row[1], row[2] = joints.crank_angle, joints.crank_speed, joints.slider_position
-        row[3], row[4], row[5] = setpoint[0], out.error, out.sliding_surface
-        row[6], row[7], row[8] = out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated
-        row[9], row[10], row[11] = out.iq_ref, state.i_q, fault
+        row[0], row[1], row[2], row[3] = joints.crank_angle, joints.crank_speed, joints.slider_position, setpoint[0]
+        if sample_lost(stamp, link, outages):  # no answer, nothing of the law moves: the row holds its signals
+            row[4], row[5], row[6] = joints.crank_angle - setpoint[1], r.sliding_surface, r.beta_hat
+            row[7], row[8], row[9], row[10] = r.gamma_hat, r.iq_ref, r.iq_ref, state.i_q
+        else:
+            speed = crank_speed_estimate(SpeedSample(r.speed_time, r.speed_angle, r.speed), t, joints.crank_angle,
+                                         joints.crank_speed, speed_filter)
+            memory = PositionMemory(r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
+                                    r.law_integrate, r.switch_offset, r.switch_time, r.law_speed_error, r.law_integral,
+                                    r.law_period, r.law_hold)
+            out, memory = position_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
+                                                 setpoint[3], law[0], nominal, memory, r.law_started, True)
+            r.law_started = True
+            r.law, r.beta_hat, r.gamma_hat = memory.law, memory.beta_hat, memory.gamma_hat
+            r.sliding_surface, r.f_n, r.law_time = memory.sliding_surface, memory.f_n, memory.time
+            r.law_integrate, r.switch_offset, r.switch_time = memory.integrate, memory.switch_offset, memory.switch_time
+            r.law_speed_error, r.law_integral = memory.speed_error, memory.integral
+            r.law_period, r.law_hold = memory.period, memory.hold
+            r.speed_time, r.speed_angle, r.speed = speed.time, speed.angle, speed.speed
+            r.iq_ref = out.iq_ref
+            send_command(r, stamp, out.iq_ref, line, link, outages)  # (the line is sized for the link: never full)
+            row[4], row[5] = out.error, out.sliding_surface
+            row[6], row[7], row[8] = out.beta_hat, out.gamma_hat, out.iq_ref_unsaturated
+            row[9], row[10] = out.iq_ref, state.i_q
+    iq_ref = command_in_force(r, stamp, line, link)  # 3
+    if tick:
+        row[11] = fault if fault != FAULT_NONE else (FAULT_COMMAND_TIMEOUT if r.watchdog_latched else FAULT_NONE)
     m = sample.drive
     foc_memory = FocMemory(r.integral_d, r.integral_q, r.error_d, r.error_q, r.foc_saturated, r.foc_time)
-    foc_out, foc_memory = current_loop((m.i_a, m.i_b, m.i_c), m.electrical_angle, m.rotor_speed,  # 3
-                                       plant[0].dc_bus_voltage, r.iq_ref, 0.0, t, fault != FAULT_NONE, foc,
+    foc_out, foc_memory = current_loop((m.i_a, m.i_b, m.i_c), m.electrical_angle, m.rotor_speed,
+                                       plant[0].dc_bus_voltage, iq_ref, 0.0, t, fault != FAULT_NONE, foc,
                                        foc_memory)
     r.integral_d, r.integral_q, r.error_d, r.error_q = (foc_memory.integral_d, foc_memory.integral_q,
                                                         foc_memory.error_d, foc_memory.error_q)

@@ -19,12 +19,14 @@ from sc_controller.config import (
     FOC_KEY,
     foc_gains,
     load_config,
+    load_link_config,
     motor_model,
     nominal_params,
     position_gains,
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
 from sc_controller.laws.gains import MODES, FocGains, PositionGains
+from sc_model.link import LinkParams, link_from_mapping, load_blocks
 from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
 from sc_model.sensors import SensorParams, sensors_from_mapping
@@ -32,7 +34,7 @@ from sc_model.timing import StepSchedule, seconds
 from sc_plant.config import load_cases, load_node_config
 from sc_runtime.cli import OneLineParser, fail
 
-from sc_system.loop import TRACE, initial_loop_state, loop_joints, loop_parameters, loop_period
+from sc_system.loop import TRACE, initial_delay_line, initial_loop_state, loop_joints, loop_parameters, loop_period
 
 TRACE_FIELDS = ("time", *TRACE)
 
@@ -53,20 +55,25 @@ class Setup(NamedTuple):
     actuation_delay: bool
     sensors: SensorParams = SensorParams()  # the plant's (ideal by default)
     speed_filter: float = 0.0  # the controller's speed_filter_time_constant [s]
+    link: LinkParams = LinkParams()  # the controller's link (ideal by default)
+    command_watchdog: float = 0.05  # the FOC's communication-loss watchdog [s]
+    ramp_rate: float = 2000.0  # its ramp of iq* to zero [A/s]
 
 
 @functools.cache
-def _config_files() -> tuple[dict, dict, dict, dict]:
-    """plant.yaml, cases.yaml, the controller's and the FOC's sections of controller.yaml, read once per process
-    (a study makes thousands of setups; the callers copy, never change them)."""
-    return load_node_config(), load_cases(), load_config(CONTROLLER_KEY), load_config(FOC_KEY)
+def _config_files() -> tuple[dict, dict, dict, dict, dict]:
+    """plant.yaml, cases.yaml, the controller's and the FOC's sections of controller.yaml, link.yaml, read once per
+    process (a study makes thousands of setups; the callers copy, never change them)."""
+    return load_node_config(), load_cases(), load_config(CONTROLLER_KEY), load_config(FOC_KEY), load_link_config()
 
 
 def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: dict | None = None,
-               controller_overrides: dict | None = None, foc_overrides: dict | None = None) -> Setup:
-    """Resolve a scenario from sc_plant's plant.yaml and cases.yaml and sc_controller's controller.yaml, as the
-    nodes do: the plant from its file, the controllers' models from theirs."""
-    plant_file, cases, controller_file, foc_file = _config_files()
+               controller_overrides: dict | None = None, foc_overrides: dict | None = None,
+               link_overrides: dict | None = None) -> Setup:
+    """Resolve a scenario from sc_plant's plant.yaml and cases.yaml and sc_controller's controller.yaml and
+    link.yaml, as the nodes do: the plant from its file, the controllers' models from theirs. ``link_overrides``:
+    the link's parameters by their names without ``link.`` (latency, ...)."""
+    plant_file, cases, controller_file, foc_file, link_file = _config_files()
     plant_cfg = {**plant_file, **cases[case], **(plant_overrides or {})}
     ctrl_cfg = {**controller_file, "mode": mode, **(controller_overrides or {})}
     foc_cfg = {**foc_file, **(foc_overrides or {})}
@@ -84,6 +91,9 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
         actuation_delay=bool(plant_cfg["actuation_delay"]),
         sensors=sensors_from_mapping(plant_cfg),
         speed_filter=float(ctrl_cfg["speed_filter_time_constant"]),
+        link=link_from_mapping({**link_file, **{f"link.{k}": v for k, v in (link_overrides or {}).items()}}),
+        command_watchdog=float(foc_cfg["command_watchdog"]),
+        ramp_rate=float(foc_cfg["ramp_rate"]),
     )
 
 
@@ -108,7 +118,7 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
         refusal = schedule.submit(key, goal, setup.gains, setup.branch_angle, None, None)
         if refusal is not None:
             ended.append(Ended(key, refusal))
-    x = initial_loop_state(setup)
+    x, line = initial_loop_state(setup), initial_delay_line(setup)
     steps, divider = sched.steps_for(duration), sched.position_divider
     trace = np.zeros((steps // divider + 1, len(TRACE)))
     angle, slider, iq_ref = TRACE.index("crank_angle"), TRACE.index("slider_position"), TRACE.index("iq_ref")
@@ -122,7 +132,7 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
             setpoint = tuple(point)
             ended += started
         row = trace[k // divider]
-        loop_period(k, x, setpoint, row, *params, setup.speed_filter, sched.period_ns, divider, setup.substeps)
+        loop_period(k, x, setpoint, row, *params, line, setup.speed_filter, sched.period_ns, divider, setup.substeps)
         if tick:
             ended += schedule.observe(t, row[slider], row[iq_ref], row[angle])
     if goal_results is not None:
@@ -139,6 +149,8 @@ def warm_up() -> None:
     sensors = {"encoder_resolution": 1024, "linear_scale_resolution": 1e-5, "current_noise": 0.01, "noise_seed": 1}
     moving = held_where_it_starts(make_setup("robust", "nominal", sensors, {"speed_filter_time_constant": 0.002}))
     run_reference(moving, 0.01, (Goal("point_to_point", 0.40, 0.5),))
+    run_reference(make_setup(link_overrides={"latency": 0.001, "sample_loss": 0.5, "command_loss": 0.5}), 0.005)
+    load_blocks()  # and the nodes' calls of the link's blocks
 
 
 def main(argv: list[str] | None = None) -> int:
