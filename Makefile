@@ -2,7 +2,7 @@
 SHELL := /bin/bash
 RUN := source ./env.sh &&
 
-.PHONY: setup demo test test-realtime test-unit test-system test-durations lint bench profile tune clean
+.PHONY: setup demo test test-realtime test-unit test-system test-durations lint bench profile tune link clean
 
 setup:
 	@bash scripts/setup.sh
@@ -43,6 +43,10 @@ tune: setup
 	@$(RUN) python launch_scripts/study.py --tune ros2_ws/src/sc_study/config/tune_step.yaml --out runs/tune/step
 	@$(RUN) python launch_scripts/study.py --tune ros2_ws/src/sc_study/config/tune_reciprocation.yaml --out runs/tune/reciprocation
 	@$(RUN) python scripts/compare_laws.py --step-tuned runs/tune/step --tracking-tuned runs/tune/reciprocation
+
+# The controller's link: the shipped latency and loss studies and the delay margins (README, "What the network does").
+link: setup
+	@$(RUN) python scripts/link_study.py --out runs/link
 
 profile: setup
 	@$(RUN) python scripts/profile_run.py -- --deployment composed

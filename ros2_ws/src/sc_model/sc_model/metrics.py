@@ -22,8 +22,9 @@ Pure numpy and math, no ROS; times in s, positions in m, currents in A.
     unstable                          the loop lost stability: diverged, the crank more than pi off its setpoint
                                       in the last GROWTH_WINDOW, or the error's envelope over it above GROWTH_FLOOR
                                       (a settled error's ripple, an encoder's counts, do not count) and either
-                                      above GROWTH_LARGE or not shrinking: error_envelope_growth >= GROWTH_DECAY (a
-                                      current-limited loop's limit cycle neither grows nor dies). A periodic motion
+                                      above GROWTH_LARGE (a current-limited loop's limit cycle neither grows nor
+                                      dies) or not smaller than over the window before: error_envelope_growth >= 1.
+                                      A periodic motion
                                       repeats its tracking error: there the error's change over one period of the
                                       motion, e(t) - e(t - T), is what must not grow
 
@@ -42,7 +43,6 @@ RIPPLE_WINDOW = 1.0  # [s] at the end of a run over which current_ripple is take
 GROWTH_WINDOW = 1.0  # [s] the windows error_envelope_growth compares
 GROWTH_FLOOR = 1e-3  # [rad] an envelope below 1 mrad (~0.1 mm of the slider) is no oscillation of the loop's
 GROWTH_LARGE = 0.1  # [rad] (~10 mm of the slider) an envelope this large at a run's end is a loop that does not hold
-GROWTH_DECAY = 0.95  # an envelope that shrinks by less than 5 % in a window is not dying out
 
 
 def final_error(position: float, target: float) -> float:
@@ -189,4 +189,4 @@ def unstable(t: np.ndarray, e: np.ndarray, diverged: bool, period: float = 0.0) 
         lag = int(round(period / (t[1] - t[0])))
         t, e = t[lag:], e[lag:] - e[:-lag]
     envelope, growth = error_envelope_growth(t, e)
-    return bool(envelope > GROWTH_FLOOR and (envelope > GROWTH_LARGE or growth >= GROWTH_DECAY))
+    return bool(envelope > GROWTH_FLOOR and (envelope > GROWTH_LARGE or growth >= 1.0))

@@ -16,7 +16,8 @@
       motion.target_position: 0.4425   # [m] (reciprocate: the far end)
       motion.duration: 1.0             # [s] (reciprocate: one period)
 
-Keys are NODE.NAME of a node parameter (NODE: plant, controller, foc) or motion.NAME (profile, target_position,
+Keys are NODE.NAME of a node parameter (NODE: plant, controller, foc), link.NAME of the controller's link (both its
+ends, sc_model.link: link.latency, link.outage_starts, ...) or motion.NAME (profile, target_position,
 duration, cycles: a MoveSlider goal, planned and checked by the controller's goal schedule); a plant.X of the physics
 changes the real plant only, so against the controller's nominal.* it is a model mismatch. Every value
 is checked as the node checks it. :class:`SpecError` is one line naming the key and the reason.

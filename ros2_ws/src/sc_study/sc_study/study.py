@@ -36,8 +36,9 @@ METRICS = ("final_error", "rms_tracking_error", "max_tracking_error", "overshoot
 COLUMN = {name: i for i, name in enumerate(TRACE)}
 
 
-def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float | bool]:
-    """The metrics of one scenario's trace (rows: samples, columns: :data:`TRACE`), by sc_model.metrics."""
+def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup, goals=()) -> dict[str, float | bool]:
+    """The metrics of one scenario's trace (rows: samples, columns: :data:`TRACE`), by sc_model.metrics (``goals``:
+    the scenario's motion, a reciprocation's period for the stability metric)."""
     from sc_model.inverse_kinematics import slider_stroke
     from sc_model.metrics import (
         TrackingErrors,
@@ -74,7 +75,8 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup) -> dict[str, float
     out["diverged"] = not finite or bool(np.any((x < low) | (x > high)))
     crank_error = trace[:, COLUMN["error"]]
     out["error_envelope"], out["error_envelope_growth"] = error_envelope_growth(t, crank_error)
-    out["unstable"] = unstable(t, crank_error, out["diverged"])
+    period = goals[0].duration if goals and goals[0].profile == "reciprocate" else 0.0
+    out["unstable"] = unstable(t, crank_error, out["diverged"], period)
     return out
 
 
@@ -94,8 +96,8 @@ def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads:
     setups, goals = zip(*built, strict=True)
     traces = simulate(setups, duration, goals)
     t = times(setups[0].schedule, duration)
-    return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup)}
-            for s, setup, trace in zip(scenarios, setups, traces, strict=True)]
+    return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup, goal)}
+            for s, setup, goal, trace in zip(scenarios, setups, goals, traces, strict=True)]
 
 
 def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk: int = CHUNK) -> list[dict]:

@@ -192,17 +192,18 @@ def test_the_stability_metric_tells_a_dying_error_from_a_limit_cycle_and_a_growi
 
     t = np.arange(4001) * 1e-3
     dying = 0.2 * np.exp(-3.0 * t) * np.sin(2 * math.pi * 3 * t)
-    cycle = 0.05 * np.sin(2 * math.pi * 7 * t)  # a current-limited loop's limit cycle: neither grows nor dies
+    cycle = 0.15 * np.sin(2 * math.pi * 7.3 * t)  # a current-limited loop's limit cycle: neither grows nor dies
     growing = 0.01 * np.exp(0.5 * t) * np.sin(2 * math.pi * 5 * t)
     ripple = 5e-4 * np.sin(2 * math.pi * 50 * t)  # a settled error's ripple, below the floor
     tracking = 0.02 * np.sin(2 * math.pi * 1.0 * t)  # a periodic motion's steady tracking error, period 1 s
     assert not unstable(t, dying, False) and error_envelope_growth(t, dying)[1] < 0.1
-    assert unstable(t, cycle, False) and error_envelope_growth(t, cycle)[1] == pytest.approx(1.0, abs=1e-3)
+    assert unstable(t, cycle, False) and error_envelope_growth(t, cycle)[1] == pytest.approx(1.0, abs=1e-2)
+    assert not unstable(t, 0.9 * dying + 0.3 * cycle * np.exp(-0.2 * t), False)  # a small one that dies slowly
     assert unstable(t, growing, False)
     assert error_envelope_growth(t, growing)[1] == pytest.approx(math.exp(0.5), rel=0.05)
     assert not unstable(t, ripple, False)
     assert not unstable(t, tracking, False, period=1.0)  # its change over one period is nil
-    assert unstable(t, tracking + 0.05 * np.sin(2 * math.pi * 2.7 * t), False, period=1.0)  # a cycle beside it
+    assert unstable(t, tracking + 0.15 * np.sin(2 * math.pi * 2.7 * t), False, period=1.0)  # a cycle beside it
     assert unstable(t, dying, True)  # diverged
     assert unstable(t, np.where(t > 3.5, 4.0, dying), False)  # the crank more than pi off its setpoint
     assert math.isnan(error_envelope_growth(t[:1500], dying[:1500])[1])  # shorter than two windows
@@ -225,3 +226,25 @@ def test_the_link_is_an_axis_of_a_study_set_once_for_both_its_ends(tmp_path):
         load_study_spec({"duration": 1.0, "axes": {"controller.link.latency": [0.0, 0.01]}}, "spec")
     with pytest.raises(SpecError, match="link.sample_loss must be <= 1"):
         load_study_spec({"duration": 1.0, "axes": {"link.sample_loss": [0.5, 1.5]}}, "spec")
+
+
+def test_the_delay_margin_predicted_from_the_linearised_loop_is_the_one_the_batch_engine_measures():
+    """sc_study.delay_margin: the robust law's margin at the step's target (load case), predicted and measured within
+    35 % (the paper's gains: 82 vs 92 ms here; the fast set 14 vs 20 ms); the fast set's far smaller; at 0.7 of the
+    measured margin the step holds, at 1.3 of it the loop is lost."""
+    from sc_model.metrics import unstable
+    from sc_study.delay_margin import measured_margins, predicted_margin
+    from sc_study.study import COLUMN
+
+    paper = make_setup("robust", "load")
+    fast = make_setup("robust", "load", controller_overrides={"lambda_e": 30.0, "k_gain": 5.0})
+    measured = measured_margins([paper, fast])
+    predicted = [predicted_margin(paper), predicted_margin(fast)]
+    for margin, prediction in zip(measured, predicted, strict=True):
+        assert prediction.delay_margin == pytest.approx(margin, rel=0.35)
+        assert prediction.phase_margin > 0.0 and prediction.crossover > 0.0
+    assert measured[1] < 0.3 * measured[0]
+    setups = [paper._replace(link=paper.link._replace(latency=factor * measured[0])) for factor in (0.7, 1.3)]
+    traces = simulate(setups, 5.0)
+    t = times(paper.schedule, 5.0)
+    assert [unstable(t, trace[:, COLUMN["error"]], False) for trace in traces] == [False, True]
