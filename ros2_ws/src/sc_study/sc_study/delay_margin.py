@@ -6,10 +6,10 @@ stiction no linear model holds), the plant is  e'' = a1 e' + a0 e + G u(t - tau)
 a0 = df/d theta and G of sc_model.mechanism.crank_dynamics at theta* (the plant's own parameters: the load case's
 mass), and each law a linear controller u = -C(s) e of its nominal model's (a1n, a0n, Gn):
 
-    robust    C(s) = ((lambda_e + a1n)/Gn + K) s + a0n/Gn + K lambda_e             (eqn 38: alpha(theta''_ref - f_n) - K S)
-    adaptive  C(s) = robust + eta_gamma (s + lambda_e)/s                           (eqn 49: gamma_hat integrates -S;
-                                                                                   beta_hat's term vanishes with f_n)
-    cascade   C(s) = (s + kp)(kv + ki/s) - a1n/Gn s - a0n/Gn                       (the P-PI; i_ff's speed terms)
+    robust    C(s) = ((lambda_e + a1n)/Gn + K) s + a0n/Gn + K lambda_e   (eqn 38: alpha(theta''_ref - f_n) - K S)
+    adaptive  C(s) = robust + eta_gamma (s + lambda_e)/s                 (eqn 49: gamma_hat integrates -S;
+                                                                         beta_hat's term vanishes with f_n)
+    cascade   C(s) = (s + kp)(kv + ki/s) - a1n/Gn s - a0n/Gn             (the P-PI; i_ff's speed terms)
 
 The loop L(s) = C(s) P(s) H(s) e^(-s tau) with P = G/(s^2 - a1 s - a0) and H the loop's own lags: the position
 sample's hold (half a sample, e^(-s Tp/2)) and the current loop (first order at current_bandwidth). The phase margin
