@@ -28,6 +28,7 @@
     expected_state_subscribers: 0     # subscribers of /controller/state to wait for ([recorder])
     speed_filter_time_constant: 0.0   # [s] > 0: the crank speed from the measured angle by a filtered difference
                                       # (an encoder's); 0: the joint's measured velocity (read-only)
+    scheduled_parameters: ""    # scripted changes, JSON [[time s, {name: value}], ...] (run_system --events)
     nominal:                    # the nominal model theta'' = f_n + G_n u + W_n (eqns 22-23), paper eqns 11, 56-57
       crank_mass: 3.64          # m1 [kg]
       rod_mass: 1.18            # m2 [kg]
@@ -62,6 +63,7 @@
     expected_pwm_subscribers: 1 # subscribers of /drive/pwm_command to wait for (plant [+ recorder])
     command_publisher_node: position_controller_node  # /drive/current_command is accepted from this node only
     autostart: true             # configure and activate at start (false: run_system or lifecycle.py drives it)
+    scheduled_parameters: ""    # scripted changes, JSON [[time s, {name: value}], ...] (run_system --events)
     motor:                      # the motor model of the PI design and the decoupling feed-forward
       stator_resistance: 1.5    # Rs [ohm]
       d_inductance: 6.0e-3      # Ld [H]

@@ -58,6 +58,7 @@ from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
+from sc_runtime.scheduled import ScheduledParameters
 from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PWM
 from sc_runtime.writer_filter import WriterFilter
 
@@ -126,6 +127,7 @@ class FocNode(ManagedComponent):
         for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
             current_loop((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, False, self.gains_packed, memory)
         load_blocks()  # the link's compiled blocks loaded now, not at a sample
+        self.scheduled = ScheduledParameters(self, str(values["scheduled_parameters"]))  # run_system --events
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
         self.configured = False  # configured once: samples are taken (and answered)
@@ -242,6 +244,8 @@ class FocNode(ManagedComponent):
 
     def _on_state(self, stamp: int, sample: DriveSample, position_tick: bool, power_stage_fault: int) -> None:
         """A checked drive sample (sc_runtime.ports): answered now, or once its command is there (the join)."""
+        if self.scheduled.pending:
+            self.scheduled.apply_due(stamp)
         fault = bool(power_stage_fault)
         if position_tick and not self.link_ideal and sample_lost(stamp, self.link_packed, self.outages):
             position_tick = False  # the controller never sees this sample: no command answers it

@@ -47,6 +47,8 @@ CONTROLLER_SETTINGS = {
     "expected_state_subscribers": ("subscribers of /controller/state to wait for", 0, None),
     "speed_filter_time_constant": ("crank speed from the measured angle by a filtered difference, its time "
                                    "constant [s]; 0 = the joint's measured velocity", 0.0, 10.0),
+    "scheduled_parameters": ("scripted changes: a JSON list of [time [s], {name: value}] (run_system --events)",
+                             None, None),
 }
 FOC_RUNTIME = {
     "current_bandwidth": ("closed-loop current bandwidth [Hz]; PI gains by pole-zero cancellation", 1.0, 2500.0),
@@ -62,6 +64,8 @@ FOC_SETTINGS = {
     "expected_pwm_subscribers": ("subscribers of /drive/pwm_command to wait for", 0, None),
     "command_publisher_node": ("the node whose current commands are accepted", None, None),
     "autostart": ("configure and activate at start (false: the lifecycle transitions are driven)", None, None),
+    "scheduled_parameters": ("scripted changes: a JSON list of [time [s], {name: value}] (run_system --events)",
+                             None, None),
 }
 MODEL_TEXT = "of the controller's own model of the plant (read-only; see config/controller.yaml)"
 

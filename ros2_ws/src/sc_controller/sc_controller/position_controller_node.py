@@ -43,6 +43,7 @@ from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
+from sc_runtime.scheduled import ScheduledParameters
 from sc_runtime.topics import TOPIC_CONTROLLER_STATE, TOPIC_CURRENT_COMMAND, TOPIC_JOINTS
 from sensor_msgs.msg import JointState
 
@@ -107,6 +108,7 @@ class PositionControllerNode(Component):
         self._last_position: tuple[float, float] | None = None  # (time [s], slider [m]) of the last sample
         self.move_slider = MoveSliderServer(self, self.goals, lambda: self.gains, lambda: self.branch_angle,
                                             lambda: self._last_position)
+        self.scheduled = ScheduledParameters(self, str(values["scheduled_parameters"]))  # run_system --events
         self.runs = 0  # runs started (a restarted plant starts another)
         self._start_run()
 
@@ -163,6 +165,8 @@ class PositionControllerNode(Component):
 
     def _on_joints(self, stamp: int, layout: bool, theta: float, theta_dot: float, slider: float) -> None:  # noqa: ARG002
         """A checked sample of the joints (sc_runtime.ports): the law's answer, the goals' progress, the state."""
+        if self.scheduled.pending:
+            self.scheduled.apply_due(stamp)
         if not self.link_ideal and sample_lost(stamp, self.link_packed, self.outages):
             self.lost_samples += 1  # the link lost it: it never came
             return

@@ -72,6 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="scripted MoveSlider goals (a list: time [s], then the goal's fields; example: "
                              "share/sc_controller/config/goals_example.yaml); the slider holds at its initial "
                              "position until the first (no file: the paper's step)")
+    parser.add_argument("--events", metavar="FILE.yaml",
+                        help="scripted events: parameter changes on any node and outages of the controller's link at "
+                             "simulated times (a list: time [s], then set: {NODE.NAME: VALUE} or outage: SECONDS; "
+                             "example: share/sc_system/config/events_example.yaml)")
     parser.add_argument("--namespace", default=defaults.namespace,
                         help="the axis's namespace (e.g. /axis1): every node, topic and the bag move into it, "
                              "so that several axes run side by side in one domain")

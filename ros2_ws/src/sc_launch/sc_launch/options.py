@@ -48,6 +48,7 @@ class RunOptions:
     pin: bool = False
     timeout: float = 0.0
     goals: str | None = None
+    events: str | None = None
     namespace: str = "/"
     extra_listeners: Mapping[str, int] = field(default_factory=dict)
 

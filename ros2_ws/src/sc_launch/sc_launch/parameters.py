@@ -140,6 +140,7 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
     for node, name, value in given:
         params[node][name] = value
         overrides.setdefault(NODE_NAMES.get(node, node), {})[name] = value
+    events = scheduled_events(options, params, tables)
     try:
         link_to_ends(params)
     except ValueError as error:
@@ -147,7 +148,8 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
     if options.recording:  # what the run is, into the bag's metadata (custom_data), for sc_bag analyze
         params["recorder"]["run_metadata"] = json.dumps({
             "case": options.case, "controller": params["controller"]["mode"], "deployment": options.deployment,
-            "mode": options.mode, "duration": float(options.duration), "parameters": overrides})
+            "mode": options.mode, "duration": float(options.duration), "parameters": overrides,
+            "events": [event._asdict() for event in events]})
     couple(params, lambda node, name: tables[node][0][name].default)
     if options.goals and not any(text.startswith("controller.target_position=") for text in options.param):
         params["controller"]["target_position"] = initial_slider_position(params["plant"], tables["plant"][0])
@@ -163,6 +165,32 @@ def node_parameters(options: RunOptions, tables: dict) -> dict[str, dict[str, ob
             raise BadArgumentError(f"{NODE_NAMES[node]}: {error}" + (f" (with {' '.join(given)})" if given else "")) \
                 from None
     return params
+
+
+def scheduled_events(options: RunOptions, params: dict[str, dict[str, object]], tables: dict) -> list:
+    """--events: the events file's changes into each node's scheduled_parameters and its outages into the link's
+    (sc_system.events), checked with each node's whole setting after every change; BadArgumentError with one line."""
+    if not options.events:
+        return []
+    from sc_system.events import check_settings, load_events, node_schedules, outages
+
+    try:
+        events = load_events(options.events, tables)
+        check_settings(events, params, tables)
+    except ValueError as error:
+        raise BadArgumentError(f"--events {error}") from None
+    for node, schedule in node_schedules(events).items():
+        params[node]["scheduled_parameters"] = schedule
+    starts, ends = outages(events)
+    if starts:
+        link = params["link"]
+        given = link.get("outage_starts", ()), link.get("outage_ends", ())
+        if len(given[0]) != len(given[1]):
+            raise BadArgumentError(f"link.outage_starts and link.outage_ends must have the same length, got "
+                                   f"{len(given[0])} and {len(given[1])}")
+        pairs = sorted(zip((*given[0], *starts), (*given[1], *ends), strict=True))
+        link["outage_starts"], link["outage_ends"] = tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
+    return events
 
 
 def initial_slider_position(plant: dict[str, object], specs: dict) -> float:

@@ -49,6 +49,7 @@
     pwm_watchdog: 0.0004        # real time: trip when PWM commands stop for longer than this [s] (2 periods)
     pwm_publisher_node: foc_node  # /drive/pwm_command is accepted from this node's writer only
     autostart: true             # configure and activate at start (false: run_system or lifecycle.py drives it)
+    scheduled_parameters: ""    # scripted changes, JSON [[time s, {name: value}], ...] (run_system --events)
     duration: 0.0               # stop after this much simulated time, 0 = run until shut down [s]
     # Sensors (read-only; sc_model/sensors.py): 0 = ideal, the measurements are the state's.
     encoder_resolution: 0       # encoder counts per crank revolution (the crank and electrical angles)

@@ -55,6 +55,8 @@ SETTINGS = {
     "pwm_publisher_node": ("/drive/pwm_command is accepted from this node's writer only", None, None),
     "duration": ("stop after this much simulated time, 0 = run until shut down [s]", 0.0, None),
     "autostart": ("configure and activate at start (false: the lifecycle transitions are driven)", None, None),
+    "scheduled_parameters": ("scripted changes: a JSON list of [time [s], {name: value}] (run_system --events)",
+                             None, None),
     # The sensors (sc_model.sensors; 0 = ideal).
     "encoder_resolution": ("encoder counts per crank revolution: the measured crank and electrical angles, "
                            "0 = ideal", 0, 10**9),

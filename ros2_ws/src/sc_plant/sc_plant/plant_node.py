@@ -46,6 +46,7 @@ from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
 from sc_runtime.qos import loop_qos
+from sc_runtime.scheduled import ScheduledParameters
 from sc_runtime.topics import TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS, TOPIC_PWM
 from sc_runtime.writer_filter import WriterFilter
 
@@ -118,6 +119,7 @@ class PlantNode(ManagedComponent):
         self.peak_current = 0.0  # the largest phase current of the run [A]
         self._diagnosed = 0  # steps at the last /diagnostics
         self.power_enabled = False  # the lifecycle state is active
+        self.scheduled = ScheduledParameters(self, str(values["scheduled_parameters"]))  # run_system --events
         if values["autostart"]:
             self.autostart()
 
@@ -197,6 +199,7 @@ class PlantNode(ManagedComponent):
         self.get_logger().info(f"stepping at {self.schedule.current_loop_rate:g} Hz ({self.pacing.mode})"
                                + (f" for {self.duration:g} s" if self.last_step else ""))
         self.wall_start = time.perf_counter()
+        self.scheduled.apply_due(0)
         self._apply_pending()
         self.noise_state = initial_noise_state(self.sensors.noise_seed)  # every run draws the same noise
         self._publish_sample((0.0, 0.0, 0.0), drive_of(self.state, self.packed))
@@ -238,6 +241,8 @@ class PlantNode(ManagedComponent):
                                                            self.schedule.period, self.substeps, self.drive_config,
                                                            self.packed)
         self.k += 1
+        if self.scheduled.pending:
+            self.scheduled.apply_due(self.schedule.stamp_ns(self.k))
         if self._pending:  # a change of the plant's parameters: the sample of the new ones
             self._apply_pending()
             m = drive_of(self.state, self.packed)

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit, prange
 from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
+from sc_model.link import sample_lost
 from sc_model.timing import StepSchedule, seconds
 from sc_system.loop import TRACE, initial_delay_line, initial_loop_state, loop_joints, loop_parameters, loop_period
 
@@ -50,16 +51,20 @@ def setpoints(setup, goals: Sequence, duration: float) -> np.ndarray:
         return np.tile([setup.target_position, angle, 0.0, 0.0], (sample_count(setup.schedule, duration), 1))
     params = loop_parameters(setup)
     joints = loop_joints(initial_loop_state(setup), params.plant, params.drive)  # the first sample's, as the law's
+    schedule = setup.schedule
+    stamps = schedule.stamp_ns(np.arange(sample_count(schedule, duration)) * schedule.position_divider)
+    lost = tuple(i for i, stamp in enumerate(stamps) if sample_lost(int(stamp), params.link, params.outages))
     return _planned(setup.nominal, setup.target_position, setup.branch_angle, setup.gains, setup.schedule, duration,
-                    tuple(goals), joints.slider_position, joints.crank_angle)
+                    tuple(goals), joints.slider_position, joints.crank_angle, lost)
 
 
 @functools.lru_cache(maxsize=256)
 def _planned(nominal, hold: float, branch_angle: float, gains, schedule: StepSchedule, duration: float, goals: tuple,
-             slider: float, angle: float) -> np.ndarray:
+             slider: float, angle: float, lost: tuple[int, ...] = ()) -> np.ndarray:
     """:func:`setpoints` of goals from what they depend on (read-only): scenarios that differ in what the planner does
     not see (the plant's load and forces, the sensors' noise, the FOC) plan once. ``slider`` [m], ``angle`` [rad]:
-    the measured position at the first sample."""
+    the measured position at the first sample; ``lost``: the samples the link loses (the controller never sees
+    them: the schedule does not step, the setpoint holds)."""
     from sc_controller.goals import GoalSchedule
 
     schedule_of_goals = GoalSchedule(nominal, pack(nominal), hold, branch_angle)
@@ -68,7 +73,11 @@ def _planned(nominal, hold: float, branch_angle: float, gains, schedule: StepSch
         if refusal is not None:
             raise ValueError(f"the goal {goal} is {refusal.message}")
     rows = []
-    for time in times(schedule, duration):
+    skipped = set(lost)
+    for index, time in enumerate(times(schedule, duration)):
+        if index in skipped:
+            rows.append(rows[-1] if rows else (0.0, 0.0, 0.0, 0.0))  # (as the reference loop holds it)
+            continue
         point, _ = schedule_of_goals.step(float(time), slider, gains, angle)
         rows.append(point)
         motion = schedule_of_goals.motion

@@ -139,6 +139,16 @@ def loop_joints(x, params_plant, params_drive):
 
 
 @kernel
+def loop_remeasure(x, params_plant) -> None:
+    """The true drive measurement of the loop's state ``x`` (packed LoopState) again, under new plant parameters
+    (plant_node measures its sample again when its parameters change)."""
+    r = x[0]
+    m = measure_drive(PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q), params_plant[0])
+    r.i_a, r.i_b, r.i_c = m.i_a, m.i_b, m.i_c
+    r.electrical_angle, r.rotor_speed, r.torque = m.electrical_angle, m.rotor_speed, m.torque
+
+
+@kernel
 def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, plant, nominal, foc, law, drive, link,
                 outages, line, speed_filter: float, period_ns: int, divider: int, substeps: int) -> None:
     """Period k of the closed loop: advance ``x`` (packed LoopState) in place from t_k to t_k+1; at a position

@@ -26,7 +26,8 @@ from sc_controller.config import (
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
 from sc_controller.laws.gains import MODES, FocGains, PositionGains
-from sc_model.link import LinkParams, link_from_mapping, load_blocks
+from sc_model.kernel import pack
+from sc_model.link import LinkParams, link_from_mapping, load_blocks, sample_lost
 from sc_model.mechanism import slider_position
 from sc_model.params import PlantParams, params_from_mapping
 from sc_model.sensors import SensorParams, sensors_from_mapping
@@ -34,7 +35,15 @@ from sc_model.timing import StepSchedule, seconds
 from sc_plant.config import load_cases, load_node_config
 from sc_runtime.cli import OneLineParser, fail
 
-from sc_system.loop import TRACE, initial_delay_line, initial_loop_state, loop_joints, loop_parameters, loop_period
+from sc_system.loop import (
+    TRACE,
+    initial_delay_line,
+    initial_loop_state,
+    loop_joints,
+    loop_parameters,
+    loop_period,
+    loop_remeasure,
+)
 
 TRACE_FIELDS = ("time", *TRACE)
 
@@ -103,13 +112,15 @@ def held_where_it_starts(setup: Setup) -> Setup:
 
 
 def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
-                  goal_results: list[Ended] | None = None) -> dict[str, np.ndarray]:
+                  goal_results: list[Ended] | None = None,
+                  changes: Sequence[tuple[float, Setup]] = ()) -> dict[str, np.ndarray]:
     """Simulate ``duration`` [s]; return the position-loop samples as arrays named TRACE_FIELDS.
 
     The closed loop's one period (sc_system.loop.loop_period) iterated, the controller's goal schedule
     answering at each position tick from the measured joints. ``goals``: MoveSlider goals, sent before the
     run as run_system's --goals sends them (their keys: their indices); the results of those that end go to
-    ``goal_results``."""
+    ``goal_results``. ``changes``: scripted events' setups, each in force from the first period at or after its time
+    [s] (sc_system.events.setups_at), as the nodes apply them."""
     sched = setup.schedule
     params = loop_parameters(setup)
     schedule = GoalSchedule(setup.nominal, params.nominal, setup.target_position, setup.branch_angle)
@@ -123,9 +134,15 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
     trace = np.zeros((steps // divider + 1, len(TRACE)))
     angle, slider, iq_ref = TRACE.index("crank_angle"), TRACE.index("slider_position"), TRACE.index("iq_ref")
     setpoint = (0.0, 0.0, 0.0, 0.0)
+    pending = list(changes)
     for k in range(steps + 1):
-        tick = k % divider == 0
-        if tick:  # the schedule's setpoint from the joints the law sees at this sample
+        while pending and sched.stamp_ns(k) >= round(pending[0][0] * 1e9):
+            new = pending.pop(0)[1]
+            if new.plant != setup.plant:
+                loop_remeasure(x, pack(new.plant))
+            setup, params = new, loop_parameters(new)
+        tick = k % divider == 0 and not sample_lost(sched.stamp_ns(k), params.link, params.outages)
+        if tick:  # the schedule's setpoint from the joints the law sees at this sample (none sees a lost one)
             t = seconds(sched.stamp_ns(k))
             joints = loop_joints(x, params.plant, params.drive)
             point, started = schedule.step(t, joints.slider_position, setup.gains, joints.crank_angle)
@@ -162,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--goals", metavar="FILE.yaml",
                         help="scripted MoveSlider goals, as run_system.py --goals (the slider holds at its initial "
                              "position until the first)")
+    parser.add_argument("--events", metavar="FILE.yaml",
+                        help="scripted parameter changes and link outages, as run_system.py --events")
     args = parser.parse_args(argv)
     if not (math.isfinite(args.duration) and args.duration > 0):
         fail("reference_loop", f"--duration must be a finite number > 0, got {args.duration}")
@@ -173,9 +192,20 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as error:
             fail("reference_loop", f"--goals {error}")
         setup = held_where_it_starts(setup)
+    changes: list = []
+    if args.events:
+        from sc_system.events import load_events, setups_at
+        from sc_system.parameters import node_parameter_tables
+
+        try:
+            events = load_events(args.events, node_parameter_tables())
+        except ValueError as error:
+            fail("reference_loop", f"--events {error}")
+        setup, changes = setups_at(events, args.controller, args.case,
+                                   {"controller": {"target_position": setup.target_position}})
     results: list[Ended] = []
     start = wall.perf_counter()
-    trace = run_reference(setup, args.duration, goals, results)
+    trace = run_reference(setup, args.duration, goals, results, changes)
     elapsed = wall.perf_counter() - start
     err = trace["slider_position"][-1] - trace["desired_position"][-1]
     print(f"{args.controller}/{args.case}: X = {trace['slider_position'][-1]:.5f} m, error {err * 1e3:+.3f} mm, "
