@@ -9,7 +9,8 @@
 2. sc_study/config/link_loss.yaml: command loss x an outage's length, both laws: loss_final_error.png (hatched: the
    drive's watchdog tripped), and where the promise holds.
 3. The delay margin at the step's target of each law and gain set, predicted from the linearised loop
-   (sc_study.delay_margin.predicted_margin) and measured by bisection on link.latency (measured_margins).
+   (sc_study.delay_margin.predicted_margin) and measured by bisection on link.latency (measured_margins); and the
+   latency-aware law's (controller.latency_compensation), the latency known and off by -50 % and +50 %.
 Writes summary.md (the tables) and summary.json into --out and prints the tables.
 """
 
@@ -28,7 +29,7 @@ CONFIG = pathlib.Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "sc_s
 
 def _ms(value: float) -> str:
     if math.isinf(value):
-        return "> 200"
+        return "beyond the search"
     return "none" if math.isnan(value) else f"{value * 1e3:.1f}"
 
 
@@ -125,6 +126,15 @@ def main(argv: list[str] | None = None) -> int:
     margins = [{"law": mode, "gains": name, "predicted": predicted_margin(setup).delay_margin,
                 "crossover": predicted_margin(setup).crossover, "measured": m}
                for (mode, name, setup), m in zip(margin_setups, measured, strict=True)]
+    # The latency-aware law (controller.latency_compensation): its margin when it knows the latency, and when the
+    # latency it assumes is off by -50 % and +50 %.
+    compensated = [(mode, name, scale, make_setup(mode, "load", controller_overrides={
+        **gains, "latency_compensation": True, "latency_compensation_scale": scale}))
+        for mode in ("robust", "adaptive") for name, gains in GAIN_SETS.items() for scale in (1.0, 0.5, 1.5)]
+    compensated_margins = measured_margins([s for *_, s in compensated], high=1.0, grid=30)
+    by_law = {(m["law"], m["gains"]): m for m in margins}
+    for (mode, name, scale, _), margin in zip(compensated, compensated_margins, strict=True):
+        by_law[(mode, name)][f"compensated_{scale:g}"] = margin
     elapsed = time.perf_counter() - start
 
     lines = ["# The controller's link: latency, losses, outages", "",
@@ -139,6 +149,11 @@ def main(argv: list[str] | None = None) -> int:
               "", "| law | gains | predicted [ms] | crossover [rad/s] | measured [ms] |", "|---|---|---|---|---|"]
     lines += [f"| {m['law']} | {m['gains']} | {_ms(m['predicted'])} | {m['crossover']:.1f} | {_ms(m['measured'])} |"
               for m in margins]
+    lines += ["", "## The latency-aware law (latency_compensation): its measured delay margin", "",
+              "| law | gains | without [ms] | with, the latency known [ms] | assumed -50 % [ms] | assumed +50 % [ms] |",
+              "|---|---|---|---|---|---|"]
+    lines += [f"| {m['law']} | {m['gains']} | {_ms(m['measured'])} | {_ms(m['compensated_1'])} | "
+              f"{_ms(m['compensated_0.5'])} | {_ms(m['compensated_1.5'])} |" for m in margins if "compensated_1" in m]
     lines += ["", "## Command loss x outage length (the step, paper's gains)", ""]
     lines += [f"- {mode}: the promise kept at {v['promise_kept']} of {v['points']} points, the drive's watchdog "
               f"tripped at {v['tripped']}" for mode, v in loss.items()]

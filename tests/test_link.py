@@ -124,6 +124,24 @@ def test_an_outage_longer_than_the_watchdog_trips_the_drive_as_in_the_reference_
     assert np.max(np.abs(angles - ref["crank_angle"])) <= 1e-9  # the ramp to zero and the latch alike
 
 
+def test_the_latency_aware_law_runs_distributed_as_in_the_reference_loop(tmp_path):
+    """controller.latency_compensation over a 40 ms link with the fast gains (the paper's law is lost there): the
+    drive deployment equals the reference loop within 1e-9 rad, and it holds the step."""
+    controller = {"lambda_e": 30.0, "k_gain": 5.0, "latency_compensation": True}
+    result, run = run_system(tmp_path, "--controller", "robust", "--case", "load", "--duration", "1.5",
+                             "--deployment", "drive", "--param", "link.latency=0.04",
+                             *(arg for name, value in controller.items()
+                               for arg in ("--param", f"controller.{name}={str(value).lower()}")))
+    assert result.returncode == 0, result.stdout
+    from sc_runtime.cdr import decode_joint_state
+
+    angles = np.array([decode_joint_state(data)[2][0] for data in _bag(tmp_path)["/joint_states"]])
+    ref = run_reference(make_setup("robust", "load", controller_overrides=controller,
+                                   link_overrides={"latency": 0.04}), 1.5)
+    assert np.max(np.abs(angles - ref["crank_angle"])) <= 1e-9
+    assert abs(run["reports"]["position_controller_node"]["metrics"]["final_error"]) < 0.5e-3
+
+
 @pytest.mark.parametrize(("args", "reason"), [
     (["link.latency=-0.001"], "latency must be >= 0, got -0.001"),
     (["link.sample_loss=1.5"], "sample_loss must be <= 1, got 1.5"),

@@ -17,6 +17,9 @@
     cascade_kv: 1.2             # iq* = kv (omega* - theta_dot) + I + i_ff [A s/rad]
     cascade_ki: 4.0             # dI/dt = ki (omega* - theta_dot) [A/rad]; I held while saturated, within current_limit
     cascade_feedforward: true   # i_ff: the trajectory's current through the nominal model (eqn 23 solved for u)
+    latency_compensation: false # beyond the paper: the law acts on the state predicted for when its command applies,
+                                # the nominal model over the link's known latency (link.latency + link.jitter/2)
+    latency_compensation_scale: 1.0  # the latency the predictor assumes, as a multiple of the link's known one
                                 # (defaults: the robust law's position and speed gains near the target, K lambda_e
                                 # = kv kp = 5 A/rad, alpha lambda_e + K ~ kv; the speed loop 4x the position loop)
     drive_current_limit: 12.0   # the power stage's over-current trip [A] (sc_plant plant.yaml): read-only

@@ -37,6 +37,10 @@ CONTROLLER_RUNTIME = {
     "cascade_kv": ("the cascade's speed-loop proportional gain [A s/rad]", 0.0, 1e3),
     "cascade_ki": ("the cascade's speed-loop integral gain [A/rad]", 0.0, 1e5),
     "cascade_feedforward": ("the cascade adds the trajectory's current through the nominal model", None, None),
+    "latency_compensation": ("the law acts on the state predicted for when its command applies (the nominal model "
+                             "over the link's known latency, sc_controller.laws.predictor)", None, None),
+    "latency_compensation_scale": ("the latency the predictor assumes, as a multiple of the link's known one", 0.0,
+                                   10.0),
 }
 CONTROLLER_SETTINGS = {
     "drive_current_limit": ("the power stage's over-current trip [A]: current_limit stays below it", 1e-3, None),

@@ -25,7 +25,15 @@ from math import isfinite
 
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
-from sc_model.link import link_config, link_from_mapping, load_blocks, outage_table, sample_lost
+from sc_model.link import (
+    compensation_horizon,
+    grown,
+    link_config,
+    link_from_mapping,
+    load_blocks,
+    outage_table,
+    sample_lost,
+)
 from sc_model.metrics import TrackingErrors, final_error
 from sc_model.sensors import NO_SPEED_SAMPLE, crank_speed_estimate
 from sc_model.timing import seconds
@@ -51,6 +59,7 @@ from sc_controller.config import nominal_params, position_gains
 from sc_controller.goals import GoalSchedule
 from sc_controller.laws.gains import MODES
 from sc_controller.laws.position import position_step
+from sc_controller.laws.predictor import FULL, STEP_NS, predicted_state, record_sent, sent_history
 from sc_controller.move_slider_server import MoveSliderServer
 from sc_controller.parameters import CONTROLLER_RUNTIME, LINK_RUNTIME, check_controller, controller_specs
 
@@ -82,7 +91,10 @@ class PositionControllerNode(Component):
         self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME, *LINK_RUNTIME)}
         self.gains = position_gains(self.values)
         self._take_link(self.values)
-        load_blocks()  # the link's compiled blocks loaded now, not at a sample
+        load_blocks()  # the link's compiled blocks loaded now, not at a sample, and the latency-aware law's
+        history = sent_history(0.002)
+        record_sent(history, 0, 1_000_000, 0.0)
+        predicted_state(self.branch_angle, 0.0, 0, 2_000_000, history, self.nominal_packed, STEP_NS)
         self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._apply_parameters,
                                                               self._check_setting))
 
@@ -113,11 +125,17 @@ class PositionControllerNode(Component):
         self._start_run()
 
     def _take_link(self, values: dict) -> None:
-        """The link from the ``link.*`` among ``values`` (sc_model.link: which samples it loses)."""
+        """The link from the ``link.*`` among ``values`` (sc_model.link: which samples it loses) and the latency-aware
+        law's horizon [ns] (latency_compensation, sc_controller.laws.predictor)."""
         link = link_from_mapping(values)
-        self.link_packed = pack(link_config(link, 1.0, 1.0))
+        horizon = compensation_horizon(link, bool(values["latency_compensation"]),
+                                       float(values["latency_compensation_scale"]))
+        self.link_packed = pack(link_config(link, 1.0, 1.0, horizon))
         self.link_ideal = bool(self.link_packed["ideal"][0])
         self.outages = outage_table(link)
+        self.horizon_ns = int(self.link_packed["compensation_ns"][0])
+        if not hasattr(self, "sent") or self.sent.shape[0] < sent_history(horizon).shape[0]:
+            self.sent = sent_history(horizon)  # (grown when a faster position loop fills it)
 
     def _start_run(self) -> None:
         """The law from its initial state (beta_hat, gamma_hat, the branch), for a run that starts at stamp 0."""
@@ -131,6 +149,7 @@ class PositionControllerNode(Component):
         self.final: dict[str, float] = {}
         self.tracking = TrackingErrors()  # of the run: X - X_d and iq* at every sample
         self.lost_samples = 0  # lost on the link this run
+        self.sent[0] = 0.0  # the latency-aware law's history empty
         self.runs += 1
 
     def _check_setting(self, setting: dict) -> None:
@@ -146,7 +165,7 @@ class PositionControllerNode(Component):
         changed_target = values["target_position"] != self.values["target_position"]
         self.values = values
         self.gains = position_gains(values)
-        if any(name in LINK_RUNTIME for name in changes):
+        if any(name in LINK_RUNTIME or name.startswith("latency_compensation") for name in changes):
             self._take_link(values)
         if changed_target:
             self.goals.hold(values["target_position"], self.branch_angle)  # a step to it (once no motion runs)
@@ -178,9 +197,16 @@ class PositionControllerNode(Component):
         if ended:
             self.move_slider.finish(ended)
         target, target_angle = setpoint.position, setpoint.angle
+        law_theta, law_theta_dot = theta, theta_dot
+        if self.horizon_ns:  # the latency-aware law: the state when this command applies
+            law_theta, law_theta_dot = predicted_state(theta, theta_dot, stamp, self.horizon_ns, self.sent,
+                                                       self.nominal_packed, STEP_NS)
         out, self.memory = position_step(
-            theta, theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
+            law_theta, law_theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
             setpoint.speed, setpoint.acceleration, drive_applying=not self.drive_faults.faulted)
+        if self.horizon_ns:
+            while record_sent(self.sent, stamp, stamp + self.horizon_ns, out.iq_ref) == FULL:
+                self.sent = grown(self.sent)
         self.command_pub.publish(encode_current_command(stamp, out.iq_ref, 0.0))
         self.counts.published[TOPIC_CURRENT_COMMAND] += 1
         self._last_position = (time_s, slider)

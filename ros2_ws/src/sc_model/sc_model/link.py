@@ -71,6 +71,7 @@ class LinkConfig(NamedTuple):
     ideal: bool  # no latency, jitter, loss or outage: a command applies at its sample's period
     watchdog_ns: int  # the drive's command_watchdog [ns]
     ramp_rate: float  # iq* to zero after a trip [A/s]
+    compensation_ns: int  # the controller's latency compensation horizon [ns], 0 = none (sc_controller.laws.predictor)
 
 
 class CommandState(NamedTuple):
@@ -129,11 +130,16 @@ def _ns(value: float) -> int:
     return round(value * 1e9)
 
 
-def link_config(link: LinkParams, command_watchdog: float, ramp_rate: float) -> LinkConfig:
+def link_config(link: LinkParams, command_watchdog: float, ramp_rate: float, compensation: float = 0.0) -> LinkConfig:
     """The compiled blocks' form of ``link`` with the drive's watchdog (``command_watchdog`` [s], ``ramp_rate``
-    [A/s])."""
+    [A/s]) and the controller's latency compensation horizon (``compensation`` [s], 0 = none)."""
     return LinkConfig(_ns(link.latency), _ns(link.jitter), float(link.sample_loss), float(link.command_loss),
-                      int(link.seed), is_ideal(link), _ns(command_watchdog), float(ramp_rate))
+                      int(link.seed), is_ideal(link), _ns(command_watchdog), float(ramp_rate), _ns(compensation))
+
+
+def compensation_horizon(link: LinkParams, compensate: bool, scale: float) -> float:
+    """The latency-aware law's horizon [s]: the link's known latency (latency + jitter / 2) times ``scale``, or 0."""
+    return scale * (link.latency + 0.5 * link.jitter) if compensate else 0.0
 
 
 def outage_table(link: LinkParams, rows: int = 0) -> np.ndarray:
@@ -281,10 +287,11 @@ def drive_command(state, now_ns: int, line, link) -> float:
 
 
 def grown(line: np.ndarray) -> np.ndarray:
-    """``line`` with twice its rows, its commands kept in order (a line that was full)."""
+    """``line`` (or any ring of this layout: row 0 (first, count), then one row per entry) with twice its rows, its
+    entries kept in order (a ring that was full)."""
     first, count = int(line[0, 0]), int(line[0, 1])
     rows = line.shape[0] - 1
-    out = np.zeros((2 * rows + 1, 3))
+    out = np.zeros((2 * rows + 1, line.shape[1]))
     out[1:count + 1] = [line[1 + (first + i) % rows] for i in range(count)]
     out[0, 1] = count
     return out

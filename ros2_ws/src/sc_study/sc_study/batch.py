@@ -23,22 +23,30 @@ from sc_model.inverse_kinematics import crank_angle_for_slider
 from sc_model.kernel import pack
 from sc_model.link import sample_lost
 from sc_model.timing import StepSchedule, seconds
-from sc_system.loop import TRACE, initial_delay_line, initial_loop_state, loop_joints, loop_parameters, loop_period
+from sc_system.loop import (
+    TRACE,
+    initial_delay_line,
+    initial_loop_state,
+    initial_sent_history,
+    loop_joints,
+    loop_parameters,
+    loop_period,
+)
 
 
 @njit(parallel=True, cache=True)
-def _simulate(states, plants, nominals, focs, laws, drives, links, outages, lines, filters, setpoints, period_ns,
-              divider, substeps, steps, trace) -> None:
+def _simulate(states, plants, nominals, focs, laws, drives, links, outages, lines, histories, filters, setpoints,
+              period_ns, divider, substeps, steps, trace) -> None:
     """Every scenario i over ``steps`` current-loop periods from ``states[i]``; its samples into ``trace[i]``."""
     for i in prange(states.shape[0]):
         x, plant, nominal, foc = states[i:i + 1], plants[i:i + 1], nominals[i:i + 1], focs[i:i + 1]
         law, drive, link, speed_filter = laws[i:i + 1], drives[i:i + 1], links[i:i + 1], filters[i]
-        outage, line = outages[i], lines[i]
+        outage, line, sent = outages[i], lines[i], histories[i]
         for k in range(steps + 1):
             row = k // divider
             desired = setpoints[i, row]  # X_d, theta_d, d theta_d / dt, d2 theta_d / dt2 (read at ticks)
             loop_period(k, x, (desired[0], desired[1], desired[2], desired[3]), trace[i, row], plant, nominal,
-                        foc, law, drive, link, outage, line, speed_filter, period_ns, divider, substeps)
+                        foc, law, drive, link, outage, line, sent, speed_filter, period_ns, divider, substeps)
 
 
 def setpoints(setup, goals: Sequence, duration: float) -> np.ndarray:
@@ -103,7 +111,8 @@ def simulate(setups: Sequence, duration: float, goals: Sequence[Sequence] | None
     columns = list(zip(*params, strict=True))
     _simulate(np.concatenate([initial_loop_state(s) for s in setups]),
               *(np.concatenate(column) for column in columns[:-1]), _stacked(columns[-1]),
-              _stacked([initial_delay_line(s) for s in setups]), np.array([s.speed_filter for s in setups]), desired,
+              _stacked([initial_delay_line(s) for s in setups]), _stacked([initial_sent_history(s) for s in setups]),
+              np.array([s.speed_filter for s in setups]), desired,
               schedule.period_ns, schedule.position_divider, first.substeps, schedule.steps_for(duration), trace)
     return trace
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from sc_controller.goals import Goal
 from sc_study.batch import TRACE, setpoints, simulate
-from sc_system.loop import initial_delay_line, initial_loop_state, loop_parameters, loop_period
+from sc_system.loop import initial_delay_line, initial_loop_state, initial_sent_history, loop_parameters, loop_period
 from sc_system.reference_loop import held_where_it_starts, make_setup, run_reference
 
 DURATION = 0.3
@@ -17,10 +17,11 @@ def _by_hand(setup, desired: np.ndarray) -> np.ndarray:
     """loop_period over DURATION, the setpoint of each tick from ``desired`` (rows: position-loop samples)."""
     schedule = setup.schedule
     x, params, line = initial_loop_state(setup), loop_parameters(setup), initial_delay_line(setup)
+    sent = initial_sent_history(setup)
     trace = np.zeros((len(desired), len(TRACE)))
     for k in range(schedule.steps_for(DURATION) + 1):
         row = k // schedule.position_divider
-        loop_period(k, x, tuple(desired[row]), trace[row], *params, line, setup.speed_filter, schedule.period_ns,
+        loop_period(k, x, tuple(desired[row]), trace[row], *params, line, sent, setup.speed_filter, schedule.period_ns,
                     schedule.position_divider, setup.substeps)
     return trace
 

@@ -248,3 +248,25 @@ def test_the_delay_margin_predicted_from_the_linearised_loop_is_the_one_the_batc
     traces = simulate(setups, 5.0)
     t = times(paper.schedule, 5.0)
     assert [unstable(t, trace[:, COLUMN["error"]], False) for trace in traces] == [False, True]
+
+
+def test_the_latency_aware_law_holds_where_the_paper_law_is_lost_and_a_wrong_latency_costs_it():
+    """controller.latency_compensation (sc_controller.laws.predictor), the robust law with the fast gains (measured
+    margin ~20 ms without it) and a 40 ms link: lost without the predictor, held with it, and lost again when the
+    latency it assumes is 50 % too high (its measured margin then ~32 ms)."""
+    from sc_model.metrics import unstable
+    from sc_study.study import COLUMN
+
+    def setup(**controller):
+        return make_setup("robust", "load", controller_overrides={"lambda_e": 30.0, "k_gain": 5.0, **controller},
+                          link_overrides={"latency": 0.04})
+
+    setups = [setup(), setup(latency_compensation=True), setup(latency_compensation=True,
+                                                               latency_compensation_scale=1.5)]
+    traces = simulate(setups, 5.0)
+    t = times(setups[0].schedule, 5.0)
+    assert [unstable(t, trace[:, COLUMN["error"]], False) for trace in traces] == [True, False, True]
+    final = traces[1][-1, COLUMN["slider_position"]] - traces[1][-1, COLUMN["desired_position"]]
+    assert abs(final) < 0.5e-3  # and it keeps the step's promise over the 40 ms link
+    reference = run_reference(setups[1], 5.0)
+    assert np.max(np.abs(reference["crank_angle"] - traces[1][:, 0])) <= 1e-9  # one block for both loops

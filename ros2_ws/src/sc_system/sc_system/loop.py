@@ -30,9 +30,19 @@ import numpy as np
 from sc_controller.laws.foc import FocMemory, current_loop
 from sc_controller.laws.gains import law_gains
 from sc_controller.laws.position import PositionMemory, position_kernel
+from sc_controller.laws.predictor import STEP_NS, predicted_state, record_sent, sent_history
 from sc_model.drive import drive_advance, drive_config, drive_sample
 from sc_model.kernel import kernel, pack
-from sc_model.link import NO_STAMP, command_in_force, delay_line, link_config, outage_table, sample_lost, send_command
+from sc_model.link import (
+    NO_STAMP,
+    command_in_force,
+    compensation_horizon,
+    delay_line,
+    link_config,
+    outage_table,
+    sample_lost,
+    send_command,
+)
 from sc_model.plant import DriveMeasurement, PlantState, initial_state, measure_drive
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, FAULT_NONE, SAFE_DUTIES
 from sc_model.sensors import SpeedSample, crank_speed_estimate, initial_noise_state
@@ -108,13 +118,21 @@ def loop_parameters(setup) -> LoopParameters:
     """The packed parameters of ``setup`` (sc_system.reference_loop.Setup)."""
     return LoopParameters(pack(setup.plant), pack(setup.nominal), pack(setup.foc), pack(law_gains(setup.gains)),
                           pack(drive_config(setup.drive_current_limit, setup.sensors, setup.actuation_delay)),
-                          pack(link_config(setup.link, setup.command_watchdog, setup.ramp_rate)),
+                          pack(link_config(setup.link, setup.command_watchdog, setup.ramp_rate,
+                                           compensation_horizon(setup.link, setup.latency_compensation,
+                                                                setup.latency_compensation_scale))),
                           outage_table(setup.link))
 
 
 def initial_delay_line(setup) -> np.ndarray:
     """The drive's empty delay line for ``setup``'s link (sc_model.link.delay_line)."""
     return delay_line(setup.link, setup.schedule.position_divider / setup.schedule.current_loop_rate)
+
+
+def initial_sent_history(setup) -> np.ndarray:
+    """The latency-aware law's empty history of sent commands (sc_controller.laws.predictor)."""
+    horizon = compensation_horizon(setup.link, setup.latency_compensation, setup.latency_compensation_scale)
+    return sent_history(horizon, setup.schedule.position_divider / setup.schedule.current_loop_rate)
 
 
 def initial_loop_state(setup) -> np.ndarray:
@@ -150,13 +168,14 @@ def loop_remeasure(x, params_plant) -> None:
 
 @kernel
 def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, plant, nominal, foc, law, drive, link,
-                outages, line, speed_filter: float, period_ns: int, divider: int, substeps: int) -> None:
+                outages, line, sent, speed_filter: float, period_ns: int, divider: int, substeps: int) -> None:
     """Period k of the closed loop: advance ``x`` (packed LoopState) in place from t_k to t_k+1; at a position
     tick (k % ``divider`` == 0) write the sample into ``row`` (the columns of :data:`TRACE`).
 
     ``setpoint``: what the law tracks at this tick (X_d [m], theta_d [rad], d theta_d/dt [rad/s], d2 theta_d/dt2
     [rad/s^2]; read at ticks only). ``plant`` .. ``outages``: :class:`LoopParameters`; ``line``: the drive's delay
-    line (:func:`initial_delay_line`); ``speed_filter``: the law's speed filter time constant [s] (0: the joint's
+    line (:func:`initial_delay_line`); ``sent``: the latency-aware law's history (:func:`initial_sent_history`);
+    ``speed_filter``: the law's speed filter time constant [s] (0: the joint's
     velocity). ``period_ns``: Tc [ns]; ``substeps``: RK4 steps per period."""
     r = x[0]
     stamp = k * period_ns
@@ -178,8 +197,14 @@ def loop_period(k: int, x, setpoint: tuple[float, float, float, float], row, pla
             memory = PositionMemory(r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.law_time,
                                     r.law_integrate, r.switch_offset, r.switch_time, r.law_speed_error, r.law_integral,
                                     r.law_period, r.law_hold)
-            out, memory = position_kernel(joints.crank_angle, speed.speed, t, setpoint[1], setpoint[2],
-                                                 setpoint[3], law[0], nominal, memory, r.law_started, True)
+            theta, theta_dot = joints.crank_angle, speed.speed
+            horizon = link[0].compensation_ns
+            if horizon > 0:  # the latency-aware law: the state when this command applies
+                theta, theta_dot = predicted_state(theta, theta_dot, stamp, horizon, sent, nominal, STEP_NS)
+            out, memory = position_kernel(theta, theta_dot, t, setpoint[1], setpoint[2], setpoint[3], law[0], nominal,
+                                          memory, r.law_started, True)
+            if horizon > 0:
+                record_sent(sent, stamp, stamp + horizon, out.iq_ref)  # (the history is sized for the horizon)
             r.law_started = True
             r.law, r.beta_hat, r.gamma_hat = memory.law, memory.beta_hat, memory.gamma_hat
             r.sliding_surface, r.f_n, r.law_time = memory.sliding_surface, memory.f_n, memory.time

@@ -39,6 +39,7 @@ from sc_system.loop import (
     TRACE,
     initial_delay_line,
     initial_loop_state,
+    initial_sent_history,
     loop_joints,
     loop_parameters,
     loop_period,
@@ -65,6 +66,8 @@ class Setup(NamedTuple):
     sensors: SensorParams = SensorParams()  # the plant's (ideal by default)
     speed_filter: float = 0.0  # the controller's speed_filter_time_constant [s]
     link: LinkParams = LinkParams()  # the controller's link (ideal by default)
+    latency_compensation: bool = False  # the controller's latency-aware law (sc_controller.laws.predictor)
+    latency_compensation_scale: float = 1.0  # the latency it assumes, as a multiple of the link's known one
     command_watchdog: float = 0.05  # the FOC's communication-loss watchdog [s]
     ramp_rate: float = 2000.0  # its ramp of iq* to zero [A/s]
 
@@ -101,6 +104,8 @@ def make_setup(mode: str = "adaptive", case: str = "nominal", plant_overrides: d
         sensors=sensors_from_mapping(plant_cfg),
         speed_filter=float(ctrl_cfg["speed_filter_time_constant"]),
         link=link_from_mapping({**link_file, **{f"link.{k}": v for k, v in (link_overrides or {}).items()}}),
+        latency_compensation=bool(ctrl_cfg["latency_compensation"]),
+        latency_compensation_scale=float(ctrl_cfg["latency_compensation_scale"]),
         command_watchdog=float(foc_cfg["command_watchdog"]),
         ramp_rate=float(foc_cfg["ramp_rate"]),
     )
@@ -129,7 +134,7 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
         refusal = schedule.submit(key, goal, setup.gains, setup.branch_angle, None, None)
         if refusal is not None:
             ended.append(Ended(key, refusal))
-    x, line = initial_loop_state(setup), initial_delay_line(setup)
+    x, line, sent = initial_loop_state(setup), initial_delay_line(setup), initial_sent_history(setup)
     steps, divider = sched.steps_for(duration), sched.position_divider
     trace = np.zeros((steps // divider + 1, len(TRACE)))
     angle, slider, iq_ref = TRACE.index("crank_angle"), TRACE.index("slider_position"), TRACE.index("iq_ref")
@@ -149,7 +154,8 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
             setpoint = tuple(point)
             ended += started
         row = trace[k // divider]
-        loop_period(k, x, setpoint, row, *params, line, setup.speed_filter, sched.period_ns, divider, setup.substeps)
+        loop_period(k, x, setpoint, row, *params, line, sent, setup.speed_filter, sched.period_ns, divider,
+                    setup.substeps)
         if tick:
             ended += schedule.observe(t, row[slider], row[iq_ref], row[angle])
     if goal_results is not None:
@@ -167,6 +173,8 @@ def warm_up() -> None:
     moving = held_where_it_starts(make_setup("robust", "nominal", sensors, {"speed_filter_time_constant": 0.002}))
     run_reference(moving, 0.01, (Goal("point_to_point", 0.40, 0.5),))
     run_reference(make_setup(link_overrides={"latency": 0.001, "sample_loss": 0.5, "command_loss": 0.5}), 0.005)
+    run_reference(make_setup(controller_overrides={"latency_compensation": True}, link_overrides={"latency": 0.002}),
+                  0.005)
     load_blocks()  # and the nodes' calls of the link's blocks
 
 
