@@ -142,6 +142,21 @@ def test_the_latency_aware_law_runs_distributed_as_in_the_reference_loop(tmp_pat
     assert abs(run["reports"]["position_controller_node"]["metrics"]["final_error"]) < 0.5e-3
 
 
+def test_a_real_time_run_over_the_link_is_told_how_far_it_ends_from_its_lock_step_twin(tmp_path, link_runs):
+    """--mode realtime with link.latency=0.005: the summary and run.json carry its lock-step twin's end (the reference
+    loop of the same parameters) and how far apart the two end (no timing asserted); a lock-step run has none."""
+    result, run = run_system(tmp_path, "--mode", "realtime", "--deployment", "drive", "--duration", "1.0",
+                             "--param", "link.latency=0.005", "--keep-going")
+    assert result.returncode in (0, 4), result.stdout  # (4: the machine did not hold real time, and said so)
+    twin = run["lockstep_twin"]
+    ref = run_reference(make_setup("adaptive", "nominal", link_overrides={"latency": 0.005}), 1.0)
+    assert twin["final_slider_position"] == float(ref["slider_position"][-1])
+    final = run["reports"]["position_controller_node"]["metrics"]["final_slider_position"]
+    assert (f"lock-step twin         ends at {twin['final_slider_position']:.5f} m" in result.stdout
+            and f"this run ends {(final - twin['final_slider_position']) * 1e3:+.3f} mm from it" in result.stdout)
+    assert link_runs["composed"][1]["lockstep_twin"] == {}
+
+
 @pytest.mark.parametrize(("args", "reason"), [
     (["link.latency=-0.001"], "latency must be >= 0, got -0.001"),
     (["link.sample_loss=1.5"], "sample_loss must be <= 1, got 1.5"),

@@ -136,6 +136,11 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
     phase("every process stopped")
     result.wall_time = time.monotonic() - start
     account(result, procs, processes, lost, out / "logs")
+    if not options.lockstep and not result.failures:
+        from sc_launch.twin import lockstep_twin
+
+        result.twin = lockstep_twin(options, params)
+        phase("the lock-step twin")
     write_run_json(out / "run.json", options, params, result)
     return result
 

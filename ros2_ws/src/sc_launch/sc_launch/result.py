@@ -32,6 +32,7 @@ class RunResult:
     goals: list[dict] = field(default_factory=list)  # --goals: each goal and its result (goals.goal_outcomes)
     phases: dict[str, float] = field(default_factory=dict)  # the run's phases: when each ended [s from the start]
     controller: str = ""  # the law of the run (--controller, unless --params-file or --param set the mode)
+    twin: dict[str, float] = field(default_factory=dict)  # real time: its lock-step twin's end (sc_launch.twin)
 
     @property
     def ok(self) -> bool:
@@ -78,7 +79,7 @@ def write_run_json(path: pathlib.Path, options: RunOptions, params: dict, result
         {"args": dataclasses.asdict(options), "parameters": params, "reports": result.reports,
          "exit_codes": result.exit_codes, "failures": result.failures, "trips": result.trips,
          "wall_time": result.wall_time, "goals": result.goals, "not_real_time": result.not_real_time,
-         "phases": result.phases},
+         "phases": result.phases, "lockstep_twin": result.twin},
         indent=2, default=str))
 
 
@@ -109,6 +110,10 @@ def summary(options: RunOptions, result: RunResult) -> str:
             lines.append(f"  controller link        p50 {foc['controller_link_p50'] * 1e6:.0f} us, p99 "
                          f"{foc['controller_link_p99'] * 1e6:.0f} us, max {foc['controller_link_max'] * 1e6:.0f} us "
                          "(a position sample at the FOC to its command's receipt)")
+    if result.twin and "final_slider_position" in ctrl:
+        apart = ctrl["final_slider_position"] - result.twin["final_slider_position"]
+        lines.append(f"  lock-step twin         ends at {result.twin['final_slider_position']:.5f} m (error "
+                     f"{result.twin['final_error'] * 1e3:+.3f} mm): this run ends {apart * 1e3:+.3f} mm from it")
     foc = result.reports.get("foc_node", {}).get("metrics", {})
     if ctrl.get("link_lost_samples") or foc.get("link_lost_commands"):
         lines.append(f"  link losses            {ctrl.get('link_lost_samples', 0):.0f} joint samples, "
