@@ -62,6 +62,13 @@ def test_the_shipped_events_the_distributed_run_equals_the_reference_loop_and_th
     assert ("/plant_node", "load_mass", 1.4) in changed
     assert run["reports"]["position_controller_node"]["metrics"]["link_lost_samples"] == 30
     assert run["reports"]["foc_node"]["metrics"]["fault"] == 0.0
+    # sc_bag analyze marks them: the change among the parameter changes, the outage in its figure and summary.
+    from sc_bag.analyze import analyze
+
+    metrics = analyze([str(tmp_path)], tmp_path / "analysis")
+    (summary,) = metrics.values()
+    assert summary["outages"] == [{"from": 2.5, "to": pytest.approx(2.53)}]
+    assert summary["parameter_changes"] >= 1 and (tmp_path / "analysis" / f"{tmp_path.name}.png").is_file()
 
 
 def test_an_outage_past_the_watchdog_trips_the_drive_at_its_time(tmp_path):

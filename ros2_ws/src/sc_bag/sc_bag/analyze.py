@@ -14,7 +14,9 @@ run is shown as one. Fault intervals (the power stage's from /drive/state, the F
 /diagnostics) are shaded on every figure and listed in summary.md; a bag cut short is flagged there
 beside its figures. A run with MoveSlider goals (sc_bag.goals): the desired and measured X, the
 tracking error in a fifth panel, each goal's start and end marked, per-goal metrics in
-summary.json ("goals") and summary.md. Bad input: one line on stderr, exit code 2.
+summary.json ("goals") and summary.md. Scripted events (run_system --events): their parameter changes are marked
+as every change on /parameter_events is, the link's outages (theirs and --param link.outage_*, from the bag's
+metadata) shaded grey and in summary.json ("outages"). Bad input: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from sc_runtime.diagnostics import CASE_KEYS
 
 from sc_bag.bag_reader import Bag, BagError
 from sc_bag.goals import GoalSpan, goal_metrics, goals_markdown, read_goals
-from sc_bag.run_metadata import run_parameters
+from sc_bag.run_metadata import run_outages, run_parameters
 
 STATE_TOPIC = "/controller/state"
 DRIVE_TOPIC = "/drive/state"
@@ -58,6 +60,7 @@ class Run:
     plant_values: dict[str, float] = field(default_factory=dict)  # the plant's recorded case parameters
     goals: list[GoalSpan] = field(default_factory=list)  # the MoveSlider goals that moved the slider
     recorded_case: str | None = None  # the case the bag's metadata gives (recorded_case())
+    outages: list[tuple[float, float]] = field(default_factory=list)  # the link's outages (from, to) [s]
 
     @property
     def case(self) -> str:
@@ -215,8 +218,10 @@ def load_run(path: str | pathlib.Path, recover: bool = False, namespace: str | N
     if started != modes[0]:  # not the first sample's: a change before it
         mode_changes.insert(0, (0.0, modes[0]))
     goals = read_goals(bag, t0)
+    outages = [(start - t0, end - t0) for start, end in run_outages(bag.custom_data)]
     return Run(name, started, data[:, 0] - t0, {f: data[:, i + 1] for i, f in enumerate(FIELDS)}, changes,
-               bag.truncated, sorted(faults), mode_changes, plant_values, goals, recorded_case(bag.custom_data))
+               bag.truncated, sorted(faults), mode_changes, plant_values, goals, recorded_case(bag.custom_data),
+               outages)
 
 
 def run_metrics(run: Run) -> dict[str, float | str | bool]:
@@ -238,6 +243,7 @@ def run_metrics(run: Run) -> dict[str, float | str | bool]:
     out["final_gamma_hat"] = float(s["gamma_hat"][-1])
     out["parameter_changes"] = len(run.parameter_changes)
     out["goals"] = [goal_metrics(goal, run.time, s) for goal in run.goals]
+    out["outages"] = [{"from": start, "to": end} for start, end in run.outages]
     return out
 
 
@@ -282,6 +288,11 @@ def plot_runs(runs: list[Run], path: pathlib.Path, title: str) -> None:
                 ax.axvline(t, color="tab:purple", linewidth=1.0, linestyle=":")
             axes[1].annotate(f"mode -> {mode}", (t, axes[1].get_ylim()[1]), fontsize=7, rotation=90, va="top",
                              ha="right", color="tab:purple")
+        for start, end in run.outages:  # the controller's link lost in both directions
+            for ax in axes:
+                ax.axvspan(start, end, color="tab:gray", alpha=0.35, linewidth=0)
+            axes[2].annotate(f"link outage {1e3 * (end - start):g} ms", (start, axes[2].get_ylim()[0]), fontsize=7,
+                             rotation=90, va="bottom", ha="right", color="tab:gray")
         for start, end, node, _ in run.faults:  # shaded where the drive was tripped
             for ax in axes:
                 ax.axvspan(start, run.time[-1] if end is None else end, color="tab:orange", alpha=0.25, linewidth=0)

@@ -63,3 +63,17 @@ def run_parameters(entries: dict[str, str]) -> dict[str, dict[str, object]]:
     if not isinstance(value, dict):
         return {}
     return {node: dict(values) for node, values in value.items() if isinstance(values, dict)}
+
+
+def run_outages(entries: dict[str, str]) -> list[tuple[float, float]]:
+    """The controller's link's outages of a run [(start, end) in s of simulated time]: its ``--param
+    link.outage_*`` and its ``--events`` outages (``events``: the events as JSON); [] when none or unreadable."""
+    link = run_parameters(entries).get("link", {})
+    spans = list(zip(link.get("outage_starts", ()) or (), link.get("outage_ends", ()) or (), strict=False))
+    try:
+        events = json.loads(entries.get("events", "[]"))
+        spans += [(float(e["time"]), float(e["time"]) + float(e["outage"])) for e in events
+                  if isinstance(e, dict) and float(e.get("outage", 0.0)) > 0.0]
+    except (ValueError, TypeError, KeyError):
+        pass
+    return sorted((float(s), float(e)) for s, e in spans)

@@ -117,11 +117,15 @@ def exit_process(code: int) -> NoReturn:
     handlers and static destructors remove the middleware's shared-memory segments; the interpreter's own
     teardown, the compiled kernels' and the middleware's objects freed one by one, is skipped (~0.6 s of a
     composed process here, for nothing: docs/performance.md, "The start and the end of a run"). ``os._exit``
-    would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it)."""
+    would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it). ``exit`` is called
+    holding the interpreter's lock (ctypes.PyDLL, not CDLL, which releases it): the extensions' static destructors
+    that still drop Python objects then run alone, as no other thread can enter the interpreter meanwhile (with
+    the lock released, a node process here aborted now and then at its end: "malloc_consolidate(): unaligned
+    fastbin chunk detected")."""
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
-    ctypes.CDLL(None).exit(code)
+    ctypes.PyDLL(None).exit(code)
     os._exit(code)  # (not reached)
 
 

@@ -35,7 +35,7 @@ import numpy as np
 NODES = ("plant", "controller", "foc", "link", "motion")  # "link": the controller's link (both its ends, one value);
 # "motion": what the slider is asked to do (not a node)
 PROFILES = ("step", "point_to_point", "reciprocate")
-TOP_KEYS = ("duration", "case", "axes", "random", "fixed")
+TOP_KEYS = ("duration", "case", "axes", "random", "fixed", "events")
 DISTRIBUTIONS = ("uniform", "normal", "relative")
 
 
@@ -58,6 +58,7 @@ class Study(NamedTuple):
     keys: tuple[str, ...]  # the varied keys: grid axes, then random ones
     scenarios: list[Scenario]
     spec: dict
+    events: tuple = ()  # scripted events every scenario runs with (sc_system.events; on the reference loop)
 
 
 def motion_table() -> tuple[dict, object]:
@@ -226,7 +227,16 @@ def _study(spec: dict) -> Study:
             values = {**fixed, **dict(zip(axes, point, strict=True))}
             values.update({key: draw(rng) for key, draw in draws.items()})
             scenarios.append(Scenario(len(scenarios), values))
-    return Study(float(duration), case, (*axes, *draws), scenarios, spec)
+    events = ()
+    if "events" in spec:
+        from sc_system.events import load_events
+        from sc_system.parameters import node_parameter_tables
+
+        try:
+            events = tuple(load_events(str(spec["events"]), node_parameter_tables()))
+        except ValueError as error:
+            raise SpecError(f"events: {error}") from None
+    return Study(float(duration), case, (*axes, *draws), scenarios, spec, events)
 
 
 def scenario_setup(scenario: Scenario, case: str, tables: dict | None = None, base: dict | None = None):

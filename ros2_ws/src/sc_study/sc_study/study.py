@@ -80,11 +80,33 @@ def scenario_metrics(t: np.ndarray, trace: np.ndarray, setup, goals=()) -> dict[
     return out
 
 
+def event_traces(scenarios: list, built: list, events, case: str, duration: float) -> np.ndarray:
+    """The traces of scenarios that run with scripted ``events`` (sc_system.events): each on the reference loop, the
+    events' setups made from the scenario's values as the events file gives them to a distributed run."""
+    from sc_system.events import setups_at
+    from sc_system.reference_loop import run_reference
+
+    traces = []
+    for scenario, (setup, goals) in zip(scenarios, built, strict=True):
+        overrides: dict[str, dict] = {}
+        for key, value in scenario.values.items():
+            node, name = key.split(".", 1)
+            overrides.setdefault(node, {})[name] = value
+        controller = overrides.setdefault("controller", {})
+        mode = controller.pop("mode", setup.gains.mode)
+        controller["target_position"] = setup.target_position  # (a motion's: held where it starts)
+        first, changes = setups_at(events, mode, case, overrides)
+        trace = run_reference(first, duration, goals, None, changes)
+        traces.append(np.column_stack([trace[column] for column in TRACE]))
+    return np.array(traces)
+
+
 def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads: int = 0,
-              built: list | None = None) -> list[dict]:
+              built: list | None = None, events=()) -> list[dict]:
     """The rows of a chunk of scenarios (values and metrics): what a worker runs. ``threads`` > 0: the batch
     loop's threads in this process (a worker of a local cluster shares the machine with the others); ``built``:
-    the scenarios' (setup, goals), when the caller has made them."""
+    the scenarios' (setup, goals), when the caller has made them; ``events``: the study's scripted events (then
+    each scenario runs on the reference loop: the batch engine keeps a scenario's parameters for the run)."""
     if threads > 0:
         import numba
 
@@ -94,7 +116,7 @@ def run_chunk(scenarios: list, case: str, duration: float, keys: tuple, threads:
         base = base_values(case, tables)
         built = [scenario_setup(s, case, tables, base) for s in scenarios]
     setups, goals = zip(*built, strict=True)
-    traces = simulate(setups, duration, goals)
+    traces = event_traces(scenarios, built, events, case, duration) if events else simulate(setups, duration, goals)
     t = times(setups[0].schedule, duration)
     return [{"scenario": s.index, **{k: s.values[k] for k in keys}, **scenario_metrics(t, trace, setup, goal)}
             for s, setup, goal, trace in zip(scenarios, setups, goals, traces, strict=True)]
@@ -112,7 +134,7 @@ def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk:
     if client is None:  # in this process: the setups made here (a worker makes its own)
         for start in starts:
             rows += run_chunk(study.scenarios[start:start + chunk], study.case, study.duration, study.keys,
-                              built=built[start:start + chunk])
+                              built=built[start:start + chunk], events=study.events)
             if progress is not None:
                 progress(len(rows), total)
         return rows
@@ -120,7 +142,7 @@ def run_study(study: Study, progress=None, client=None, threads: int = 0, chunk:
 
     chunks = [study.scenarios[start:start + chunk] for start in starts]
     futures = client.map(run_chunk, chunks, case=study.case, duration=study.duration, keys=study.keys,
-                         threads=threads, pure=False)
+                         threads=threads, events=study.events, pure=False)
     for future in as_completed(futures):
         rows += future.result()
         if progress is not None:

@@ -270,3 +270,25 @@ def test_the_latency_aware_law_holds_where_the_paper_law_is_lost_and_a_wrong_lat
     assert abs(final) < 0.5e-3  # and it keeps the step's promise over the 40 ms link
     reference = run_reference(setups[1], 5.0)
     assert np.max(np.abs(reference["crank_angle"] - traces[1][:, 0])) <= 1e-9  # one block for both loops
+
+
+def test_a_study_scenario_takes_the_same_events_file_as_a_run():
+    """A spec's ``events`` (sc_system.events, the file run_system --events takes): every scenario runs with them, on
+    the reference loop, as a distributed run does (tests/test_events.py holds that one to it)."""
+    from sc_study.spec import load_study_spec
+    from sc_system.events import load_events, setups_at
+    from sc_system.parameters import node_parameter_tables
+
+    events = pathlib.Path(get_package_share_directory("sc_system")) / "config" / "events_example.yaml"
+    spec = {"duration": 3.0, "axes": {"controller.mode": ["robust", "adaptive"]}}
+    with_events = run_study(load_study_spec({**spec, "events": str(events)}, "spec"))
+    without = run_study(load_study_spec(spec, "spec"))
+    for row, plain in zip(with_events, without, strict=True):
+        setup, changes = setups_at(load_events(str(events), node_parameter_tables()), row["controller.mode"])
+        ref = run_reference(setup, 3.0, (), None, changes)
+        assert row["final_error"] == ref["slider_position"][-1] - ref["desired_position"][-1]
+        assert row["final_error"] != plain["final_error"]  # the 1.4 kg load from 1.5 s, the outage at 2.5 s
+    with pytest.raises(SpecError, match="events: .*event 1: time must be"):
+        bad = pathlib.Path("/tmp") / "sc_bad_events.yaml"
+        bad.write_text("- {time: -1, outage: 0.01}\n")
+        load_study_spec({**spec, "events": str(bad)}, "spec")
