@@ -71,12 +71,24 @@ def test_the_shipped_events_the_distributed_run_equals_the_reference_loop_and_th
     assert summary["parameter_changes"] >= 1 and (tmp_path / "analysis" / f"{tmp_path.name}.png").is_file()
 
 
-def test_an_outage_past_the_watchdog_trips_the_drive_at_its_time(tmp_path):
+def test_an_outage_past_the_watchdog_trips_the_drive_at_its_time_as_in_the_reference_loop(tmp_path):
+    """The shipped trip example (80 ms from 2.5 s): the drive's watchdog, counting from the last command's due time,
+    trips in lock-step at the first period more than 50 ms after it, exit 3; the ramp to zero and the latch are the
+    reference loop's within 1e-9 rad, whose trace marks the trip from the next sample."""
     result, run = run_system(tmp_path, "--deployment", "composed", "--goals", str(GOALS), "--events",
                              str(CONFIG / "events_trip_example.yaml"), "--duration", "3.0")
     assert result.returncode == 3, result.stdout
     assert "TRIPPED: foc_node at 2.5492 s: no current command for more than 50 ms (the last came due at 2.4990 s)" \
         in result.stdout
+    foc = run["reports"]["foc_node"]["metrics"]
+    assert foc["fault"] == 1.0 and foc["faults"] == 1.0
+    held = held_where_it_starts(make_setup("adaptive", "nominal"))
+    setup, changes = setups_at(load_events(str(CONFIG / "events_trip_example.yaml"), node_parameter_tables()),
+                               "adaptive", "nominal", {"controller": {"target_position": held.target_position}})
+    ref = run_reference(setup, 3.0, load_goals(str(GOALS), setup.nominal), None, changes)
+    assert ref["time"][np.argmax(ref["fault"] != 0.0)] == pytest.approx(2.550)
+    joints = _bag_joints(tmp_path)
+    assert np.max(np.abs(joints[:, 1] - ref["crank_angle"])) <= 1e-9
 
 
 @pytest.mark.parametrize(("text", "reason"), [

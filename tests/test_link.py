@@ -1,7 +1,8 @@
 """The controller's link as a block of the loop (sc_model.link) on the distributed system: a late, lossy link with an
 outage gives the same bits in the processes, drive and composed deployments, equal to the reference loop and the
-batch engine within 1e-9 rad; what it loses is what its draws say; an outage longer than the watchdog trips the
-drive in lock-step as in the reference loop; bad link values are refused before anything starts."""
+batch engine within 1e-9 rad; what it loses is what its draws say; the latency-aware law distributed; a real-time run
+and its lock-step twin; bad link values are refused before anything starts. (An outage longer than the watchdog:
+tests/test_events.py, the shipped trip example.)"""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from sc_model.link import COMMAND, LinkParams, command_due, draw, link_config, o
 from sc_model.timing import seconds
 from sc_system.reference_loop import make_setup, run_reference
 
-DURATION = 2.0
+DURATION = 1.5
 LINK = {"latency": 0.003, "command_loss": 0.05, "sample_loss": 0.02, "jitter": 0.0005, "outage_starts": (1.0,),
         "outage_ends": (1.03,)}
 DEPLOYMENTS = ("composed", "drive", "processes")
@@ -28,7 +29,7 @@ def _link_args(link: dict) -> list[str]:
 
 @pytest.fixture(scope="module")
 def link_runs(tmp_path_factory):
-    """The adaptive law, the load case, 2 s over the link LINK, in each deployment: deployment -> (result, run.json,
+    """The adaptive law, the load case, 1.5 s over the link LINK, in each deployment: deployment -> (result, run.json,
     run dir)."""
     runs = {}
     for deployment in DEPLOYMENTS:
@@ -56,7 +57,7 @@ def _stamps(messages: list[bytes], decode) -> list[int]:
 
 def test_a_late_lossy_link_gives_the_same_bits_in_every_deployment(link_runs):
     bags = {deployment: _bag(out) for deployment, (_, _, out) in link_runs.items()}
-    assert len(bags["composed"]["/joint_states"]) == 2001
+    assert len(bags["composed"]["/joint_states"]) == 1501
     for deployment in ("drive", "processes"):
         assert bags[deployment] == bags["composed"], deployment  # every recorded message, byte for byte
 
@@ -103,25 +104,6 @@ def test_what_the_link_loses_is_what_its_draws_say(link_runs):
     assert reports["foc_node"]["metrics"]["fault"] == 0.0  # 30 ms: below the 50 ms watchdog
     assert f"link losses            {lost_samples} joint samples, {len(lost_commands)} current commands" in \
         link_runs["drive"][0].stdout
-
-
-def test_an_outage_longer_than_the_watchdog_trips_the_drive_as_in_the_reference_loop(tmp_path):
-    link = {"outage_starts": (0.5,), "outage_ends": (0.58,)}
-    result, run = run_system(tmp_path, "--controller", "adaptive", "--case", "load", "--duration", "1.0",
-                             "--deployment", "composed", *_link_args(link))
-    assert result.returncode == 3, result.stdout  # a latched fault
-    foc = run["reports"]["foc_node"]
-    assert foc["metrics"]["fault"] == 1.0 and foc["metrics"]["faults"] == 1.0
-    assert "no current command for more than 50 ms (the last came due at 0.4990 s)" in result.stdout
-    assert "0.5492 s" in result.stdout  # the first period more than 50 ms after it
-    ref = run_reference(make_setup("adaptive", "load", link_overrides=link), 1.0)
-    first = ref["time"][np.argmax(ref["fault"] != 0.0)]
-    assert first == pytest.approx(0.550)  # the reference loop's first sample after the trip says so too
-    joints = _bag(tmp_path)["/joint_states"]
-    from sc_runtime.cdr import decode_joint_state
-
-    angles = np.array([decode_joint_state(data)[2][0] for data in joints])
-    assert np.max(np.abs(angles - ref["crank_angle"])) <= 1e-9  # the ramp to zero and the latch alike
 
 
 def test_the_latency_aware_law_runs_distributed_as_in_the_reference_loop(tmp_path):
