@@ -267,7 +267,7 @@ class Probe:
 # ros2_ws/src last.
 LONGEST_FIRST = ("test_isolation_and_crashes.py", "test_soak.py", "test_recording.py", "test_closed_loop.py",
                  "test_scripted_goals.py", "test_by_hand.py", "test_failures.py", "test_lifecycle.py",
-                 "test_motion.py", "test_multihost.py")
+                 "test_motion.py", "test_link.py", "test_events.py", "test_multihost.py")
 
 
 def pytest_collection_modifyitems(session, config, items) -> None:  # noqa: ARG001

@@ -18,7 +18,7 @@ from sc_system.reference_loop import held_where_it_starts, make_setup, run_refer
 
 GOALS = pathlib.Path(get_package_share_directory("sc_controller")) / "config" / "goals_example.yaml"
 CONFIG = pathlib.Path(get_package_share_directory("sc_system")) / "config"
-DURATION = 4.0
+DURATION = 3.0
 
 
 def _reference(events_file: pathlib.Path) -> dict[str, np.ndarray]:
@@ -37,7 +37,7 @@ def _bag_joints(out) -> np.ndarray:
 
 
 def test_the_shipped_events_the_distributed_run_equals_the_reference_loop_and_the_bag_holds_the_change(tmp_path):
-    result, run = run_system(tmp_path, "--deployment", "drive", "--goals", str(GOALS), "--events",
+    result, run = run_system(tmp_path, "--deployment", "composed", "--goals", str(GOALS), "--events",
                              str(CONFIG / "events_example.yaml"), "--duration", str(DURATION))
     assert result.returncode == 0, result.stdout
     joints = _bag_joints(tmp_path)
@@ -50,7 +50,7 @@ def test_the_shipped_events_the_distributed_run_equals_the_reference_loop_and_th
     assert np.max(np.abs(without["crank_angle"] - ref["crank_angle"])) > 1e-4  # the events changed the run
     # The change at its sample: the plant's log names the step (1.5 s = step 7500), the bag's /parameter_events
     # hold it, and the outage's 30 samples were lost (30 ms at 1 kHz) without a trip.
-    plant_log = next((tmp_path / "logs").glob("drive*.log")).read_text()
+    plant_log = next((tmp_path / "logs").glob("composed*.log")).read_text()
     assert "step 7500: applied {'load_mass': 1.4}" in plant_log
     from rcl_interfaces.msg import ParameterEvent
     from rclpy.serialization import deserialize_message

@@ -108,10 +108,11 @@ def test_what_the_link_loses_is_what_its_draws_say(link_runs):
 
 def test_the_latency_aware_law_runs_distributed_as_in_the_reference_loop(tmp_path):
     """controller.latency_compensation over a 40 ms link with the fast gains (the paper's law is lost there): the
-    drive deployment equals the reference loop within 1e-9 rad, and it holds the step."""
+    composed deployment equals the reference loop within 1e-9 rad (every deployment gives the same bits: the fixture's
+    test), and it holds the step."""
     controller = {"lambda_e": 30.0, "k_gain": 5.0, "latency_compensation": True}
     result, run = run_system(tmp_path, "--controller", "robust", "--case", "load", "--duration", "1.5",
-                             "--deployment", "drive", "--param", "link.latency=0.04",
+                             "--deployment", "composed", "--param", "link.latency=0.04",
                              *(arg for name, value in controller.items()
                                for arg in ("--param", f"controller.{name}={str(value).lower()}")))
     assert result.returncode == 0, result.stdout

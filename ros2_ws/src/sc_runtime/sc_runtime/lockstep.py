@@ -8,10 +8,11 @@ Step k, t_k = k Tc (integer nanoseconds, ``sc_model.timing``). Every wait is key
                     /drive/state(t_k) [position_tick], at position ticks /joint_states(t_k),
                     at clock ticks /clock(t_k)
                 WAIT /drive/pwm_command with stamp t_k
-    controller  on /joint_states(t_k): iq*(t_k) -> /drive/current_command(t_k), /controller/state(t_k)
-    foc         on /drive/state(t_k): if position_tick and no command stamped t_k yet,
-                WAIT /drive/current_command with stamp t_k (from position_controller_node);
-                duties from the latest command -> /drive/pwm_command(t_k)
+    controller  on /joint_states(t_k), unless the link loses it (sc_model.link):
+                iq*(t_k) -> /drive/current_command(t_k), /controller/state(t_k)
+    foc         on /drive/state(t_k): if position_tick, the link keeps the sample and no command stamped t_k yet,
+                WAIT /drive/current_command with stamp t_k (from position_controller_node), into the link's
+                delay line; duties from the command in force (the newest due by t_k) -> /drive/pwm_command(t_k)
 
 A message whose stamp is not the one waited for is dropped and counted. A wait longer than
 its wall-clock timeout ends the node's run with an error naming what it waited for and the
