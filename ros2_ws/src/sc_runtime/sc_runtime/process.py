@@ -118,10 +118,10 @@ def exit_process(code: int) -> NoReturn:
     teardown, the compiled kernels' and the middleware's objects freed one by one, is skipped (~0.6 s of a
     composed process here, for nothing: docs/performance.md, "The start and the end of a run"). ``os._exit``
     would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it). ``exit`` is called
-    holding the interpreter's lock (ctypes.PyDLL, not CDLL, which releases it): the extensions' static destructors
-    that still drop Python objects then run alone, as no other thread can enter the interpreter meanwhile (with
-    the lock released, a node process here aborted now and then at its end: "malloc_consolidate(): unaligned
-    fastbin chunk detected")."""
+    holding the interpreter's lock (ctypes.PyDLL, not CDLL, which releases it), so that no other thread enters the
+    interpreter while the extensions' static destructors run. (Open: on a loaded machine a foc_node or
+    position_controller_node process, the first to stop while its peers still send, aborts now and then at this
+    point, "malloc_consolidate(): unaligned fastbin chunk detected", with either; not reproduced alone.)"""
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
