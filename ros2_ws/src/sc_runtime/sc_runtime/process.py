@@ -108,7 +108,16 @@ def run_components(factories: Sequence[Callable[[], Component]], args: Sequence[
     for component in components:
         component.destroy_node()
     rclpy.try_shutdown()
+    _finalize_context()
     return 0 if ok else 1
+
+
+def _finalize_context() -> None:
+    """Finalize rclpy's context now: the middleware's participant deleted and its threads joined. rclpy does it when
+    the context is collected, which a process ending by :func:`exit_process` never does: the participant's threads
+    then still ran, taking the peers' traffic, while ``exit`` ran the static destructors, and a node process aborted
+    now and then at its end under load ("malloc_consolidate(): unaligned fastbin chunk detected")."""
+    rclpy.utilities.get_default_context().destroy()
 
 
 def exit_process(code: int) -> NoReturn:
@@ -119,9 +128,8 @@ def exit_process(code: int) -> NoReturn:
     composed process here, for nothing: docs/performance.md, "The start and the end of a run"). ``os._exit``
     would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it). ``exit`` is called
     holding the interpreter's lock (ctypes.PyDLL, not CDLL, which releases it), so that no other thread enters the
-    interpreter while the extensions' static destructors run. (Open: on a loaded machine a foc_node or
-    position_controller_node process, the first to stop while its peers still send, aborts now and then at this
-    point, "malloc_consolidate(): unaligned fastbin chunk detected", with either; not reproduced alone.)"""
+    interpreter while the extensions' static destructors run. The middleware's participant is gone by then
+    (run_components finalizes rclpy's context)."""
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
