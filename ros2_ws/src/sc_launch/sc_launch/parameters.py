@@ -16,8 +16,6 @@ from sc_launch.deployment import NODE_NAMES
 from sc_launch.errors import BadArgumentError
 from sc_launch.topology import listeners, participants, subscriber_counts
 
-LINK_PREFIX = "link."
-
 if TYPE_CHECKING:
     from sc_launch.options import RunOptions
 
@@ -65,6 +63,7 @@ def file_parameters(path: str, tables: dict) -> list[tuple[str, str, object]]:
     and the key. The link's ``link.NAME`` go to the group ``link`` (both its ends)."""
     from sc_runtime.cli import read_yaml
     from sc_runtime.parameters import as_value, check_value
+    from sc_system.parameters import LINK_PREFIX
 
     try:
         document = read_yaml(path)
@@ -172,7 +171,7 @@ def scheduled_events(options: RunOptions, params: dict[str, dict[str, object]], 
     (sc_system.events), checked with each node's whole setting after every change; BadArgumentError with one line."""
     if not options.events:
         return []
-    from sc_system.events import check_settings, load_events, node_schedules, outages
+    from sc_system.events import check_settings, join_outages, load_events, node_schedules
 
     try:
         events = load_events(options.events, tables)
@@ -181,15 +180,10 @@ def scheduled_events(options: RunOptions, params: dict[str, dict[str, object]], 
         raise BadArgumentError(f"--events {error}") from None
     for node, schedule in node_schedules(events).items():
         params[node]["scheduled_parameters"] = schedule
-    starts, ends = outages(events)
-    if starts:
-        link = params["link"]
-        given = link.get("outage_starts", ()), link.get("outage_ends", ())
-        if len(given[0]) != len(given[1]):
-            raise BadArgumentError(f"link.outage_starts and link.outage_ends must have the same length, got "
-                                   f"{len(given[0])} and {len(given[1])}")
-        pairs = sorted(zip((*given[0], *starts), (*given[1], *ends), strict=True))
-        link["outage_starts"], link["outage_ends"] = tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
+    try:
+        join_outages(params["link"], events)
+    except ValueError as error:
+        raise BadArgumentError(str(error)) from None
     return events
 
 

@@ -9,14 +9,13 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from sc_launch.options import RunOptions
 
-LINK_PREFIX = "link."
 
 
 def lockstep_twin(options: RunOptions, params: dict[str, dict[str, object]]) -> dict[str, float]:
     """The twin's final slider position [m] and final error [m] (the reference loop, ``options.duration``)."""
     from sc_controller.goals import load_goals
     from sc_system.events import load_events, setups_at
-    from sc_system.parameters import node_parameter_tables
+    from sc_system.parameters import LINK_PREFIX, node_parameter_tables
     from sc_system.reference_loop import run_reference
 
     controller = {k: v for k, v in params["controller"].items() if not k.startswith(LINK_PREFIX)}

@@ -108,6 +108,20 @@ def outages(events: Sequence[Event]) -> tuple[tuple[float, ...], tuple[float, ..
     return tuple(s for s, _ in spans), tuple(e for _, e in spans)
 
 
+def join_outages(link: dict, events: Sequence[Event]) -> None:
+    """Add the events' outages to the link's settings ``link`` (name -> value: outage_starts, outage_ends [s]), in time
+    order; ValueError when the two given arrays differ in length."""
+    starts, ends = outages(events)
+    if not starts:
+        return
+    given = tuple(link.get("outage_starts", ())), tuple(link.get("outage_ends", ()))
+    if len(given[0]) != len(given[1]):
+        raise ValueError(f"link.outage_starts and link.outage_ends must have the same length, got {len(given[0])} "
+                         f"and {len(given[1])}")
+    pairs = sorted(zip((*given[0], *starts), (*given[1], *ends), strict=True))
+    link["outage_starts"], link["outage_ends"] = tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
+
+
 def node_schedules(events: Sequence[Event]) -> dict[str, str]:
     """Each node's ``scheduled_parameters``: a JSON list of [time [s], {name: value}] (nodes without a change: none)."""
     schedules: dict[str, list] = {}
@@ -125,12 +139,7 @@ def setups_at(events: Sequence[Event], mode: str = "adaptive", case: str = "nomi
     from sc_system.reference_loop import make_setup
 
     given = {node: dict((overrides or {}).get(node, {})) for node in (*NODES, "link")}
-    starts, ends = outages(events)
-    if starts:
-        link = given["link"]
-        pairs = sorted(zip((*link.get("outage_starts", ()), *starts), (*link.get("outage_ends", ()), *ends),
-                           strict=True))
-        link["outage_starts"], link["outage_ends"] = tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
+    join_outages(given["link"], events)
 
     def setup():
         controller = dict(given["controller"])
