@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 
 from sc_model.inverse_kinematics import crank_angle_for_slider
-from sc_model.link import PREFIX as LINK_PREFIX
-from sc_model.link import LinkParams, check_link, link_from_mapping, link_specs_table
+from sc_model.link_params import PREFIX as LINK_PREFIX
+from sc_model.link_params import LinkParams, check_link, link_from_mapping, link_specs_table
 from sc_runtime.parameters import Spec, specs_from_file
 
 from sc_controller.config import (

@@ -38,3 +38,22 @@ def test_the_command_line_gives_the_options_of_the_api():
                                                  param=["controller.k_gain=0.8"],
                                                  extra_listeners={"/joint_states": 2, "/controller/state": 1})
     assert options_from_args(build_parser().parse_args([])) == RunOptions()
+
+
+def test_the_launcher_compiles_a_run_with_a_link_and_events_without_loading_the_compiler():
+    """The start of a run loads no numba (docs/performance.md, "The start and the end of a run"): the parameter
+    compiler with --param link.* and --events reads the link's numba-free parameters (sc_model.link_params)."""
+    import pathlib
+    import subprocess
+    import sys
+
+    from ament_index_python.packages import get_package_share_directory
+
+    events = pathlib.Path(get_package_share_directory("sc_system")) / "config" / "events_example.yaml"
+    script = ("import sys\nfrom sc_launch.options import RunOptions\n"
+              "from sc_launch.names import node_parameter_tables\nfrom sc_launch.parameters import node_parameters\n"
+              f"node_parameters(RunOptions(events={str(events)!r}, param=('link.latency=0.003',)), "
+              "node_parameter_tables())\nprint('numba' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"

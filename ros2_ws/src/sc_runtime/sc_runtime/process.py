@@ -126,14 +126,14 @@ def exit_process(code: int) -> NoReturn:
     handlers and static destructors remove the middleware's shared-memory segments; the interpreter's own
     teardown, the compiled kernels' and the middleware's objects freed one by one, is skipped (~0.6 s of a
     composed process here, for nothing: docs/performance.md, "The start and the end of a run"). ``os._exit``
-    would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it). ``exit`` is called
-    holding the interpreter's lock (ctypes.PyDLL, not CDLL, which releases it), so that no other thread enters the
-    interpreter while the extensions' static destructors run. The middleware's participant is gone by then
-    (run_components finalizes rclpy's context)."""
+    would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it). The middleware's
+    participant is gone by then (run_components finalizes rclpy's context). ``exit`` is called with the
+    interpreter's lock released (ctypes.CDLL): held (ctypes.PyDLL), a foc_node process hung there for 20 s under
+    load, a destructor waiting on a thread that waited for the lock."""
     atexit._run_exitfuncs()
     sys.stdout.flush()
     sys.stderr.flush()
-    ctypes.PyDLL(None).exit(code)
+    ctypes.CDLL(None).exit(code)
     os._exit(code)  # (not reached)
 
 
