@@ -64,6 +64,7 @@ def init_process(args: Sequence[str] | None = None) -> StopFlag:
     """rclpy.init without rclpy's signal handlers (ours let the nodes report before shutting down)."""
     use_middleware_profile()
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    faulthandler.enable(all_threads=True)  # a crash (SIGSEGV, SIGABRT, ...): every thread's Python stack to the log
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # SIGUSR1: every thread's stack to the log
     return StopFlag()
 
@@ -108,33 +109,53 @@ def run_components(factories: Sequence[Callable[[], Component]], args: Sequence[
     for component in components:
         component.destroy_node()
     rclpy.try_shutdown()
-    _finalize_context()
     return 0 if ok else 1
 
 
-def _finalize_context() -> None:
-    """Finalize rclpy's context now: the middleware's participant deleted and its threads joined. rclpy does it when
-    the context is collected, which a process ending by :func:`exit_process` never does: the participant's threads
-    then still ran, taking the peers' traffic, while ``exit`` ran the static destructors, and a node process aborted
-    now and then at its end under load ("malloc_consolidate(): unaligned fastbin chunk detected")."""
-    rclpy.utilities.get_default_context().destroy()
+SHARED_MEMORY = pathlib.Path("/dev/shm")
+SEGMENT_PREFIXES = ("fastrtps_", "fastdds_")  # Fast DDS 2's names, and 3's
+
+
+def _remove_own_shared_memory() -> list[str]:
+    """Remove the middleware's shared-memory segments this process still owns, and their lock files: the names of
+    what it removed. Fast DDS keeps a participant's segment while anything still refers to it, often past the
+    participant's deletion, and removes it in a static destructor, which :func:`exit_process` skips. The owner alone
+    holds a segment's lock file (``<segment>_el``) open, so those are this process's own; the port files
+    (``*_port*``) are every participant's on the machine, and stay."""
+    removed = []
+    for fd in pathlib.Path("/proc/self/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        name = os.path.basename(target)
+        owned = name.startswith(SEGMENT_PREFIXES) and name.endswith("_el") and "_port" not in name
+        if owned and os.path.dirname(target) == str(SHARED_MEMORY):
+            for path in (SHARED_MEMORY / name[:-3], SHARED_MEMORY / name):
+                try:
+                    path.unlink()
+                    removed.append(path.name)
+                except FileNotFoundError:
+                    pass
+    return removed
 
 
 def exit_process(code: int) -> NoReturn:
     """End the process with ``code`` now, its work done (every node destroyed, rclpy shut down, every file it
-    wrote closed): Python's exit handlers run and the output is flushed, then the C library's ``exit``, whose
-    handlers and static destructors remove the middleware's shared-memory segments; the interpreter's own
-    teardown, the compiled kernels' and the middleware's objects freed one by one, is skipped (~0.6 s of a
-    composed process here, for nothing: docs/performance.md, "The start and the end of a run"). ``os._exit``
-    would skip the destructors too, and leave the segments behind (tests/test_soak.py saw it). The middleware's
-    participant is gone by then (run_components finalizes rclpy's context). ``exit`` is called with the
-    interpreter's lock released (ctypes.CDLL): held (ctypes.PyDLL), a foc_node process hung there for 20 s under
-    load, a destructor waiting on a thread that waited for the lock."""
+    wrote closed): Python's exit handlers run, Python's and the C library's output buffers are flushed, and the
+    process ends without the interpreter's teardown (the compiled kernels' and the middleware's objects freed one
+    by one: ~0.6 s of a composed process, for nothing: docs/performance.md, "The start and the end of a run") and
+    without the C library's static destructors, so the middleware's shared-memory segments the process still owns
+    are removed here (tests/test_soak.py holds that no run leaves one behind). The destructors are skipped on
+    purpose: the C library's ``exit`` ran them while the threads of the libraries they belong to (tracing, logging,
+    BLAS, the middleware's watchdog) still ran, and a node process crashed now and then at its very end under load
+    (SIGSEGV, or glibc's "malloc_consolidate(): unaligned fastbin chunk detected"), its run done and reported."""
     atexit._run_exitfuncs()
+    _remove_own_shared_memory()
     sys.stdout.flush()
     sys.stderr.flush()
-    ctypes.CDLL(None).exit(code)
-    os._exit(code)  # (not reached)
+    ctypes.CDLL(None).fflush(None)  # the C library's stdio buffers (the middleware's and rcutils' output)
+    os._exit(code)
 
 
 def component_main(component: Callable[[], Component]) -> Callable[..., NoReturn]:
