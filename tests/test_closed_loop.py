@@ -9,6 +9,7 @@ import os
 import numpy as np
 import pytest
 from conftest import Probe, run_system
+from rclpy.serialization import deserialize_message
 from sc_interfaces.msg import ControllerState
 from sc_model.timing import seconds
 from sc_runtime.messages import from_stamp
@@ -107,6 +108,20 @@ def test_composed_and_processes_runs_are_identical_also_pinned_to_one_cpu(paper_
         "/drive/state": 15001, "/drive/pwm_command": 15001, "/joint_states": 3001, "/drive/current_command": 3001,
         "/controller/state": 3001, "/clock": 3001}
     assert first_bag == second_bag  # the recorded message data, byte for byte
+    # The composed run's exchange is direct inside its process: only what a reader outside it takes (the probe's
+    # /joint_states and /controller/state; /clock, read by rclpy's sim-time clocks, which are no hot readers) went
+    # through the middleware, and the probe's copies are the recorder's, decoded alike. The processes run sent
+    # every sample through it.
+    first_run = paper_runs[("adaptive", "load_disturbance")][1]
+    through = {node: r["metrics"]["middleware_publications"] for node, r in first_run["reports"].items()}
+    published = {node: r["published"] for node, r in first_run["reports"].items()}
+    assert through == {"plant_node": published["plant_node"]["/joint_states"] + published["plant_node"]["/clock"],
+                       "foc_node": 0, "recorder": 0,
+                       "position_controller_node": published["position_controller_node"]["/controller/state"]}
+    recorded = [deserialize_message(data, JointState) for data in first_bag["/joint_states"]]
+    assert np.array_equal(_joints({"/joint_states": recorded}), first)
+    for node, report in second_run["reports"].items():
+        assert report["metrics"]["middleware_publications"] == sum(report["published"].values()), node
     # Every node ran where --pin put it: the chain on the lowest CPU, the recorder on the rest.
     allowed = sorted(os.sched_getaffinity(0))
     chain = 1 << allowed[0]

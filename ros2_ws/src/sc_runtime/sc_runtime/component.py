@@ -2,7 +2,7 @@
 
 A :class:`Component` is an rclpy Node that declares, besides its parameters, publishers and
 services:
-    hot publishers      publishers of CDR bytes (the runtime takes their readers of the same process at once)
+    hot publishers      publishers of CDR bytes (to their readers of the same process directly: sc_runtime.hot)
     hot subscriptions   raw subscriptions the runtime takes (never rclpy's executor), each
                         message handed to the node's callback, optionally only from the writers
                         of an expected node (:class:`~sc_runtime.writer_filter.WriterFilter`)
@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable
 
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy
 
 from sc_runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from sc_runtime.hot import HotCallbackGroup, HotPublisher, HotSubscription, PacedTimer
@@ -64,16 +65,18 @@ class Component(Node):
         few milliseconds rather than at every round (a reader that only needs everything, in order)."""
         subscription = self.create_subscription(msg_type, topic, callback, qos, raw=True,
                                                 callback_group=self.hot_group)
-        hot = HotSubscription(subscription, callback, writers, batched)
+        depth = qos if isinstance(qos, int) else None if qos.history == HistoryPolicy.KEEP_ALL else int(qos.depth)
+        hot = HotSubscription(subscription, callback, writers, batched, depth)
         self.hot_subscriptions.append(hot)
         if self.ports_hook is not None:
             self.ports_hook(self)
         return hot
 
     def create_hot_publisher(self, msg_type, topic: str, qos, expected_subscribers: int = 0) -> HotPublisher:
-        """A publisher of CDR bytes whose readers in this process the runtime takes at once; the node does not start
+        """A publisher of CDR bytes whose readers in this process get them directly; the node does not start
         before ``expected_subscribers`` are matched (:meth:`unmatched`: nothing it sends is lost)."""
-        hot = HotPublisher(self.create_publisher(msg_type, topic, qos), expected_subscribers)
+        hot = HotPublisher(self.create_publisher(msg_type, topic, qos), expected_subscribers,
+                           (self.get_namespace(), self.get_name()))
         self.hot_publishers.append(hot)
         if self.ports_hook is not None:
             self.ports_hook(self)
@@ -166,7 +169,9 @@ class Component(Node):
             return
         self.status = status
         cpu = None if self.cpu_at_first_message is None else time.process_time() - self.cpu_at_first_message
-        metrics = {**self.metrics(), "pid": float(os.getpid())}
+        metrics = {**self.metrics(), "pid": float(os.getpid()),
+                   # of the hot publications, those that went through the middleware (a reader outside the process)
+                   "middleware_publications": float(sum(p.remote_count for p in self.hot_publishers))}
         self.reporter.prepare(self.counts, status, metrics, self.report_stamp(), self.fault_lines(), cpu)
         if self.finished_hook is not None:
             self.finished_hook(self)

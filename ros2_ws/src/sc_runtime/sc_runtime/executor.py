@@ -3,16 +3,17 @@
 One loop, in this order, until every component has finished and reported (or a stop):
 
     take       the hot subscriptions that may have data, each message handed to its node's
-               callback: those a hot publisher of this process has just published to (Fast DDS
-               hands a sample to a reader of the same process at once, so a callback's answer
-               is taken in the next round, no wait), those the wait set reported ready, and all
-               of them every SWEEP_INTERVAL (samples from other processes, in a busy loop);
+               callback: those a hot publisher of this process has just handed bytes to (their
+               inboxes: the exchange inside a process is direct, sc_runtime.hot; a callback's
+               answer is taken in the next round, no wait), those the wait set reported ready, and
+               all of them every SWEEP_INTERVAL (samples from other processes, in a busy loop);
                batched subscriptions (a recorder's) every BATCH_INTERVAL and when idle
     pace       real time: call each paced timer whose wall-clock deadline has come
     serve      every SERVICE_INTERVAL of wall time: rclpy's executor for everything that is
                not hot (parameter services, ~/reset_fault, /clock for use_sim_time), the start
                gates of components not started yet, overdue lock-step waits, /diagnostics (every
-               second), pending reports
+               second), pending reports, and which hot publishers have a reader outside the
+               process (only those publish through the middleware)
     wait       nothing taken: check the lock-step waits, then block on one wait set of every
                hot subscription until a message arrives, the next deadline, or WAIT_SLICE
 
@@ -69,14 +70,12 @@ class HotExecutor:
             self.executor.add_node(component)
             component.finished_hook = self._on_finished
             component.ports_hook = self._on_ports_changed
-            for publisher in component.hot_publishers:
-                publisher.attach(self.queue_topic)
         self._context = self.components[0].context if self.components else context
         self._not_started = list(self.components)
         self._created = time.monotonic()
         self._hot: list[HotSubscription] = []  # of the started components, taken in this order
         self._batched: list[HotSubscription] = []
-        self._by_topic: dict[str, list[HotSubscription]] = {}  # the started hot subscriptions of each topic
+        self._local_readers: dict[str, int] = {}  # topic -> hot subscriptions of this process (middleware readers)
         self._queue: list[HotSubscription] = []  # may have data: taken in the next round
         self._waits = []
         self._timers = []
@@ -84,6 +83,7 @@ class HotExecutor:
         self._wait_entities: list[HotSubscription] = []
         self._serve_now = True
         self._cpu_at_first_message: float | None = None
+        self._wire()
 
     # -- the loop ----------------------------------------------------------------------------------
     def spin(self, stop: Callable[[], bool]) -> None:
@@ -115,11 +115,11 @@ class HotExecutor:
             if not taken and not self._queue and not take_batched():
                 self._idle()
 
-    def queue_topic(self, topic: str) -> None:
-        """A hot publisher of this process has published on ``topic``: its readers here have the sample."""
+    def deliver(self, readers: Sequence[HotSubscription]) -> None:
+        """A hot publisher of this process has put a sample in the inboxes of ``readers``: take them next round."""
         queue = self._queue
-        for hot in self._by_topic.get(topic, ()):
-            if not hot.queued:
+        for hot in readers:
+            if hot.active and not hot.queued and not hot.batched:
                 hot.queued = True
                 queue.append(hot)
 
@@ -203,6 +203,7 @@ class HotExecutor:
         for wait in self._waits:
             if wait.overdue(now):
                 self._timed_out(wait)
+        self._refresh_remote()
         done = True
         for component in self.components:
             component.diagnostics.publish_if_due(now)
@@ -215,8 +216,8 @@ class HotExecutor:
         self._batched.extend(h for h in component.hot_subscriptions if h.batched)
         self._waits.extend(component.waits)
         self._timers.extend(component.paced_timers)
-        self._rebuild()
         component.started = True
+        self._rebuild()
         component.on_start()
         component.diagnostics.publish()
 
@@ -233,11 +234,10 @@ class HotExecutor:
         component.diagnostics.publish()
 
     def _on_ports_changed(self, component: Component) -> None:
-        """A component created or released hot ports (its lifecycle's configure or cleanup): its publishers tell
-        this runtime of their samples, and a started component's subscriptions are taken (those released, no more)."""
-        for publisher in component.hot_publishers:
-            publisher.attach(self.queue_topic)
+        """A component created or released hot ports (its lifecycle's configure or cleanup): the process's writers
+        and readers are wired again, and a started component's subscriptions are taken (those released, no more)."""
         if not component.started or component.finished:
+            self._wire()
             return
         mine = component.hot_subscriptions
         others = [h for c in self.components if c is not component for h in c.hot_subscriptions]
@@ -252,13 +252,48 @@ class HotExecutor:
         owner.on_timeout(wait)
 
     def _rebuild(self) -> None:
-        """The topic map of the hot subscriptions and the wait set of them all, after a start or an end."""
-        self._by_topic = {}
-        for hot in self._hot:
-            self._by_topic.setdefault(hot.subscription.topic_name, []).append(hot)
+        """The wiring of the process's writers and readers and the wait set of them all, after a start or an end."""
+        self._wire()
         self._wait_entities = self._hot + self._batched
         count = len(self._wait_entities)
         self._wait_set = _rclpy.WaitSet(count, 0, 0, 0, 0, 0, self._context.handle) if count else None
+
+    def _wire(self) -> None:
+        """Wire every hot publisher of the process to the hot subscriptions of its topic here (their inboxes: those
+        of the components not finished, started or not yet, as the middleware's history would keep them for a
+        reader), checked once against each reader's writer filter; tell each subscription the GIDs of the writers
+        here, whose middleware copies it drops; and which publishers need the middleware too."""
+        readers: dict[str, list[HotSubscription]] = {}
+        counted: dict[str, int] = {}
+        for component in self.components:
+            for hot in component.hot_subscriptions:
+                topic = hot.subscription.topic_name
+                counted[topic] = counted.get(topic, 0) + 1
+                hot.active = component.started and not component.finished
+                if not component.finished:
+                    readers.setdefault(topic, []).append(hot)
+        writers: dict[str, list] = {}
+        for component in self.components:
+            for publisher in component.hot_publishers:
+                writers.setdefault(publisher.topic_name, []).append(publisher)
+                here = readers.get(publisher.topic_name, [])
+                publisher.attach(self.deliver)
+                publisher.local = tuple(r for r in here if r.writers is None or r.writers.accepts_node(publisher.node))
+                publisher.rejecting = tuple(r for r in here if r not in publisher.local)
+        for component in self.components:
+            for hot in component.hot_subscriptions:
+                topic = hot.subscription.topic_name
+                hot.watch_local_writers(frozenset(p.gid for p in writers.get(topic, ())))
+        self._local_readers = counted
+        self._refresh_remote()
+
+    def _refresh_remote(self) -> None:
+        """A hot publisher publishes through the middleware while it has more matched readers than the hot
+        subscriptions of its topic in this process (a reader elsewhere, or one here that is not hot)."""
+        local = self._local_readers
+        for component in self.components:
+            for publisher in component.hot_publishers:
+                publisher.remote = publisher.get_subscription_count() > local.get(publisher.topic_name, 0)
 
     def _first_message(self) -> None:
         self._cpu_at_first_message = time.process_time()

@@ -1,6 +1,12 @@
 """The hot ports a component declares and the runtime drives: raw subscriptions taken by the runtime (never by
-rclpy's executor), publishers of CDR bytes that tell the runtime their readers in the process have a sample, and
-real-time timers at wall-clock deadlines (sc_runtime.component creates them; sc_runtime.executor drives them)."""
+rclpy's executor), publishers of CDR bytes, and real-time timers at wall-clock deadlines (sc_runtime.component
+creates them; sc_runtime.executor drives them).
+
+The exchange inside a process is direct, as rclcpp's intra-process communication: a hot publisher hands its bytes
+to the inbox of every hot subscription of its topic in the same process (no middleware publish, wake-up or take),
+and publishes through the middleware only while a reader outside the process is matched (the recorder in its own
+process, a probe, a viewer). A subscription takes its inbox first, then the middleware's samples, dropping those a
+publisher of its own process wrote (it had them from the inbox): the same bytes either way, each once, in order."""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ from collections.abc import Callable
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 
-from sc_runtime.writer_filter import GidTaker, WriterFilter
+from sc_runtime.writer_filter import GidTaker, WriterFilter, publisher_gid
 
 # How often held messages of a not yet attributed writer are looked up again [s] (each look-up
 # reads the ROS graph: tens of microseconds).
@@ -40,25 +46,43 @@ class HotSubscription:
     up again until the filter's attribution timeout.
     """
 
-    __slots__ = ("subscription", "callback", "writers", "batched", "queued", "_taker", "_handle", "_type",
-                 "_held", "_next_retry")
+    __slots__ = ("subscription", "callback", "writers", "batched", "queued", "active", "inbox", "local_gids",
+                 "_taker", "_handle", "_type", "_held", "_next_retry")
 
     def __init__(self, subscription, callback: Callable[[bytes], None], writers: WriterFilter | None = None,
-                 batched: bool = False) -> None:
+                 batched: bool = False, depth: int | None = None) -> None:
         self.subscription = subscription
         self.batched = batched
         self.queued = False  # in the runtime's queue of subscriptions to take
+        self.active = False  # set by the runtime: its node has started and not finished
         self.callback = callback
         self.writers = writers
+        # The bytes hot publishers of this process handed over, in order, as many as the QoS history keeps (depth
+        # [messages]; None: all).
+        self.inbox: deque[bytes] = deque(maxlen=depth)
+        self.local_gids: frozenset[bytes] = frozenset()  # this process's hot writers on the topic (set by the runtime)
         self._taker = GidTaker(subscription) if writers is not None else None
         self._handle = subscription.handle
         self._type = subscription.msg_type
         self._held: deque[tuple[bytes, bytes, float]] = deque()  # (data, writer GID, monotonic time taken)
         self._next_retry = 0.0
 
+    def watch_local_writers(self, gids: frozenset[bytes]) -> None:
+        """The GIDs of this process's hot writers on the topic: their samples come by the inbox, and the copies the
+        middleware also brings (while a reader outside the process is matched) are dropped (set by the runtime)."""
+        self.local_gids = gids
+        if gids and self._taker is None:
+            self._taker = GidTaker(self.subscription)
+
     def take_all(self) -> int:
-        """Hand every message already received to the callback; return how many were taken."""
+        """Hand every message already received to the callback, the inbox first; return how many were taken."""
         n = 0
+        inbox = self.inbox
+        if inbox:
+            callback = self.callback
+            while inbox:
+                callback(inbox.popleft())
+                n += 1
         if self._taker is None:
             handle, msg_type, callback = self._handle, self._type, self.callback
             while True:
@@ -74,7 +98,12 @@ class HotSubscription:
             taken = self._taker.take()
             if taken is None:
                 return n
+            if taken[1] in self.local_gids:  # a copy of a sample of this process: the inbox had it
+                continue
             n += 1
+            if self.writers is None:
+                self.callback(taken[0])
+                continue
             if taken[2] < self.writers.not_before:  # sent before the node started: an earlier run's
                 self.writers.drop_stale()
                 continue
@@ -113,26 +142,49 @@ class HotSubscription:
 
 
 class HotPublisher:
-    """A publisher of CDR bytes that tells the runtime its readers in this process now have the sample."""
+    """A publisher of CDR bytes: to the inboxes of its readers in this process, and through the middleware while a
+    reader outside the process is matched (``remote``; see the module docstring). ``node`` is its node's
+    (namespace, name), which a reader's writer filter checks once, when the runtime wires the two."""
 
-    __slots__ = ("publisher", "topic_name", "expected", "_publish", "_notify")
+    __slots__ = ("publisher", "topic_name", "expected", "node", "remote", "remote_count", "local", "rejecting",
+                 "_publish", "_notify", "_gid")
 
-    def __init__(self, publisher, expected: int = 0) -> None:
+    def __init__(self, publisher, expected: int = 0, node: tuple[str, str] = ("/", "")) -> None:
         self.publisher = publisher
         self.topic_name = publisher.topic_name
         self.expected = expected  # matched subscribers the node waits for before it starts
+        self.node = node
+        self.remote = True  # a reader outside the process may be matched: publish through the middleware too
+        self.remote_count = 0  # publications that went through the middleware
+        self.local: tuple[HotSubscription, ...] = ()  # this process's readers of the topic that accept this writer
+        self.rejecting: tuple[HotSubscription, ...] = ()  # ... and those whose writer filter refuses it
         self._publish = publisher.publish
-        self._notify: Callable[[str], None] | None = None
+        self._notify: Callable[[tuple[HotSubscription, ...]], None] | None = None
+        self._gid: bytes | None = None
 
-    def attach(self, notify: Callable[[str], None]) -> None:
-        """Called by the runtime: ``notify(topic)`` after every publication."""
+    def attach(self, notify: Callable[[tuple[HotSubscription, ...]], None]) -> None:
+        """Called by the runtime: ``notify(readers)`` after every publication that filled their inboxes."""
         self._notify = notify
+
+    @property
+    def gid(self) -> bytes:
+        """The middleware's GID of this writer."""
+        if self._gid is None:
+            self._gid = publisher_gid(self.publisher)
+        return self._gid
 
     def publish(self, data: bytes) -> None:
         """Publish serialised bytes."""
-        self._publish(data)
-        if self._notify is not None:
-            self._notify(self.topic_name)
+        if self.remote:
+            self._publish(data)
+            self.remote_count += 1
+        local = self.local
+        if local:
+            for reader in local:
+                reader.inbox.append(data)
+            self._notify(local)
+        for reader in self.rejecting:
+            reader.writers.reject()
 
     def get_subscription_count(self) -> int:
         """Matched subscriptions (of every process)."""

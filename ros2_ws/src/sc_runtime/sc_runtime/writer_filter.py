@@ -64,9 +64,43 @@ _rcutils.rcutils_get_default_allocator.restype = _Allocator
 _rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Uint8Array), ctypes.c_size_t,
                                               ctypes.POINTER(_Allocator)]
 _rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_Uint8Array)]
+_rcl.rcl_publisher_get_rmw_handle.argtypes = [ctypes.c_void_p]
+_rcl.rcl_publisher_get_rmw_handle.restype = ctypes.c_void_p
+_gid_for_publisher = None  # rmw_get_gid_for_publisher of the middleware in use, found at the first call
+
+
+def _rmw_gid_for_publisher():
+    """The middleware's ``rmw_get_gid_for_publisher``, from the rmw library the process has loaded (the dispatcher,
+    librmw_implementation, where there is one, else the implementation itself, here librmw_fastrtps_cpp)."""
+    global _gid_for_publisher
+    if _gid_for_publisher is None:
+        with open("/proc/self/maps") as maps:
+            paths = dict.fromkeys(line.split()[-1] for line in maps if "/librmw_" in line)
+        for path in sorted(paths, key=lambda p: "librmw_implementation" not in p):
+            function = getattr(ctypes.CDLL(path), "rmw_get_gid_for_publisher", None)
+            if function is not None:
+                function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+                function.restype = ctypes.c_int32
+                _gid_for_publisher = function
+                break
+        else:
+            raise RuntimeError("no loaded rmw library has rmw_get_gid_for_publisher")
+    return _gid_for_publisher
+
+
 _take = _rcl.rcl_take_serialized_message
 _take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Uint8Array), ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
 _take.restype = ctypes.c_int32
+
+
+def publisher_gid(publisher) -> bytes:
+    """The middleware's GID of an rclpy publisher's writer (what a reader's take reports as the sender's)."""
+    gid = _Gid()
+    with publisher.handle:
+        rmw_publisher = _rcl.rcl_publisher_get_rmw_handle(publisher.handle.pointer)
+        if not rmw_publisher or _rmw_gid_for_publisher()(rmw_publisher, ctypes.byref(gid)) != RCL_RET_OK:
+            raise RuntimeError(f"no GID for the publisher of {publisher.topic_name}")
+    return bytes(gid.data)
 
 
 class GidTaker:
@@ -146,6 +180,10 @@ class WriterFilter:
 
     def _expected(self, node: tuple[str, str] | None) -> bool:
         return node == (self.node_namespace, self.node_name)
+
+    def accepts_node(self, node: tuple[str, str]) -> bool:
+        """True if a writer of the node (namespace, name) is accepted: a writer of this process, known by its node."""
+        return self._expected(node)
 
     def accepts(self, gid: bytes) -> bool | None:
         """True if ``gid`` is a writer of the expected node, False if of another, None if not attributed yet."""
