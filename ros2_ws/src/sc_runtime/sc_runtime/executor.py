@@ -121,10 +121,12 @@ class HotExecutor:
         for hot in readers:
             if hot.active and not hot.queued and not hot.batched:
                 hot.queued = True
+                hot.polled = False  # the inbox only (unless the sweep or the wait set queues it as well)
                 queue.append(hot)
 
     def _queue_all(self) -> None:
         for hot in self._hot:
+            hot.polled = True
             if not hot.queued:
                 hot.queued = True
                 self._queue.append(hot)
@@ -178,9 +180,11 @@ class HotExecutor:
             wait_set.add_subscription(hot.subscription.handle)
         wait_set.wait(int(timeout * 1e9))
         for index, hot in enumerate(self._wait_entities):
-            if not hot.batched and not hot.queued and wait_set.is_ready("subscription", index):
-                hot.queued = True
-                self._queue.append(hot)
+            if not hot.batched and wait_set.is_ready("subscription", index):
+                hot.polled = True
+                if not hot.queued:
+                    hot.queued = True
+                    self._queue.append(hot)
 
     # -- serving -----------------------------------------------------------------------------------
     def _serve(self, now: float) -> bool:

@@ -46,14 +46,15 @@ class HotSubscription:
     up again until the filter's attribution timeout.
     """
 
-    __slots__ = ("subscription", "callback", "writers", "batched", "queued", "active", "inbox", "local_gids",
-                 "_taker", "_handle", "_type", "_held", "_next_retry")
+    __slots__ = ("subscription", "callback", "writers", "batched", "queued", "polled", "active", "inbox",
+                 "local_gids", "_taker", "_handle", "_type", "_held", "_next_retry")
 
     def __init__(self, subscription, callback: Callable[[bytes], None], writers: WriterFilter | None = None,
                  batched: bool = False, depth: int | None = None) -> None:
         self.subscription = subscription
         self.batched = batched
         self.queued = False  # in the runtime's queue of subscriptions to take
+        self.polled = True  # the middleware's samples are taken too, not only the inbox (cleared by an inbox delivery)
         self.active = False  # set by the runtime: its node has started and not finished
         self.callback = callback
         self.writers = writers
@@ -75,7 +76,8 @@ class HotSubscription:
             self._taker = GidTaker(self.subscription)
 
     def take_all(self) -> int:
-        """Hand every message already received to the callback, the inbox first; return how many were taken."""
+        """Hand every message already received to the callback, the inbox first, then (when :attr:`polled`: the
+        runtime's sweep, a wake-up of the wait set) the middleware's; return how many were taken."""
         n = 0
         inbox = self.inbox
         if inbox:
@@ -83,6 +85,9 @@ class HotSubscription:
             while inbox:
                 callback(inbox.popleft())
                 n += 1
+        if not self.polled:
+            self.polled = True
+            return n
         if self._taker is None:
             handle, msg_type, callback = self._handle, self._type, self.callback
             while True:
