@@ -297,7 +297,7 @@ class HotExecutor:
         local = self._local_readers
         for component in self.components:
             for publisher in component.hot_publishers:
-                publisher.remote = publisher.get_subscription_count() > local.get(publisher.topic_name, 0)
+                publisher.set_remote(publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
 
     def _first_message(self) -> None:
         self._cpu_at_first_message = time.process_time()

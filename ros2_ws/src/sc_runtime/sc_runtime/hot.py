@@ -6,7 +6,9 @@ The exchange inside a process is direct, as rclcpp's intra-process communication
 to the inbox of every hot subscription of its topic in the same process (no middleware publish, wake-up or take),
 and publishes through the middleware only while a reader outside the process is matched (the recorder in its own
 process, a probe, a viewer). A subscription takes its inbox first, then the middleware's samples, dropping those a
-publisher of its own process wrote (it had them from the inbox): the same bytes either way, each once, in order."""
+publisher of its own process wrote (it had them from the inbox): the same bytes either way, each once, in order.
+A transient-local publisher keeps its history while it publishes to the inboxes only, and hands it to the middleware
+when a reader outside the process matches, as the middleware's own history would have served that reader."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from collections.abc import Callable
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy
 
 from sc_runtime.writer_filter import GidTaker, WriterFilter, publisher_gid
 
@@ -152,7 +155,7 @@ class HotPublisher:
     (namespace, name), which a reader's writer filter checks once, when the runtime wires the two."""
 
     __slots__ = ("publisher", "topic_name", "expected", "node", "remote", "remote_count", "local", "rejecting",
-                 "_publish", "_notify", "_gid")
+                 "history", "_publish", "_notify", "_gid")
 
     def __init__(self, publisher, expected: int = 0, node: tuple[str, str] = ("/", "")) -> None:
         self.publisher = publisher
@@ -163,6 +166,12 @@ class HotPublisher:
         self.remote_count = 0  # publications that went through the middleware
         self.local: tuple[HotSubscription, ...] = ()  # this process's readers of the topic that accept this writer
         self.rejecting: tuple[HotSubscription, ...] = ()  # ... and those whose writer filter refuses it
+        # A transient-local writer's history while no reader outside the process is matched: what the middleware's
+        # history would have kept for a reader that joins later (a viewer open across runs), handed to the
+        # middleware when one does (set_remote), so that it gets the run from its first sample, as before.
+        qos = publisher.qos_profile
+        transient = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL and qos.history == HistoryPolicy.KEEP_LAST
+        self.history: deque[bytes] | None = deque(maxlen=qos.depth) if transient else None
         self._publish = publisher.publish
         self._notify: Callable[[tuple[HotSubscription, ...]], None] | None = None
         self._gid: bytes | None = None
@@ -183,6 +192,8 @@ class HotPublisher:
         if self.remote:
             self._publish(data)
             self.remote_count += 1
+        elif self.history is not None:
+            self.history.append(data)
         local = self.local
         if local:
             for reader in local:
@@ -190,6 +201,16 @@ class HotPublisher:
             self._notify(local)
         for reader in self.rejecting:
             reader.writers.reject()
+
+    def set_remote(self, remote: bool) -> None:
+        """Publish through the middleware from now on (a reader outside the process is matched), or no more. A
+        transient-local writer first hands the middleware the history it kept meanwhile, oldest first."""
+        if remote and not self.remote and self.history:
+            for data in self.history:
+                self._publish(data)
+            self.remote_count += len(self.history)
+            self.history.clear()
+        self.remote = remote
 
     def get_subscription_count(self) -> int:
         """Matched subscriptions (of every process)."""

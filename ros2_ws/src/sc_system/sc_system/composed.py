@@ -2,9 +2,9 @@
 
     ros2 run sc_system composed [COMPONENT ...] --ros-args --params-file plant.yaml --params-file controller.yaml
 
-The nodes exchange the same topics over DDS as when they run one per process (Fast DDS hands a
-sample to a reader of the same process without a transport), driven by one runtime
-(sc_runtime.executor); their parameter files are the same. COMPONENTs name other registered
+The nodes exchange the same topics as when they run one per process, directly inside the process (a
+publication goes into its readers' inboxes; over DDS only for readers in other processes: sc_runtime.hot),
+driven by one runtime (sc_runtime.executor); their parameter files are the same. COMPONENTs name other registered
 components to add (``recorder``, say) or replace the default three.
 """
 
