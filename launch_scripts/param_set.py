@@ -54,6 +54,9 @@ def main(argv: list[str]) -> int:
             return 0
         future = client.set_parameters([Parameter(name, value=value)])
         rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
+        if future.result() is None:
+            print(f"param_set: no answer from {node_name} within 10 s (did it stop?)", file=sys.stderr)
+            return 2
         result = future.result().results[0]
         if result.successful:
             print("Set parameter successful")

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # run_multihost.sh: one run of the system with the plant, the FOC and the controller each on its own
-# (virtual) host: a network namespace with one veth link to a bridge. The bridge sits in a fourth
+# (virtual) host: a network namespace with one veth link to a bridge; with --deployment drive, two hosts:
+# the drive (the plant and the FOC in one process) and the controller. The bridge sits in one more
 # namespace, the "operator's" host, which runs run_system.py and the recorder. DDS discovers by
 # multicast and delivers by UDP over these links (shared memory off: FASTDDS_BUILTIN_TRANSPORTS=UDPv4).
 # Nothing is added to the namespace this script is started in: every address, link and route lives in
@@ -15,7 +16,17 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 tag=${SC_NETNS_TAG:-sc$$}
 subnet=10.77.0  # /24 inside the namespaces only
 hub="$tag-hub"
-hosts=(plant foc controller)
+deployment=processes
+args=("$@")
+for ((i = 0; i < ${#args[@]}; i++)); do
+  if [ "${args[i]}" = "--deployment" ]; then deployment=${args[i + 1]:-}; fi
+done
+case "$deployment" in
+  processes) hosts=(plant foc controller) ;;
+  drive) hosts=(drive controller) ;;
+  *) echo "run_multihost: --deployment must be processes (a host per node) or drive (two hosts), got '$deployment'" >&2
+     exit 2 ;;
+esac
 created=()
 
 cleanup() {
@@ -79,8 +90,9 @@ export FASTDDS_BUILTIN_TRANSPORTS=UDPv4  # no shared-memory shortcut between the
 
 # run_system.py runs in the background so that a signal to this script reaches it at once: it then stops
 # the nodes, keeps the bag readable and writes run.json, before the namespaces go.
-ip netns exec "$hub" python "$here/run_system.py" \
-  --netns "plant=$tag-plant" --netns "foc=$tag-foc" --netns "controller=$tag-controller" "$@" &
+netns_args=()
+for host in "${hosts[@]}"; do netns_args+=(--netns "$host=$tag-$host"); done
+ip netns exec "$hub" python "$here/run_system.py" --deployment "$deployment" "${netns_args[@]}" "$@" &
 child=$!
 trap 'kill -INT "$child" 2>/dev/null || true' INT
 trap 'kill -TERM "$child" 2>/dev/null || true' TERM

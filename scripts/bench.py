@@ -166,8 +166,9 @@ def engine_speed(setup) -> dict[str, float]:
     return out
 
 
-def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict:
-    """One run_system run; its plant metrics, CPU per step by process, losses, trips, whole wall time."""
+def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: bool = False) -> dict:
+    """One run_system run (``hosts``: through run_multihost.sh, each process on its network-namespace host); its
+    plant metrics, CPU per step by process, losses, trips, whole wall time."""
     out = OUT / name
     watcher = None
     if observer:
@@ -175,8 +176,9 @@ def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict
                                    stdout=subprocess.PIPE, text=True)
         time.sleep(1.0)  # up and discovering before the run starts
     start = time.monotonic()
-    result = subprocess.run([sys.executable, str(RUN_SYSTEM), "--duration", str(duration), "--out", str(out),
-                             "--overwrite", *extra], capture_output=True, text=True, timeout=600)
+    launcher = ["bash", str(MULTIHOST)] if hosts else [sys.executable, str(RUN_SYSTEM)]
+    result = subprocess.run([*launcher, "--duration", str(duration), "--out", str(out), "--overwrite", *extra],
+                            capture_output=True, text=True, timeout=600)
     whole = time.monotonic() - start
     if watcher is not None:
         watcher.terminate()
@@ -198,7 +200,10 @@ def run(name: str, duration: float, *extra: str, observer: bool = False) -> dict
     if "recorder" in reports:
         recorded = reports["recorder"]["received"]
         lost = sum(n - recorded.get(topic, 0) for node in CHAIN for topic, n in reports[node]["published"].items())
+    foc = reports.get("foc_node", {}).get("metrics", {})
+    link = {q: foc.get(f"controller_link_{q}", math.nan) for q in ("p50", "p99", "max")}  # real time: the FOC's
     return {**plant, "final_error": reports["position_controller_node"]["metrics"]["final_error"],
+            "controller_link": link,
             "lost": lost, "cpu_per_step": cpu, "trips": len(report.get("trips", [])), "whole": whole, "out": str(out),
             "not_real_time": float(result.returncode == 4)}
 
@@ -238,7 +243,12 @@ RUNS = {  # row key -> (label, duration key, run_system arguments, with an obser
     "rt_composed": ("real time composed", "realtime", ("--deployment", "composed", "--mode", "realtime"), False),
     "rt_processes": ("real time processes", "realtime", ("--deployment", "processes", "--mode", "realtime"), False),
     "rt_drive": ("real time drive", "realtime", ("--deployment", "drive", "--mode", "realtime"), False),
+    # The drive and the controller on two network-namespace hosts (launch_scripts/run_multihost.sh; needs root).
+    "rt_drive_hosts": ("real time drive, two hosts", "realtime", ("--deployment", "drive", "--mode", "realtime"),
+                       False),
 }
+MULTIHOST = ROOT / "launch_scripts" / "run_multihost.sh"
+ON_HOSTS = {"rt_drive_hosts"}  # the rows run through MULTIHOST
 
 
 def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
@@ -286,12 +296,16 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         [x["whole"] for x in rows["composed_1s"]])
     for key in ("composed", "processes", "processes_pin", "composed_10s"):
         table[f"messages lost, {RUNS[key][0]}"] = stats([float(x["lost"]) for x in rows[key]])
-    for key in ("rt_composed", "rt_processes", "rt_drive"):
+    for key in ("rt_composed", "rt_processes", "rt_drive", "rt_drive_hosts"):
         label, r = RUNS[key][0], rows[key]
+        if not r:  # not run (the hosts' row without root)
+            continue
         table[f"{label}: achieved rate [% of 5 kHz]"] = stats([100 * x["achieved_rate"] / 5000.0 for x in r])
         table[f"{label}: command latency p50 [us]"] = stats([x.get("latency_p50", math.nan) * 1e6 for x in r])
         table[f"{label}: command latency p99 [us]"] = stats([x.get("latency_p99", math.nan) * 1e6 for x in r])
         table[f"{label}: command latency max [us]"] = stats([x.get("latency_max", math.nan) * 1e6 for x in r])
+        for q in ("p50", "p99", "max"):  # a position sample at the FOC to its command's receipt, the drive's clock
+            table[f"{label}: controller link {q} [us]"] = stats([x["controller_link"][q] * 1e6 for x in r])
         table[f"{label}: missed deadlines [% of steps]"] = stats([100 * x["missed_deadlines"] / x["steps"] for x in r])
         table[f"{label}: of them after stalls of the process [%]"] = stats(
             [100 * x["missed_deadlines_in_stalls"] / max(x["missed_deadlines"], 1.0) for x in r])
@@ -341,7 +355,24 @@ def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
          f"p99 latency < 200 us ({p99:.0f} us), within 1 mm of lock-step ({error:+.3f} mm)",
          trips == 0 and rate >= 99.0 and p99 < 200.0 and abs(error) <= 1.0),
         (f"real time processes, default drive: no trip ({processes_trips:g})", processes_trips == 0),
+        *realtime_targets(table),
     ]
+
+
+def realtime_targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
+    """The headroom issue's real-time targets, composed and drive (and the drive on two hosts, where run): no trip,
+    >= 99.9 % of the periods on time, and in the drive's process the command latency p99 < 100 us."""
+    verdicts = []
+    for label in ("real time composed", "real time drive", "real time drive, two hosts"):
+        if f"{label}: missed deadlines [% of steps]" not in table:
+            continue
+        on_time = 100.0 - table[f"{label}: missed deadlines [% of steps]"]["median"]
+        trips = table[f"{label}: trips and watchdogs (0 = none)"]["median"]
+        p99 = table[f"{label}: command latency p99 [us]"]["median"]
+        verdicts.append((f"{label}: no trip ({trips:g}), >= 99.9 % of the periods on time ({on_time:.2f} %), "
+                         f"command latency p99 < 100 us ({p99:.0f} us)",
+                         trips == 0 and on_time >= 99.9 and p99 < 100.0))
+    return verdicts
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -363,7 +394,10 @@ def main(argv: list[str] | None = None) -> int:
         rows["reference"].append(reference(2.0))
         rows["study"].append(study_speed())
         for key, (_, duration, extra, observer) in RUNS.items():
-            rows[key].append(run(f"{key}_{trial}", durations[duration], *extra, observer=observer))
+            if key in ON_HOSTS and os.geteuid() != 0:
+                continue  # network namespaces need root: the rows say NaN
+            rows[key].append(run(f"{key}_{trial}", durations[duration], *extra, observer=observer,
+                                 hosts=key in ON_HOSTS))
     speed = analysis_speed(rows["composed"][0]["out"])
     tuning = tuning_speed()  # once: it takes minutes
     table = table_of(rows)

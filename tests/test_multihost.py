@@ -68,6 +68,22 @@ def test_multihost_run_equals_the_single_host_run_bit_for_bit(tmp_path):
     assert len(multi["/drive/state"]) == 5001 and len(multi["/joint_states"]) == 1001
     for topic in TOPICS:
         assert multi[topic] == one[topic], topic
+    # The drive deployment on two hosts (the drive, the controller): the same bits again, the controller's link across
+    # the bridge.
+    proc = _start(tmp_path / "two", "--deployment", "drive", "--duration", "1.0", "--case", "load",
+                  "--controller", "cascade")
+    try:
+        stdout, _ = proc.communicate(timeout=180)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, stdout
+    traffic = dict((host, (int(rx), int(tx))) for host, rx, tx in
+                   re.findall(r"run_multihost: (\w+) eth0 rx_bytes (\d+) tx_bytes (\d+)", stdout))
+    assert set(traffic) == {"drive", "controller"}
+    assert all(rx > 50_000 and tx > 50_000 for rx, tx in traffic.values()), traffic
+    two = _messages(tmp_path / "two")
+    for topic in TOPICS:
+        assert two[topic] == one[topic], topic
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -95,6 +95,18 @@ def _param_set(name: str, value: str) -> None:
     assert done.returncode == 0, done.stdout + done.stderr
 
 
+def _set_mode(probe, mode: str) -> None:
+    """Set the controller's mode from the probe's own node: at once, where a param_set.py process takes a second or
+    two to start, while the composed run goes on at several times real time (it may end before the last switch)."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(probe.node, "/position_controller_node")
+    assert client.wait_for_services(timeout_sec=10.0), "no parameter services of /position_controller_node"
+    result = probe.call(client.set_parameters([Parameter("mode", value=mode)])).results[0]
+    assert result.successful, result.reason
+
+
 def _wait_for_simulated_time(probe, seconds: float, timeout: float = 120.0) -> None:
     """Wait until the run's /controller/state has reached ``seconds`` of simulated time."""
     deadline = time.monotonic() + timeout
@@ -138,9 +150,9 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
         try:
             _wait_for_simulated_time(probe, 1.5)  # a cycle of the motion behind it, whatever the machine's speed
             for mode in ("cascade", "adaptive"):
-                _param_set("mode", mode)
+                _set_mode(probe, mode)
                 _wait_for_simulated_time(probe, _simulated_time_of_mode(probe, mode) + 1.0)
-            _param_set("mode", "robust")
+            _set_mode(probe, "robust")
             output = run.communicate(timeout=240)[0]
             assert run.returncode == 0, output
         finally:
