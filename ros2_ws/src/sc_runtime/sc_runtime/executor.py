@@ -45,6 +45,10 @@ SERVICE_INTERVAL = 0.05
 # How often every hot subscription is taken while the loop is busy [s]: samples from other processes
 # are not announced by a publisher of ours (a take that finds nothing costs ~2-6 us here).
 SWEEP_INTERVAL = 0.001
+# The same in a real-time process (one with paced timers, the drive's): a command from another process waits for
+# the next sweep while the loop polls towards its deadlines, so the sweep bounds the controller link's latency
+# (every 1 ms: p50 595-631 us in a real-time drive run here; every 0.2 ms: 301-323 us, no more late periods).
+REALTIME_SWEEP_INTERVAL = 0.0002
 # How often batched subscriptions are taken [s of wall time]: while the hot ones keep the loop busy, and in a
 # process with batched subscriptions only (a recorder of its own), where a wake-up per sample would cost more
 # than the takes (the hot topics keep 1 s of samples for a reader that lags).
@@ -104,7 +108,7 @@ class HotExecutor:
                 if self._serve(now):
                     return
             if now >= next_sweep:
-                next_sweep = now + SWEEP_INTERVAL
+                next_sweep = now + (REALTIME_SWEEP_INTERVAL if timers else SWEEP_INTERVAL)
                 self._queue_all()
             taken = take_queued()
             if now >= next_batch and not (timers and self._queue):  # real time: not between a sample and its answer
