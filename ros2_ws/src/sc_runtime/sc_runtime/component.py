@@ -20,7 +20,6 @@ import time
 from collections.abc import Callable
 
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy
 
 from sc_runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from sc_runtime.hot import HotCallbackGroup, HotPublisher, HotSubscription, PacedTimer
@@ -65,8 +64,7 @@ class Component(Node):
         few milliseconds rather than at every round (a reader that only needs everything, in order)."""
         subscription = self.create_subscription(msg_type, topic, callback, qos, raw=True,
                                                 callback_group=self.hot_group)
-        depth = qos if isinstance(qos, int) else None if qos.history == HistoryPolicy.KEEP_ALL else int(qos.depth)
-        hot = HotSubscription(subscription, callback, writers, batched, depth)
+        hot = HotSubscription(subscription, callback, writers, batched)
         self.hot_subscriptions.append(hot)
         if self.ports_hook is not None:
             self.ports_hook(self)

@@ -53,7 +53,7 @@ class HotSubscription:
                  "local_gids", "_taker", "_handle", "_type", "_held", "_next_retry")
 
     def __init__(self, subscription, callback: Callable[[bytes], None], writers: WriterFilter | None = None,
-                 batched: bool = False, depth: int | None = None) -> None:
+                 batched: bool = False) -> None:
         self.subscription = subscription
         self.batched = batched
         self.queued = False  # in the runtime's queue of subscriptions to take
@@ -61,9 +61,10 @@ class HotSubscription:
         self.active = False  # set by the runtime: its node has started and not finished
         self.callback = callback
         self.writers = writers
-        # The bytes hot publishers of this process handed over, in order, as many as the QoS history keeps (depth
-        # [messages]; None: all).
-        self.inbox: deque[bytes] = deque(maxlen=depth)
+        # The bytes hot publishers of this process handed over, in order, as many as the subscription's QoS history
+        # keeps (all, for keep-all).
+        qos = subscription.qos_profile
+        self.inbox: deque[bytes] = deque(maxlen=None if qos.history == HistoryPolicy.KEEP_ALL else qos.depth)
         self.local_gids: frozenset[bytes] = frozenset()  # this process's hot writers on the topic (set by the runtime)
         self._taker = GidTaker(subscription) if writers is not None else None
         self._handle = subscription.handle

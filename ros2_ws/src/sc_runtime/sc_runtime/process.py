@@ -116,13 +116,12 @@ SHARED_MEMORY = pathlib.Path("/dev/shm")
 SEGMENT_PREFIXES = ("fastrtps_", "fastdds_")  # Fast DDS 2's names, and 3's
 
 
-def _remove_own_shared_memory() -> list[str]:
-    """Remove the middleware's shared-memory segments this process still owns, and their lock files: the names of
-    what it removed. Fast DDS keeps a participant's segment while anything still refers to it, often past the
-    participant's deletion, and removes it in a static destructor, which :func:`exit_process` skips. The owner alone
+def _remove_own_shared_memory() -> None:
+    """Remove the middleware's shared-memory segments this process still owns, and their lock files. Fast DDS keeps
+    a participant's segment while anything still refers to it, often past the participant's deletion, and removes
+    it in a static destructor, which :func:`exit_process` skips. The owner alone
     holds a segment's lock file (``<segment>_el``) open, so those are this process's own; the port files
     (``*_port*``) are every participant's on the machine, and stay."""
-    removed = []
     for fd in pathlib.Path("/proc/self/fd").iterdir():
         try:
             target = os.readlink(fd)
@@ -132,12 +131,7 @@ def _remove_own_shared_memory() -> list[str]:
         owned = name.startswith(SEGMENT_PREFIXES) and name.endswith("_el") and "_port" not in name
         if owned and os.path.dirname(target) == str(SHARED_MEMORY):
             for path in (SHARED_MEMORY / name[:-3], SHARED_MEMORY / name):
-                try:
-                    path.unlink()
-                    removed.append(path.name)
-                except FileNotFoundError:
-                    pass
-    return removed
+                path.unlink(missing_ok=True)
 
 
 def exit_process(code: int) -> NoReturn:

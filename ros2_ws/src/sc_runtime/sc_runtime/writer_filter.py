@@ -70,21 +70,15 @@ _gid_for_publisher = None  # rmw_get_gid_for_publisher of the middleware in use,
 
 
 def _rmw_gid_for_publisher():
-    """The middleware's ``rmw_get_gid_for_publisher``, from the rmw library the process has loaded (the dispatcher,
-    librmw_implementation, where there is one, else the implementation itself, here librmw_fastrtps_cpp)."""
+    """The middleware's ``rmw_get_gid_for_publisher``, from the rmw implementation rclpy uses (loaded by then)."""
     global _gid_for_publisher
     if _gid_for_publisher is None:
-        with open("/proc/self/maps") as maps:
-            paths = dict.fromkeys(line.split()[-1] for line in maps if "/librmw_" in line)
-        for path in sorted(paths, key=lambda p: "librmw_implementation" not in p):
-            function = getattr(ctypes.CDLL(path), "rmw_get_gid_for_publisher", None)
-            if function is not None:
-                function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-                function.restype = ctypes.c_int32
-                _gid_for_publisher = function
-                break
-        else:
-            raise RuntimeError("no loaded rmw library has rmw_get_gid_for_publisher")
+        import rclpy
+
+        function = _load(f"lib{rclpy.get_rmw_implementation_identifier()}.so").rmw_get_gid_for_publisher
+        function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        function.restype = ctypes.c_int32
+        _gid_for_publisher = function
     return _gid_for_publisher
 
 
