@@ -109,13 +109,14 @@ def test_composed_and_processes_runs_are_identical_also_pinned_to_one_cpu(paper_
         "/controller/state": 3001, "/clock": 3001}
     assert first_bag == second_bag  # the recorded message data, byte for byte
     # The composed run's exchange is direct inside its process: only what a reader outside it takes (the probe's
-    # /joint_states and /controller/state; /clock, read by rclpy's sim-time clocks, which are no hot readers) went
-    # through the middleware, and the probe's copies are the recorder's, decoded alike. The processes run sent
+    # /joint_states and /controller/state) went through the middleware (/clock neither: the plant sets the sim-time
+    # clocks of the nodes beside it), and the probe's copies are the recorder's, decoded alike. The processes run sent
     # every sample through it.
     first_run = paper_runs[("adaptive", "load_disturbance")][1]
     through = {node: r["metrics"]["middleware_publications"] for node, r in first_run["reports"].items()}
     published = {node: r["published"] for node, r in first_run["reports"].items()}
-    assert through == {"plant_node": published["plant_node"]["/joint_states"] + published["plant_node"]["/clock"],
+    assert published["plant_node"]["/clock"] == 3001
+    assert through == {"plant_node": published["plant_node"]["/joint_states"],
                        "foc_node": 0, "recorder": 0,
                        "position_controller_node": published["position_controller_node"]["/controller/state"]}
     recorded = [deserialize_message(data, JointState) for data in first_bag["/joint_states"]]

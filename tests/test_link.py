@@ -60,8 +60,8 @@ def test_a_late_lossy_link_gives_the_same_bits_in_every_deployment(link_runs):
     assert len(bags["composed"]["/joint_states"]) == 1501
     for deployment in ("drive", "processes"):
         assert bags[deployment] == bags["composed"], deployment  # every recorded message, byte for byte
-    # In the drive deployment only what crosses to the controller's process (and /clock, which rclpy's sim-time
-    # clocks read) went through the middleware: the PWM duties and the drive's samples stayed inside the drive.
+    # In the drive deployment only what crosses to the controller's process (/clock too, which its sim-time clock
+    # reads) went through the middleware: the PWM duties and the drive's samples stayed inside the drive.
     reports = link_runs["drive"][1]["reports"]
     through = {node: r["metrics"]["middleware_publications"] for node, r in reports.items()}
     plant = reports["plant_node"]["published"]

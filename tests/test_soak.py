@@ -66,11 +66,16 @@ def test_twenty_runs_back_to_back(tmp_path):
     sampler = subprocess.Popen([sys.executable, "-c", SAMPLER, str(tmp_path / "mapped.txt"),
                                 f"ROS_DOMAIN_ID={DOMAIN_ID}", RUN_MARK], env=env)  # (not one of the runs)
     taken = {"/drive/state": 0, "/joint_states": 0}
+    ends = {"/drive/state": [0, 0], "/joint_states": [0, 0]}  # samples taken stamped 0 and stamped DURATION
+    first, last = (0).to_bytes(8, "little"), (0).to_bytes(4, "little") + (500_000_000).to_bytes(4, "little")
     finals, peaks, monitor_rss = [], {}, []
     with Probe("soak_monitor") as monitor:  # a node that stays up through every run
         for topic, msg_type in (("/drive/state", DriveState), ("/joint_states", JointState)):
-            def count(_data, topic=topic):
+            def count(data, topic=topic):
                 taken[topic] += 1
+                stamp = bytes(data[4:12])  # (sec, nanosec) after the CDR encapsulation
+                ends[topic][0] += stamp == first
+                ends[topic][1] += stamp == last
 
             monitor.node.create_subscription(msg_type, topic, count, LOCKSTEP_QOS, raw=True)
         for i in range(RUNS):
@@ -87,7 +92,12 @@ def test_twenty_runs_back_to_back(tmp_path):
     sampler.wait()
     mapped = set((tmp_path / "mapped.txt").read_text().split()) if (tmp_path / "mapped.txt").exists() else set()
     assert finals == [finals[0]] * RUNS  # deterministic, run after run
-    assert taken["/drive/state"] >= RUNS * 2000 and taken["/joint_states"] >= RUNS * 400  # the monitor took them
+    # The monitor took every run from its first sample (a transient-local reader gets the history the writer kept
+    # until it matched) to its last (the writer waits at its end for its readers' acknowledgements); between them a
+    # reader this slow (rclpy's executor per message, ~20 000 a second) may lag by more than the writer's history
+    # (1 s of samples) on a loaded machine and lose the oldest: at least half of all is held here.
+    assert ends == {"/drive/state": [RUNS, RUNS], "/joint_states": [RUNS, RUNS]}
+    assert taken["/drive/state"] >= RUNS * 1250 and taken["/joint_states"] >= RUNS * 250
     # The monitor's memory after the warm-up runs stays flat (a leak of 1 kB per sample would add ~50 MB).
     assert max(monitor_rss[4:]) - monitor_rss[4] < 8.0, monitor_rss
     for node, values in peaks.items():  # each node's peak memory: the same in run 20 as in run 2 (composed runs)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import sys
 from math import isfinite
 
+import numpy as np
 from sc_interfaces.msg import CurrentCommand, DriveState, PwmCommand
 from sc_model.kernel import pack
 from sc_model.link import (
@@ -63,7 +64,7 @@ from sc_runtime.topics import TOPIC_CURRENT_COMMAND, TOPIC_DRIVE_STATE, TOPIC_PW
 from sc_runtime.writer_filter import WriterFilter
 
 from sc_controller.config import foc_gains, motor_model
-from sc_controller.laws.foc import FocMemory, current_loop
+from sc_controller.laws.foc import FocMemory, current_loop_in_place
 from sc_controller.parameters import FOC_RUNTIME, LINK_RUNTIME, check_foc, check_link_setting, foc_specs
 
 MAX_CURRENT_REFERENCE = 100.0  # |iq*|, |id*| beyond this are not commands but faults [A]
@@ -124,8 +125,9 @@ class FocNode(ManagedComponent):
                                      self._on_state, self._start_run)
         self.fault = FaultChannel(self, "current command watchdog", self._fault_cause_remaining,
                                   lambda: self.last_stamp or 0)
-        for memory in (FocMemory(), FocMemory()._replace(time=0.0)):  # load the compiled law (both versions) now
-            current_loop((0.0, 0.0, 0.0), 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, False, self.gains_packed, memory)
+        self.duties = np.zeros(3)  # the current loop's answer to the last sample
+        current_loop_in_place(0.0, 0.0, 0.0, 0.0, 0.0, 300.0, 0.0, 0.0, 0.0, False, self.gains_packed,
+                              pack(FocMemory()), self.duties)  # the compiled law loaded now, not at a sample
         load_blocks()  # the link's compiled blocks loaded now, not at a sample
         self.scheduled = ScheduledParameters(self, str(values["scheduled_parameters"]))  # run_system --events
         self.runs = 0  # runs started (a restarted plant starts another)
@@ -149,7 +151,7 @@ class FocNode(ManagedComponent):
         return None
 
     def activate(self) -> str | None:
-        self.memory = FocMemory()  # the PI from rest
+        self.memory = pack(FocMemory())  # the PI from rest
         self.controlling = True
         return None
 
@@ -181,7 +183,7 @@ class FocNode(ManagedComponent):
         self.line[0] = 0.0  # the delay line empty
         self.lost_commands = 0  # lost on the link this run
         self.link_mismatch = False  # a command came for a sample this end's link loses
-        self.memory = FocMemory()
+        self.memory = pack(FocMemory())
         self.command = (0.0, 0.0)  # (iq*, id*) the newest command received [A]
         self.command_in.forget()
         self.state_in.forget()
@@ -256,18 +258,18 @@ class FocNode(ManagedComponent):
         """PWM duties for the drive's ``sample`` taken at ``stamp`` [ns] (sc_controller.laws.foc.current_loop: its
         PI at rest while the sample says the power stage is off)."""
         if not self.controlling:  # not active: zero voltage, the PI at rest
-            self.memory = FocMemory()
+            self.memory = pack(FocMemory())
             self.pwm_pub.publish(encode_pwm(stamp, *SAFE_DUTIES))
             self.counts.published[TOPIC_PWM] += 1
             return
         iq_ref, id_ref = self._command_in_force(stamp), self.command[1]
         if self.fault.latch.active:
             id_ref = 0.0
-        out, self.memory = current_loop(
-            (sample.i_a, sample.i_b, sample.i_c), sample.electrical_angle, sample.rotor_speed, sample.dc_bus_voltage,
-            iq_ref, id_ref, seconds(stamp), power_stage_fault, self.gains_packed, self.memory,
-        )
-        self.pwm_pub.publish(encode_pwm(stamp, *out.duties))
+        duties = self.duties
+        current_loop_in_place(sample.i_a, sample.i_b, sample.i_c, sample.electrical_angle, sample.rotor_speed,
+                              sample.dc_bus_voltage, iq_ref, id_ref, seconds(stamp), power_stage_fault,
+                              self.gains_packed, self.memory, duties)
+        self.pwm_pub.publish(encode_pwm(stamp, *duties.tolist()))
         self.counts.published[TOPIC_PWM] += 1
 
     def _command_in_force(self, stamp: int) -> float:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import sys
 from math import isfinite
 
+import numpy as np
 from sc_interfaces.msg import ControllerState, CurrentCommand
 from sc_model.kernel import pack
 from sc_model.link import (
@@ -57,8 +58,8 @@ from sensor_msgs.msg import JointState
 
 from sc_controller.config import nominal_params, position_gains
 from sc_controller.goals import GoalSchedule
-from sc_controller.laws.gains import MODES
-from sc_controller.laws.position import position_step
+from sc_controller.laws.gains import MODES, law_gains
+from sc_controller.laws.position import NO_MEMORY, ControlOutput, position_law_in_place
 from sc_controller.laws.predictor import FULL, STEP_NS, predicted_state, record_sent, sent_history
 from sc_controller.move_slider_server import MoveSliderServer
 from sc_controller.parameters import CONTROLLER_RUNTIME, LINK_RUNTIME, check_controller, controller_specs
@@ -90,6 +91,8 @@ class PositionControllerNode(Component):
         self.branch_angle = float(values["branch_angle"])  # the measured angle's once a sample has come
         self.values = {name: values[name] for name in ("mode", *CONTROLLER_RUNTIME, *LINK_RUNTIME)}
         self.gains = position_gains(self.values)
+        self.law_gains = pack(law_gains(self.gains))  # what the compiled law takes
+        self.law_output = np.zeros(len(ControlOutput._fields))  # its answer to the last sample
         self._take_link(self.values)
         load_blocks()  # the link's compiled blocks loaded now, not at a sample, and the latency-aware law's
         history = sent_history(0.002)
@@ -111,9 +114,10 @@ class PositionControllerNode(Component):
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
         self.drive_faults = drive_faults_for(self, lockstep)  # real time: the drive's latched faults (pacing)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
-        for mode in MODES:  # every law's compiled terms loaded now, not at a sample (a change of mode included)
-            position_step(self.branch_angle, 0.0, 0.0, self.branch_angle, self.gains._replace(mode=mode),
-                          self.nominal_packed, None)
+        for mode in MODES:  # the compiled law loaded now, not at a sample (every law's branch run once)
+            position_law_in_place(self.branch_angle, 0.0, 0.0, self.branch_angle, 0.0, 0.0,
+                                  pack(law_gains(self.gains._replace(mode=mode))), self.nominal_packed,
+                                  pack(NO_MEMORY), False, True, self.law_output)
         # Where the slider holds, the running motion, the goals waiting for their start time.
         self.goals = GoalSchedule(self.nominal, self.nominal_packed, self.values["target_position"], self.branch_angle)
         self._desired = 0.0  # [m] the desired slider position of a motion's last sample (diagnostics)
@@ -143,7 +147,8 @@ class PositionControllerNode(Component):
         slider = self._last_position[1] if self._last_position is not None else None
         self.move_slider.finish(self.goals.clear(self.values["target_position"], slider, self.branch_angle,
                                       "aborted: the run started again"))
-        self.memory = None
+        self.memory = pack(NO_MEMORY)  # the law's (sc_controller.laws.position.PositionMemory)
+        self.law_started = False  # the law has answered a sample of this run (its memory is one)
         self.speed = NO_SPEED_SAMPLE  # the speed filter's last sample
         self.joints_in.forget()
         self.final: dict[str, float] = {}
@@ -165,6 +170,7 @@ class PositionControllerNode(Component):
         changed_target = values["target_position"] != self.values["target_position"]
         self.values = values
         self.gains = position_gains(values)
+        self.law_gains = pack(law_gains(self.gains))
         if any(name in LINK_RUNTIME or name.startswith("latency_compensation") for name in changes):
             self._take_link(values)
         if changed_target:
@@ -201,9 +207,11 @@ class PositionControllerNode(Component):
         if self.horizon_ns:  # the latency-aware law: the state when this command applies
             law_theta, law_theta_dot = predicted_state(theta, theta_dot, stamp, self.horizon_ns, self.sent,
                                                        self.nominal_packed, STEP_NS)
-        out, self.memory = position_step(
-            law_theta, law_theta_dot, time_s, target_angle, self.gains, self.nominal_packed, self.memory,
-            setpoint.speed, setpoint.acceleration, drive_applying=not self.drive_faults.faulted)
+        position_law_in_place(law_theta, law_theta_dot, time_s, target_angle, setpoint.speed, setpoint.acceleration,
+                              self.law_gains, self.nominal_packed, self.memory, self.law_started,
+                              not self.drive_faults.faulted, self.law_output)
+        self.law_started = True
+        out = ControlOutput._make(self.law_output.tolist())
         if self.horizon_ns:
             while record_sent(self.sent, stamp, stamp + self.horizon_ns, out.iq_ref) == FULL:
                 self.sent = grown(self.sent)

@@ -77,3 +77,24 @@ def test_the_current_loop_holds_its_pi_at_rest_while_the_power_stage_is_off():
     args = ((1.0, -0.5, -0.5), 0.3, 40.0, 300.0, 2.0, 0.0, 2e-4)
     assert current_loop(*args, False, pack(gains), wound) == foc_step(*args, gains, wound)
     assert current_loop(*args, True, pack(gains), wound) == foc_step(*args, gains, AT_REST)
+
+
+def test_foc_nodes_current_loop_in_place_is_the_current_loop_bit_for_bit():
+    """current_loop_in_place (foc_node's compiled call, its memory a record) = current_loop, sample by sample, through a
+    saturation and a fault of the power stage."""
+    import numpy as np
+    from sc_controller.laws.foc import current_loop, current_loop_in_place
+    from sc_model.kernel import pack
+
+    gains = pack(foc_gains(FOC, motor_model(FOC)))
+    memory, record, duties = FocMemory(), pack(FocMemory()), np.zeros(3)
+    saturated = 0
+    for k in range(60):
+        i_abc = (2.0 * math.sin(0.3 * k), -1.0 * math.sin(0.3 * k), -1.0 * math.sin(0.3 * k))
+        args = (0.1 * k, 40.0, 300.0, 20.0 if k < 30 else 1.0, 0.0, k * TC, 40 <= k < 45)
+        out, memory = current_loop(i_abc, *args[:6], args[6], gains, memory)
+        current_loop_in_place(*i_abc, *args, gains, record, duties)
+        assert duties.tolist() == list(out.duties)
+        assert tuple(record[0].tolist()) == tuple(memory)
+        saturated += memory.saturated
+    assert saturated > 0

@@ -86,3 +86,96 @@ def drive_advance(state: PlantState, duties: tuple[float, float, float], delayed
     p = plant[0]
     new_state, v_abc = advance(state, applied, period, substeps, p)
     return new_state, v_abc, measure_drive(new_state, p), delayed
+
+
+# -- plant_node's period, in place ------------------------------------------------------------------------------
+# A compiled call that takes and returns NamedTuples costs ~4 us here (numba types and builds each one), one that
+# takes arrays ~1 us: plant_node keeps the drive's memory in a packed record and has each period's published values
+# written into an array, by one call of the same two blocks.
+
+class DriveMemory(NamedTuple):
+    """The drive's memory between two periods, flat (a record of :func:`sc_model.kernel.pack`)."""
+
+    crank_angle: float  # x_k: theta [rad]
+    crank_speed: float  # theta_dot [rad/s]
+    i_d: float  # [A]
+    i_q: float  # [A]
+    i_a: float  # x_k's true drive measurement: phase currents [A]
+    i_b: float
+    i_c: float
+    electrical_angle: float  # [rad]
+    rotor_speed: float  # [rad/s]
+    torque: float  # [N m]
+    delayed_a: float  # the answer kept under the actuation delay (duty cycles)
+    delayed_b: float
+    delayed_c: float
+    noise_state: int  # the current sensors' noise generator
+
+
+# What a period writes for plant_node to publish, in this order: /drive/state's ten float64 fields in message order
+# (DRIVE_STATE_FIELDS: the measured drive, V_dc, the phase voltages applied over the period before it, the torque),
+# what the encoder and the linear scale report at a position tick (JointMeasurement's fields; zeros off a tick), the
+# peak phase current, the fault latched after the sample, and the true phase currents (the protection's).
+DRIVE_STATE_FIELDS = slice(0, 10)
+JOINT_FIELDS = slice(10, 16)
+PEAK_CURRENT, FAULT = 16, 17
+TRUE_CURRENTS = slice(18, 21)
+PUBLISHED_SIZE = 21
+
+
+def drive_memory(state: PlantState, true_drive: DriveMeasurement, noise_state: int) -> DriveMemory:
+    """The drive's memory at x = ``state`` (``true_drive``: its measurement), no answer kept under the delay."""
+    return DriveMemory(*state, *(float(v) for v in true_drive), *SAFE_DUTIES, int(noise_state))
+
+
+@kernel
+def drive_publish(memory, fault: int, position_tick: bool, config, plant, published) -> None:
+    """:func:`drive_sample` of the memory's x_k into ``published`` (the layout above; the phase voltages,
+    ``published[6:9]``, are left as they are); the noise generator advanced."""
+    r = memory[0]
+    sample = drive_sample(PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q),
+                          DriveMeasurement(r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque),
+                          fault, position_tick, r.noise_state, config, plant)
+    r.noise_state = sample.noise_state
+    d, j = sample.drive, sample.joints
+    published[0], published[1], published[2], published[3], published[4] = (d.i_a, d.i_b, d.i_c, d.electrical_angle,
+                                                                             d.rotor_speed)
+    published[5], published[9] = plant[0].dc_bus_voltage, d.torque
+    published[10], published[11], published[12] = j.crank_angle, j.crank_speed, j.crank_torque
+    published[13], published[14], published[15] = j.slider_position, j.slider_velocity, j.slider_force
+    published[16], published[17] = sample.peak_current, sample.fault
+    published[18], published[19], published[20] = r.i_a, r.i_b, r.i_c
+
+
+@kernel
+def drive_step(memory, duties: tuple[float, float, float], fault: int, period: float, substeps: int, config, plant,
+               published) -> None:
+    """:func:`drive_advance` of the memory over [t_k, t_k+1) with ``duties`` answering sample k: the memory holds
+    x_k+1 and its true measurement, ``published[6:9]`` the phase voltages applied [V]."""
+    r = memory[0]
+    state, v_abc, m, delayed = drive_advance(PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q), duties,
+                                             (r.delayed_a, r.delayed_b, r.delayed_c), fault, period, substeps,
+                                             config, plant)
+    r.crank_angle, r.crank_speed, r.i_d, r.i_q = state.crank_angle, state.crank_speed, state.i_d, state.i_q
+    r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque = (m.i_a, m.i_b, m.i_c, m.electrical_angle,
+                                                                        m.rotor_speed, m.torque)
+    r.delayed_a, r.delayed_b, r.delayed_c = delayed
+    published[6], published[7], published[8] = v_abc
+
+
+@kernel
+def drive_period(memory, duties: tuple[float, float, float], fault: int, position_tick: bool, period: float,
+                 substeps: int, config, plant, published) -> None:
+    """The period [t_k, t_k+1) and sample k+1, as plant_node runs them when no parameter changes between the two:
+    :func:`drive_step`, then :func:`drive_publish` (the same fault code for both)."""
+    drive_step(memory, duties, fault, period, substeps, config, plant, published)
+    drive_publish(memory, fault, position_tick, config, plant, published)
+
+
+@kernel
+def drive_remeasure(memory, plant) -> None:
+    """The memory's true drive measurement again, under new plant parameters (a change between two periods)."""
+    r = memory[0]
+    m = measure_drive(PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q), plant[0])
+    r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque = (m.i_a, m.i_b, m.i_c, m.electrical_angle,
+                                                                        m.rotor_speed, m.torque)

@@ -61,3 +61,51 @@ def test_drive_advance_applies_the_delayed_answer_and_zero_voltage_when_tripped(
     expected, expected_v = advance(MOVING, duties[applied], 2e-4, 2, PLANT)
     assert (state, v_abc, delayed) == (expected, expected_v, duties[kept])
     assert true == measure_drive(expected, PLANT)
+
+
+@pytest.mark.parametrize("delay", [False, True])
+def test_plant_nodes_period_in_place_is_the_two_blocks_bit_for_bit(delay):
+    """drive_period (plant_node's one compiled call) = drive_advance then drive_sample, over periods that trip the
+    stage, with noisy sensors and the actuation delay; drive_step + drive_remeasure + drive_publish alike."""
+    import numpy as np
+    from sc_model.drive import (
+        DRIVE_STATE_FIELDS,
+        FAULT,
+        JOINT_FIELDS,
+        PEAK_CURRENT,
+        PUBLISHED_SIZE,
+        TRUE_CURRENTS,
+        drive_memory,
+        drive_period,
+        drive_publish,
+        drive_remeasure,
+        drive_step,
+    )
+
+    sensors = SensorParams(encoder_resolution=4096, linear_scale_resolution=1e-5, current_noise=0.02, noise_seed=5)
+    config = pack(drive_config(3.0, sensors, delay))  # trips within the periods below
+    state, true, delayed, noise, fault = MOVING, measure_drive(MOVING, PLANT), SAFE_DUTIES, 11, FAULT_NONE
+    memory, published = pack(drive_memory(state, true, noise)), np.zeros(PUBLISHED_SIZE)
+    trips = 0
+    for k in range(40):
+        duties = (0.5 + 0.4 * math.sin(k), 0.5, 0.5 - 0.4 * math.sin(k))
+        tick = k % 5 == 0
+        state, v_abc, true, delayed = drive_advance(state, duties, delayed, fault, 2e-4, 2, config, PACKED)
+        sample = drive_sample(state, true, fault, tick, noise, config, PACKED)
+        if k % 7 == 3:  # the slow path of a parameter change (the same parameters here)
+            drive_step(memory, duties, fault, 2e-4, 2, config, PACKED, published)
+            drive_remeasure(memory, PACKED)
+            drive_publish(memory, fault, tick, config, PACKED, published)
+        else:
+            drive_period(memory, duties, fault, tick, 2e-4, 2, config, PACKED, published)
+        values = published.tolist()
+        d = sample.drive
+        assert values[DRIVE_STATE_FIELDS] == [d.i_a, d.i_b, d.i_c, d.electrical_angle, d.rotor_speed,
+                                              PLANT.dc_bus_voltage, *v_abc, d.torque]
+        assert values[JOINT_FIELDS] == list(sample.joints)
+        assert (values[PEAK_CURRENT], int(values[FAULT])) == (sample.peak_current, sample.fault)
+        assert values[TRUE_CURRENTS] == [true.i_a, true.i_b, true.i_c]
+        assert int(memory[0]["noise_state"]) == sample.noise_state
+        noise, trips = sample.noise_state, trips + (sample.fault != fault)
+        fault = sample.fault
+    assert trips == 1 and fault == FAULT_OVERCURRENT

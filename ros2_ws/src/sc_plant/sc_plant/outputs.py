@@ -3,9 +3,11 @@ subscribers the run expects, the samples encoded as CDR (sc_runtime.cdr) and cou
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import DriveState
-from sc_model.plant import DriveMeasurement, JointMeasurement
+from sc_model.plant import JointMeasurement
 from sc_runtime.cdr import encode_clock, encode_drive_state, joint_state_encoder
 from sc_runtime.topics import TOPIC_CLOCK, TOPIC_DRIVE_STATE, TOPIC_JOINTS
 from sensor_msgs.msg import JointState
@@ -36,10 +38,9 @@ class DriveOutputs:
                                                 (j.crank_speed, j.slider_velocity), (j.crank_torque, j.slider_force)))
         self.counts.published[TOPIC_JOINTS] += 1
 
-    def publish_drive_state(self, stamp_ns: int, d: DriveMeasurement, dc_bus_voltage: float,
-                            v_abc: tuple[float, float, float], position_tick: bool, fault: int, reason: str) -> None:
-        """/drive/state: the drive's measurement, Vdc [V], the phase voltages applied [V], the tick and the fault."""
-        self.state.publish(encode_drive_state(
-            stamp_ns, (d.i_a, d.i_b, d.i_c, d.electrical_angle, d.rotor_speed, dc_bus_voltage, *v_abc, d.torque),
-            position_tick, fault, reason))
+    def publish_drive_state(self, stamp_ns: int, values: Sequence[float], position_tick: bool, fault: int,
+                            reason: str) -> None:
+        """/drive/state: ``values`` its ten float fields in message order (the drive's measurement, Vdc [V], the phase
+        voltages applied [V], the torque [N m]: sc_model.drive.DRIVE_STATE_FIELDS), the tick and the fault."""
+        self.state.publish(encode_drive_state(stamp_ns, values, position_tick, fault, reason))
         self.counts.published[TOPIC_DRIVE_STATE] += 1

@@ -28,11 +28,25 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
 from sc_interfaces.msg import PwmCommand
-from sc_model.drive import drive_advance, drive_config, drive_sample
+from sc_model.drive import (
+    DRIVE_STATE_FIELDS,
+    FAULT,
+    JOINT_FIELDS,
+    PEAK_CURRENT,
+    PUBLISHED_SIZE,
+    TRUE_CURRENTS,
+    drive_config,
+    drive_memory,
+    drive_period,
+    drive_publish,
+    drive_remeasure,
+    drive_step,
+)
 from sc_model.kernel import pack
 from sc_model.params import check_params, params_from_mapping
-from sc_model.plant import DriveMeasurement, drive_of, initial_state
+from sc_model.plant import JointMeasurement, drive_of, initial_state
 from sc_model.protection import FAULT_COMMAND_TIMEOUT, SAFE_DUTIES, overcurrent, peak_phase_current
 from sc_model.sensors import initial_noise_state, sensors_from_mapping
 from sc_model.timing import StepSchedule, seconds
@@ -83,13 +97,13 @@ class PlantNode(ManagedComponent):
         self.drive_current_limit = float(values["drive_current_limit"])
         self.pwm_publisher_node = str(values["pwm_publisher_node"])
         self.initial_crank_angle = float(values["initial_crank_angle"])
-        self.state = initial_state(self.initial_crank_angle)
         self.sensors = sensors_from_mapping(values)  # ideal by default: the measurements are the state's
         # The drive's blocks (sc_model.drive) take the limit, the sensors and the delay (lock-step's: real time is
         # delayed anyway) packed.
         self.drive_config = pack(drive_config(self.drive_current_limit, self.sensors,
                                               bool(values["actuation_delay"]) and lockstep))
-        self.noise_state = initial_noise_state(self.sensors.noise_seed)
+        self.memory = self._initial_memory()  # the drive's memory (sc_model.drive.DriveMemory, packed)
+        self.published = np.zeros(PUBLISHED_SIZE)  # what each period writes to publish (sc_model.drive)
         self._pending: dict[str, float] = {}
         self.add_on_set_parameters_callback(RuntimeParameters(specs, values, self._store_pending,
                                                               self._check_setting))
@@ -107,12 +121,14 @@ class PlantNode(ManagedComponent):
                                    admit=self.pacing.admit)
 
         # The first call of a compiled kernel loads it from numba's cache (tens of ms): not in the first step.
-        drive_sample(self.state, drive_of(self.state, self.packed), 0, True, 1, self.drive_config, self.packed)
-        drive_advance(self.state, SAFE_DUTIES, SAFE_DUTIES, 0, self.schedule.period, self.substeps, self.drive_config,
-                      self.packed)
+        warm = self._initial_memory()
+        period, substeps, config = self.schedule.period, self.substeps, self.drive_config
+        drive_period(warm, SAFE_DUTIES, 0, True, period, substeps, config, self.packed, self.published)
+        drive_step(warm, SAFE_DUTIES, 0, period, substeps, config, self.packed, self.published)
+        drive_publish(warm, 0, True, config, self.packed, self.published)
+        drive_remeasure(warm, self.packed)
 
         self.k = 0
-        self.delayed = SAFE_DUTIES  # lock-step with the actuation delay: the answer to the previous sample
         self.run_begun = False  # sample 0 of the run published (at the first activation after a configure)
         self._currents = (0.0, 0.0, 0.0)  # (i_a, i_b, i_c) of the last sample [A]
         self.wall_start = self.wall_end = None
@@ -185,9 +201,8 @@ class PlantNode(ManagedComponent):
         configure)."""
         self.pacing.cleanup()
         self.release_ports()
-        self.state = initial_state(self.initial_crank_angle)
+        self.memory = self._initial_memory()
         self.k = 0
-        self.delayed = SAFE_DUTIES
         self.run_begun = False
 
     def on_start(self) -> None:
@@ -201,8 +216,9 @@ class PlantNode(ManagedComponent):
         self.wall_start = time.perf_counter()
         self.scheduled.apply_due(0)
         self._apply_pending()
-        self.noise_state = initial_noise_state(self.sensors.noise_seed)  # every run draws the same noise
-        self._publish_sample((0.0, 0.0, 0.0), drive_of(self.state, self.packed))
+        self.memory = self._initial_memory()  # (every run draws the same noise)
+        self.published[6:9] = 0.0  # no voltage before sample 0
+        self._publish_sample()
         self.pacing.begin()
 
     def _awaited(self) -> str:
@@ -211,42 +227,62 @@ class PlantNode(ManagedComponent):
                 f"{seconds(stamp):.6f} s (step {self.k})")
 
     # -- the period -----------------------------------------------------------------------------
-    def _publish_sample(self, v_abc: tuple[float, float, float], m: DriveMeasurement) -> None:
-        """Publish sample k (``m``: the drive's true measurement of the state; sc_model.drive.drive_sample: the
-        power stage trips on an over-current, the sensors measure): /clock and /joint_states at their ticks,
-        /drive/state always."""
-        stamp_ns = self.schedule.stamp_ns(self.k)
-        position_tick = self.schedule.is_position_tick(self.k)
+    def _initial_memory(self) -> np.ndarray:
+        """The drive's memory at the start of a run: at rest at initial_crank_angle, the noise generator seeded."""
+        state = initial_state(self.initial_crank_angle)
+        return pack(drive_memory(state, drive_of(state, self.packed), initial_noise_state(self.sensors.noise_seed)))
+
+    def _publish_sample(self) -> None:
+        """Sample k of the memory's x_k (sc_model.drive.drive_publish: the power stage trips on an over-current, the
+        sensors measure), then publish it."""
+        drive_publish(self.memory, self.fault.latch.code, self.schedule.is_position_tick(self.k), self.drive_config,
+                      self.packed, self.published)
+        self._publish()
+
+    def _publish(self) -> None:
+        """Publish sample k, as the compiled period wrote it (sc_model.drive's layout): /clock and /joint_states at
+        their ticks, /drive/state always."""
+        k = self.k
+        stamp_ns = self.schedule.stamp_ns(k)
+        position_tick = self.schedule.is_position_tick(k)
         latch = self.fault.latch
-        sample = drive_sample(self.state, m, latch.code, position_tick, self.noise_state, self.drive_config,
-                              self.packed)
-        self.noise_state = sample.noise_state
-        if self.schedule.is_clock_tick(self.k):
+        values = self.published.tolist()
+        if self.schedule.is_clock_tick(k):
             self.outputs.publish_clock(stamp_ns)
         if position_tick:
-            self.outputs.publish_joints(stamp_ns, sample.joints)
-        self._currents = (m.i_a, m.i_b, m.i_c)
-        self.peak_current = max(self.peak_current, sample.peak_current)
-        if sample.fault != latch.code:
-            self.fault.trip(sample.fault, f"phase current {sample.peak_current:.3f} A beyond the drive's limit "
+            self.outputs.publish_joints(stamp_ns, JointMeasurement(*values[JOINT_FIELDS]))
+        self._currents = tuple(values[TRUE_CURRENTS])
+        peak_current, fault = values[PEAK_CURRENT], int(values[FAULT])
+        self.peak_current = max(self.peak_current, peak_current)
+        if fault != latch.code:
+            self.fault.trip(fault, f"phase current {peak_current:.3f} A beyond the drive's limit "
                             f"{self.drive_current_limit:g} A: zero voltage", stamp_ns)
         self.pacing.published(stamp_ns)
-        self.outputs.publish_drive_state(stamp_ns, sample.drive, self.params.dc_bus_voltage, v_abc, position_tick,
-                                         latch.code, latch.reason)
+        self.outputs.publish_drive_state(stamp_ns, values[DRIVE_STATE_FIELDS], position_tick, latch.code,
+                                         latch.reason)
 
     def advance(self, duties: tuple[float, float, float]) -> None:
-        """The period [t_k, t_k+1) with ``duties`` answering sample k (sc_model.drive.drive_advance: the actuation
-        delay, zero voltage while tripped), then publish sample k+1."""
-        self.state, v_abc, m, self.delayed = drive_advance(self.state, duties, self.delayed, self.fault.latch.code,
-                                                           self.schedule.period, self.substeps, self.drive_config,
-                                                           self.packed)
+        """The period [t_k, t_k+1) with ``duties`` answering sample k (sc_model.drive.drive_step: the actuation
+        delay, zero voltage while tripped), then publish sample k+1: one compiled call for both (drive_period),
+        unless the plant's parameters change between them (run-time parameters, scheduled ones)."""
+        code = self.fault.latch.code
+        stamp = self.schedule.stamp_ns(self.k + 1)
+        scheduled = self.scheduled.pending
+        if not self._pending and not (scheduled and scheduled[0][0] <= stamp):
+            drive_period(self.memory, duties, code, self.schedule.is_position_tick(self.k + 1), self.schedule.period,
+                         self.substeps, self.drive_config, self.packed, self.published)
+            self.k += 1
+            self._publish()
+            return
+        drive_step(self.memory, duties, code, self.schedule.period, self.substeps, self.drive_config, self.packed,
+                   self.published)
         self.k += 1
-        if self.scheduled.pending:
-            self.scheduled.apply_due(self.schedule.stamp_ns(self.k))
+        if scheduled:
+            self.scheduled.apply_due(stamp)
         if self._pending:  # a change of the plant's parameters: the sample of the new ones
             self._apply_pending()
-            m = drive_of(self.state, self.packed)
-        self._publish_sample(v_abc, m)
+            drive_remeasure(self.memory, self.packed)
+        self._publish_sample()
 
     def end(self) -> None:
         """The run's last step is done."""

@@ -10,7 +10,7 @@ One loop, in this order, until every component has finished and reported (or a s
                batched subscriptions (a recorder's) every BATCH_INTERVAL and when idle
     pace       real time: call each paced timer whose wall-clock deadline has come
     serve      every SERVICE_INTERVAL of wall time: rclpy's executor for everything that is
-               not hot (parameter services, ~/reset_fault, /clock for use_sim_time), the start
+               not hot (parameter services, ~/reset_fault, /clock for use_sim_time from another process), the start
                gates of components not started yet, overdue lock-step waits, /diagnostics (every
                second), pending reports, and which hot publishers have a reader outside the
                process (only those publish through the middleware)
@@ -27,8 +27,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.time_source import TimeSource
+from rosgraph_msgs.msg import Clock
 
 from sc_runtime.component import Component
 from sc_runtime.guards import guard_services
@@ -38,10 +40,13 @@ from sc_runtime.hot import HotSubscription
 # that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
 # wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
 WAIT_SLICE = 0.005
-# How often the runtime serves everything that is not hot [s of wall time]: each time costs three
-# executor spins (~0.2 ms per node here); every 20 ms cost ~10 % of a pinned lock-step run's speed
+# How often the runtime serves everything that is not hot [s of wall time]: each time builds rclpy's wait set
+# of every entity of every node (~0.2 ms per node here); every 20 ms cost ~10 % of a pinned lock-step run's speed
 # (RTF 0.51 against 0.57 with no serving).
 SERVICE_INTERVAL = 0.05
+# The most callbacks of rclpy's executor (a service request, a parameter event, ...) one serving runs; it stops at
+# the first wait that finds none ready (one wait-set build when there is nothing to do).
+SERVE_CALLBACKS = 8
 # How often every hot subscription is taken while the loop is busy [s]: samples from other processes
 # are not announced by a publisher of ours (a take that finds nothing costs ~2-6 us here).
 SWEEP_INTERVAL = 0.001
@@ -80,6 +85,7 @@ class HotExecutor:
         self._hot: list[HotSubscription] = []  # of the started components, taken in this order
         self._batched: list[HotSubscription] = []
         self._local_readers: dict[str, int] = {}  # topic -> hot subscriptions of this process (middleware readers)
+        self._clock_sources: dict[TimeSource, str] = {}  # sim-time sources handed to a clock publisher here -> topic
         self._queue: list[HotSubscription] = []  # may have data: taken in the next round
         self._waits = []
         self._timers = []
@@ -193,8 +199,7 @@ class HotExecutor:
     # -- serving -----------------------------------------------------------------------------------
     def _serve(self, now: float) -> bool:
         """Everything that is not hot; True when every component has finished and reported."""
-        for _ in range(3):
-            self.executor.spin_once(timeout_sec=0.0)
+        self._serve_callbacks()
         for component in list(self._not_started):
             if component.finished:
                 self._not_started.remove(component)
@@ -217,6 +222,18 @@ class HotExecutor:
             component.diagnostics.publish_if_due(now)
             done &= component.finished and component.reporter.try_send()
         return done
+
+    def _serve_callbacks(self) -> None:
+        """The callbacks of rclpy's executor ready now, SERVE_CALLBACKS at most (its spin_once, without a wait-set
+        build for each call that finds nothing)."""
+        for _ in range(SERVE_CALLBACKS):
+            try:
+                handler, _, _ = self.executor.wait_for_ready_callbacks(timeout_sec=0.0)
+            except (TimeoutException, ShutdownException, ExternalShutdownException):
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
 
     def _start(self, component: Component) -> None:
         self._not_started.remove(component)
@@ -293,7 +310,28 @@ class HotExecutor:
                 topic = hot.subscription.topic_name
                 hot.watch_local_writers(frozenset(p.gid for p in writers.get(topic, ())))
         self._local_readers = counted
+        self._hand_clocks(writers)
         self._refresh_remote()
+
+    def _hand_clocks(self, writers: dict[str, list]) -> None:
+        """The sim-time sources of this process's nodes that follow a clock published here stop subscribing to it:
+        the publisher sets them (sc_runtime.hot); should it go, they subscribe again."""
+        clocks = {topic: publishers[0] for topic, publishers in writers.items()
+                  if publishers[0].publisher.msg_type is Clock}
+        for component in self.components:
+            time_source = component._time_source
+            subscription = time_source._clock_sub
+            if subscription is not None and subscription.topic_name in clocks:
+                self._clock_sources[time_source] = subscription.topic_name
+                time_source._clock_sub = None
+                component.destroy_subscription(subscription)
+        for time_source, topic in list(self._clock_sources.items()):
+            if topic not in clocks:  # its publisher is gone
+                del self._clock_sources[time_source]
+                if time_source.ros_time_is_active:
+                    time_source._subscribe_to_clock_topic()
+        for topic, publisher in clocks.items():
+            publisher.clocks = tuple(s for s, t in self._clock_sources.items() if t == topic)
 
     def _refresh_remote(self) -> None:
         """A hot publisher publishes through the middleware while it has more matched readers than the hot
@@ -301,7 +339,7 @@ class HotExecutor:
         local = self._local_readers
         for component in self.components:
             for publisher in component.hot_publishers:
-                publisher.set_remote(publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
+                publisher.set_remote(publisher.publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
 
     def _first_message(self) -> None:
         self._cpu_at_first_message = time.process_time()

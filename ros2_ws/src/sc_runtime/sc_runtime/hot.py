@@ -8,10 +8,15 @@ and publishes through the middleware only while a reader outside the process is 
 process, a probe, a viewer). A subscription takes its inbox first, then the middleware's samples, dropping those a
 publisher of its own process wrote (it had them from the inbox): the same bytes either way, each once, in order.
 A transient-local publisher keeps its history while it publishes to the inboxes only, and hands it to the middleware
-when a reader outside the process matches, as the middleware's own history would have served that reader."""
+when a reader outside the process matches, as the middleware's own history would have served that reader.
+
+The time master's clock reaches the sim-time clocks of the nodes of its process the same way: rclpy's time source
+of such a node no longer subscribes to the clock topic (the runtime hands it to the publisher,
+:attr:`HotPublisher.clocks`), which sets its time at each publication, as the time source's own callback would."""
 
 from __future__ import annotations
 
+import struct
 import time
 from collections import deque
 from collections.abc import Callable
@@ -19,12 +24,15 @@ from collections.abc import Callable
 from rclpy.callback_groups import CallbackGroup
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy
+from rclpy.time_source import TimeSource
+from rosgraph_msgs.msg import Clock
 
 from sc_runtime.writer_filter import GidTaker, WriterFilter, publisher_gid
 
 # How often held messages of a not yet attributed writer are looked up again [s] (each look-up
 # reads the ROS graph: tens of microseconds).
 ATTRIBUTION_RETRY = 0.001
+_CLOCK_STAMP = struct.Struct("<iI")  # rosgraph_msgs/Clock after the encapsulation: sec, nanosec
 
 
 class HotCallbackGroup(CallbackGroup):
@@ -156,7 +164,7 @@ class HotPublisher:
     (namespace, name), which a reader's writer filter checks once, when the runtime wires the two."""
 
     __slots__ = ("publisher", "topic_name", "expected", "node", "remote", "remote_count", "local", "rejecting",
-                 "history", "_publish", "_notify", "_gid")
+                 "clocks", "history", "_publish", "_notify", "_gid")
 
     def __init__(self, publisher, expected: int = 0, node: tuple[str, str] = ("/", "")) -> None:
         self.publisher = publisher
@@ -167,6 +175,7 @@ class HotPublisher:
         self.remote_count = 0  # publications that went through the middleware
         self.local: tuple[HotSubscription, ...] = ()  # this process's readers of the topic that accept this writer
         self.rejecting: tuple[HotSubscription, ...] = ()  # ... and those whose writer filter refuses it
+        self.clocks: tuple[TimeSource, ...] = ()  # a clock topic's: the time sources of this process it sets
         # A transient-local writer's history while no reader outside the process is matched: what the middleware's
         # history would have kept for a reader that joins later (a viewer open across runs), handed to the
         # middleware when one does (set_remote), so that it gets the run from its first sample, as before.
@@ -195,6 +204,8 @@ class HotPublisher:
             self.remote_count += 1
         elif self.history is not None:
             self.history.append(data)
+        if self.clocks:
+            self._set_clocks(data)
         local = self.local
         if local:
             for reader in local:
@@ -202,6 +213,12 @@ class HotPublisher:
             self._notify(local)
         for reader in self.rejecting:
             reader.writers.reject()
+
+    def _set_clocks(self, data: bytes) -> None:
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = _CLOCK_STAMP.unpack_from(data, 4)
+        for time_source in self.clocks:
+            time_source.clock_callback(message)
 
     def set_remote(self, remote: bool) -> None:
         """Publish through the middleware from now on (a reader outside the process is matched), or no more. A
@@ -214,8 +231,8 @@ class HotPublisher:
         self.remote = remote
 
     def get_subscription_count(self) -> int:
-        """Matched subscriptions (of every process)."""
-        return self.publisher.get_subscription_count()
+        """Matched subscriptions (of every process), the time sources it sets counted as theirs."""
+        return self.publisher.get_subscription_count() + len(self.clocks)
 
     def wait_acked(self, timeout: float) -> bool:
         """Block (``timeout`` [s] at most) until every reliable reader has acknowledged every sample."""

@@ -111,3 +111,19 @@ def current_loop(
     if power_stage_fault:
         memory = AT_REST
     return foc_step(i_abc, electrical_angle, rotor_speed, dc_bus_voltage, iq_ref, id_ref, time, gains[0], memory)
+
+
+@kernel
+def current_loop_in_place(i_a: float, i_b: float, i_c: float, electrical_angle: float, rotor_speed: float,
+                          dc_bus_voltage: float, iq_ref: float, id_ref: float, time: float, power_stage_fault: bool,
+                          gains: np.ndarray, memory: np.ndarray, duties: np.ndarray) -> None:
+    """:func:`current_loop` as foc_node runs it: its memory a packed :class:`FocMemory` record, advanced in place,
+    and the duties written into ``duties`` (3 floats). A compiled call that takes NamedTuples and returns them costs
+    ~4 us here, one of numbers and arrays ~1 us."""
+    r = memory[0]
+    out, new = current_loop((i_a, i_b, i_c), electrical_angle, rotor_speed, dc_bus_voltage, iq_ref, id_ref, time,
+                            power_stage_fault, gains,
+                            FocMemory(r.integral_d, r.integral_q, r.error_d, r.error_q, r.saturated, r.time))
+    r.integral_d, r.integral_q, r.error_d, r.error_q = new.integral_d, new.integral_q, new.error_d, new.error_q
+    r.saturated, r.time = new.saturated, new.time
+    duties[0], duties[1], duties[2] = out.duties

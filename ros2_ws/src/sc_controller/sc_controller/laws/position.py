@@ -16,9 +16,9 @@ runs:
   bumpless      at a change of law, what the old law and the new one differ by at that sample is added to the new
                 one and fades out linearly over ``mode_switch_fade`` [s]; entering the cascade, its integral takes
                 that difference instead (within +-current_limit), so iq* is continuous and nothing fades
-One source for every caller: position_controller_node runs :func:`position_law` interpreted (its few lines of
-arithmetic cost less than passing the gains and memory to compiled code); the closed loop's composition
-(sc_system.loop) runs the same source compiled (:data:`position_kernel`).
+One source for every caller, compiled (:data:`position_kernel`): position_controller_node runs it with its memory in
+a record (:func:`position_law_in_place`), the closed loop's composition (sc_system.loop) as it is; :func:`position_step`
+runs it interpreted, for the tests and the tools.
 """
 
 from __future__ import annotations
@@ -189,3 +189,28 @@ def _fade(elapsed: float, duration: float) -> float:
 
 
 position_kernel = kernel(position_law)  # the same source compiled, for compiled callers
+
+
+@kernel
+def position_law_in_place(theta: float, theta_dot: float, time: float, target_crank_angle: float,
+                          target_crank_speed: float, target_crank_acceleration: float, gains: np.ndarray,
+                          nominal: np.ndarray, memory: np.ndarray, started: bool, drive_applying: bool,
+                          output: np.ndarray) -> None:
+    """:func:`position_law` as position_controller_node runs it, compiled: ``gains`` a packed LawGains, ``memory`` a
+    packed :class:`PositionMemory` record (advanced in place; ``started`` false at the first sample) and the sample's
+    :class:`ControlOutput` written into ``output`` (7 floats). One compiled call of numbers and arrays costs ~1 us
+    here; the interpreted law's calls of its compiled terms cost several."""
+    r = memory[0]
+    out, new = position_kernel(theta, theta_dot, time, target_crank_angle, target_crank_speed,
+                               target_crank_acceleration, gains[0], nominal,
+                               PositionMemory(r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.time,
+                                              r.integrate, r.switch_offset, r.switch_time, r.speed_error, r.integral,
+                                              r.period, r.hold),
+                               started, drive_applying)
+    r.law, r.beta_hat, r.gamma_hat, r.sliding_surface, r.f_n, r.time = (new.law, new.beta_hat, new.gamma_hat,
+                                                                        new.sliding_surface, new.f_n, new.time)
+    r.integrate, r.switch_offset, r.switch_time, r.speed_error = (new.integrate, new.switch_offset, new.switch_time,
+                                                                  new.speed_error)
+    r.integral, r.period, r.hold = new.integral, new.period, new.hold
+    output[0], output[1], output[2], output[3] = out.error, out.error_rate, out.sliding_surface, out.beta_hat
+    output[4], output[5], output[6] = out.gamma_hat, out.iq_ref_unsaturated, out.iq_ref
