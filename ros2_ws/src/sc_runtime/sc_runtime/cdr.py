@@ -70,6 +70,11 @@ _PWM = struct.Struct(_HEADER + "3x3d")
 _CURRENT = struct.Struct(_HEADER + "3x2d")
 _CLOCK = struct.Struct("<4siI")
 _JOINTS_PREFIX = struct.Struct(_HEADER + "3xI")  # ... + number of names
+# The same messages read at once when their frame_id is empty (what the nodes write): the stamp, then the fields.
+_EMPTY_FRAME_ID = b"\x01\x00\x00\x00\x00"  # bytes 12..16: frame_id's length 1 and its NUL
+_DRIVE_STATE_READ = struct.Struct("<4xiI8x10d?B")  # ... up to the fault (the fault_reason read apart)
+_PWM_READ = struct.Struct("<4xiI8x3d")
+_CURRENT_READ = struct.Struct("<4xiI8x2d")
 
 
 def _stamp(stamp_ns: int) -> tuple[int, int]:
@@ -195,6 +200,9 @@ def _doubles(data: bytes, body_offset: int, count: int) -> tuple[tuple[float, ..
 
 def decode_drive_state(data: bytes) -> tuple[int, DriveSample, bool, int]:
     """(stamp [ns], DriveSample, position_tick, fault) of sc_interfaces/DriveState bytes."""
+    if len(data) >= _DRIVE_STATE_READ.size and data[12:17] == _EMPTY_FRAME_ID and data[:2] == b"\x00\x01":
+        values = _DRIVE_STATE_READ.unpack_from(data)
+        return values[0] * NS + values[1], DriveSample._make(values[2:12]), values[12], values[13]
     stamp, off = _header(data)
     values, off = _doubles(data, off, 10)
     if 4 + off + 2 > len(data):
@@ -219,6 +227,9 @@ def decode_drive_fault(data: bytes) -> tuple[int, str]:
 
 def decode_pwm(data: bytes) -> tuple[int, tuple[float, float, float]]:
     """(stamp [ns], (duty_a, duty_b, duty_c)) of sc_interfaces/PwmCommand bytes."""
+    if len(data) >= _PWM_READ.size and data[12:17] == _EMPTY_FRAME_ID and data[:2] == b"\x00\x01":
+        sec, nanosec, *duties = _PWM_READ.unpack_from(data)
+        return sec * NS + nanosec, tuple(duties)
     stamp, off = _header(data)
     values, _ = _doubles(data, off, 3)
     return stamp, values
@@ -226,6 +237,9 @@ def decode_pwm(data: bytes) -> tuple[int, tuple[float, float, float]]:
 
 def decode_current_command(data: bytes) -> tuple[int, float, float]:
     """(stamp [ns], iq_ref, id_ref) of sc_interfaces/CurrentCommand bytes."""
+    if len(data) >= _CURRENT_READ.size and data[12:17] == _EMPTY_FRAME_ID and data[:2] == b"\x00\x01":
+        sec, nanosec, iq_ref, id_ref = _CURRENT_READ.unpack_from(data)
+        return sec * NS + nanosec, iq_ref, id_ref
     stamp, off = _header(data)
     (iq_ref, id_ref), _ = _doubles(data, off, 2)
     return stamp, iq_ref, id_ref

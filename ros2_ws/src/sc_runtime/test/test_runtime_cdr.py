@@ -106,3 +106,25 @@ def test_joint_state_decoder_reads_its_encoders_layout_and_nothing_else():
     other = [serialize_message(msg), data[:-8], b"\x01\x01" + data[2:],
              cdr.joint_state_encoder(["crank_joint", "slider_jointX"])(0, (1.0, 2.0), (3.0, 4.0), (5.0, 6.0))]
     assert [decode(d) for d in other] == [None] * 4
+
+
+@pytest.mark.parametrize("frame_id", ["", "base_link"])
+def test_the_hot_decoders_read_the_nodes_layout_at_once_and_any_other_in_full(frame_id):
+    """With an empty frame_id (what the nodes write) a drive state, PWM command or current command is read by one
+    struct call, with another the general way: the same values either way, as rclpy serialised them."""
+    for stamp in STAMPS:
+        values = tuple(_r() for _ in range(10))
+        state = DriveState(i_a=values[0], i_b=values[1], i_c=values[2], electrical_angle=values[3],
+                           rotor_speed=values[4], dc_bus_voltage=values[5], v_a=values[6], v_b=values[7],
+                           v_c=values[8], torque=values[9], position_tick=bool(stamp % 2), fault=3,
+                           fault_reason="a reason" if stamp else "")
+        pwm, current = PwmCommand(duty_a=0.1, duty_b=0.5, duty_c=0.9), CurrentCommand(iq_ref=_r(), id_ref=_r())
+        for message in (state, pwm, current):
+            message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp, 10**9)
+            message.header.frame_id = frame_id
+        assert cdr.decode_drive_state(serialize_message(state)) == (stamp, values, bool(stamp % 2), 3)
+        assert cdr.decode_pwm(serialize_message(pwm)) == (stamp, (0.1, 0.5, 0.9))
+        assert cdr.decode_current_command(serialize_message(current)) == (stamp, current.iq_ref, current.id_ref)
+    for short in (cdr.encode_drive_state(0, values, True, 0)[:101], cdr.encode_pwm(0, 0.1, 0.2, 0.3)[:43]):
+        with pytest.raises((cdr.CdrError, ValueError)):
+            (cdr.decode_drive_state if len(short) > 50 else cdr.decode_pwm)(short)
