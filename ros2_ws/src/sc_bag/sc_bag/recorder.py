@@ -22,6 +22,7 @@ import resource
 import struct
 import sys
 import time
+from collections.abc import Callable
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sc_runtime.component import Component
@@ -97,7 +98,7 @@ class Recorder(Component):
             subscribed = subscribed_name(topic)
             self.bag_names[topic] = self.resolve_topic_name(subscribed)
             self.create_hot_subscription(message_class(type_name), subscribed,
-                                         lambda data, t=topic, s=topic in SIM_STAMPED: self._on_message(t, s, data),
+                                         self._taker(topic),
                                          qos[topic], batched=True)
         self._draining_since: float | None = None
         self.writer_cpu_time = 0.0  # [s] of the bag writer's process
@@ -115,20 +116,28 @@ class Recorder(Component):
                                      _NAMES[2].get(int(q.durability), "unknown")))
         return profiles
 
-    def _on_message(self, root_name: str, stamped: bool, data: bytes) -> None:
-        topic = self.bag_names[root_name]
-        if topic not in self.writer.topics:
-            self.writer.add_topic(topic, RUN_TOPICS[root_name], message_definition(RUN_TOPICS[root_name]),
-                                  self._offered_qos(topic))
-        if stamped:
-            log_time = cdr_stamp_ns(data)
-            self.sim_time = max(self.sim_time, log_time)
-        else:
-            log_time = self.sim_time
-        self.writer.write(topic, log_time, data)
-        self.counts.received[topic] += 1
-        if self._draining_since is not None and time.monotonic() - self._draining_since < DRAIN_LIMIT:
-            self.drain_wait.arm()  # something came: wait DRAIN_QUIET again
+    def _taker(self, root_name: str) -> Callable[[bytes], None]:
+        """The callback of one topic's subscription: each message into the bag at its log time (a loop topic's stamp,
+        the latest such stamp for the others), counted."""
+        stamped = root_name in SIM_STAMPED
+        topic, writer, received = self.bag_names[root_name], self.writer, self.counts.received
+
+        def take(data: bytes) -> None:
+            if topic not in writer.topics:
+                writer.add_topic(topic, RUN_TOPICS[root_name], message_definition(RUN_TOPICS[root_name]),
+                                 self._offered_qos(topic))
+            if stamped:
+                log_time = cdr_stamp_ns(data)
+                if log_time > self.sim_time:
+                    self.sim_time = log_time
+            else:
+                log_time = self.sim_time
+            writer.write(topic, log_time, data)
+            received[topic] += 1
+            if self._draining_since is not None and time.monotonic() - self._draining_since < DRAIN_LIMIT:
+                self.drain_wait.arm()  # something came: wait DRAIN_QUIET again
+
+        return take
 
     def on_stop(self) -> None:
         """Take what is still coming, then close (see the module docstring)."""
