@@ -240,17 +240,17 @@ class PlantNode(ManagedComponent):
         self._publish()
 
     def _publish(self) -> None:
-        """Publish sample k, as the compiled period wrote it (sc_model.drive's layout): /clock and /joint_states at
+        """Publish sample k, as the compiled period wrote it (sc_model.drive's layout): /joint_states and /clock at
         their ticks, /drive/state always."""
         k = self.k
         stamp_ns = self.schedule.stamp_ns(k)
         position_tick = self.schedule.is_position_tick(k)
         latch = self.fault.latch
         values = self.published.tolist()
+        if position_tick:  # first: the controller's sample (in another process it waits for it)
+            self.outputs.publish_joints(stamp_ns, JointMeasurement(*values[JOINT_FIELDS]))
         if self.schedule.is_clock_tick(k):
             self.outputs.publish_clock(stamp_ns)
-        if position_tick:
-            self.outputs.publish_joints(stamp_ns, JointMeasurement(*values[JOINT_FIELDS]))
         self._currents = tuple(values[TRUE_CURRENTS])
         peak_current, fault = values[PEAK_CURRENT], int(values[FAULT])
         self.peak_current = max(self.peak_current, peak_current)
