@@ -178,6 +178,11 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
             status, result = send(lambda m: stamps.append(m.feedback.stamp.sec + m.feedback.stamp.nanosec * 1e-9),
                                   target_position=0.40, duration=0.5)
             assert status == GoalStatus.STATUS_SUCCEEDED and result.message == "arrived", result.message
+            # The result and the feedback travel apart: the move's last feedback may reach this client after its
+            # result (a run 4x faster than real time sends the last 30 ms of it within 8 ms of wall time).
+            settle = time.monotonic() + 10.0
+            while len(stamps) < 50 and time.monotonic() < settle:
+                time.sleep(0.05)
             gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
             assert len(stamps) >= 50 and max(gaps) <= 0.0100001, (len(stamps), max(gaps))  # every 10 ms of sim time
     finally:
