@@ -24,6 +24,7 @@ from rclpy.node import Node
 from sc_runtime.diagnostics import ERROR, OK, WARN, Diagnostics
 from sc_runtime.hot import HotCallbackGroup, HotPublisher, HotSubscription, PacedTimer
 from sc_runtime.lockstep import Wait
+from sc_runtime.qos import NO_PUBLISHER_EVENTS, NO_SUBSCRIPTION_EVENTS
 from sc_runtime.reports import Counts, RunReporter
 from sc_runtime.writer_filter import WriterFilter
 
@@ -63,7 +64,7 @@ class Component(Node):
         """A raw subscription that the runtime takes and hands to ``callback(bytes)``; ``batched``: taken every
         few milliseconds rather than at every round (a reader that only needs everything, in order)."""
         subscription = self.create_subscription(msg_type, topic, callback, qos, raw=True,
-                                                callback_group=self.hot_group)
+                                                callback_group=self.hot_group, event_callbacks=NO_SUBSCRIPTION_EVENTS)
         hot = HotSubscription(subscription, callback, writers, batched)
         self.hot_subscriptions.append(hot)
         if self.ports_hook is not None:
@@ -73,7 +74,8 @@ class Component(Node):
     def create_hot_publisher(self, msg_type, topic: str, qos, expected_subscribers: int = 0) -> HotPublisher:
         """A publisher of CDR bytes whose readers in this process get them directly; the node does not start
         before ``expected_subscribers`` are matched (:meth:`unmatched`: nothing it sends is lost)."""
-        hot = HotPublisher(self.create_publisher(msg_type, topic, qos), expected_subscribers,
+        hot = HotPublisher(self.create_publisher(msg_type, topic, qos, event_callbacks=NO_PUBLISHER_EVENTS),
+                           expected_subscribers,
                            (self.get_namespace(), self.get_name()))
         self.hot_publishers.append(hot)
         if self.ports_hook is not None:

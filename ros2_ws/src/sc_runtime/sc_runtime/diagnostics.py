@@ -15,7 +15,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from sc_runtime.qos import DIAGNOSTICS_QOS
+from sc_runtime.qos import DIAGNOSTICS_QOS, NO_PUBLISHER_EVENTS
 from sc_runtime.topics import TOPIC_DIAGNOSTICS
 
 PERIOD = 1.0  # [s] of wall time between two publications
@@ -35,7 +35,8 @@ class Diagnostics:
 
     def __init__(self, component) -> None:
         self.component = component
-        self.publisher = component.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.publisher = component.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS,
+                                                    event_callbacks=NO_PUBLISHER_EVENTS)
         self.published = 0
         self._due = 0.0
         self._last_time = time.monotonic()

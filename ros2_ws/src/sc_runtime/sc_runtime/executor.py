@@ -9,11 +9,13 @@ One loop, in this order, until every component has finished and reported (or a s
                all of them every SWEEP_INTERVAL (samples from other processes, in a busy loop);
                batched subscriptions (a recorder's) every BATCH_INTERVAL and when idle
     pace       real time: call each paced timer whose wall-clock deadline has come
-    serve      every SERVICE_INTERVAL of wall time: rclpy's executor for everything that is
-               not hot (parameter services, ~/reset_fault, /clock for use_sim_time from another process), the start
-               gates of components not started yet, overdue lock-step waits, /diagnostics (every
-               second), pending reports, and which hot publishers have a reader outside the
-               process (only those publish through the middleware)
+    serve      every SERVICE_INTERVAL of wall time: the start gates of components not started yet, overdue
+               lock-step waits, /diagnostics (every second), pending reports, and which hot publishers
+               have a reader outside the process (only those publish through the middleware); and, one
+               component at a time, in turn (each every SERVICE_INTERVAL), its services' requests
+               (parameters, lifecycle, ~/reset_fault: sc_runtime.services) and rclpy's executor for what
+               else is not hot (an action server, /clock for use_sim_time from another process).
+               Real time: only in the slack after a period's exchange, not just before a deadline
     wait       nothing taken: check the lock-step waits, then block on one wait set of every
                hot subscription until a message arrives, the next deadline, or WAIT_SLICE
 
@@ -35,14 +37,17 @@ from rosgraph_msgs.msg import Clock
 from sc_runtime.component import Component
 from sc_runtime.guards import guard_services
 from sc_runtime.hot import HotSubscription
+from sc_runtime.services import answer_requests, needs_executor, take_services
 
 # The longest single wait [s]. The middleware's wait set now and then misses the wake-up of a sample
 # that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
 # wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
 WAIT_SLICE = 0.005
-# How often the runtime serves everything that is not hot [s of wall time]: each time builds rclpy's wait set
-# of every entity of every node (~0.2 ms per node here); every 20 ms cost ~10 % of a pinned lock-step run's speed
-# (RTF 0.51 against 0.57 with no serving).
+# How often the runtime serves everything that is not hot [s of wall time]: rclpy's executor builds its wait set of
+# every entity of a node at each serving (~0.2 ms per node here); every 20 ms cost ~10 % of a pinned lock-step run's
+# speed (RTF 0.51 against 0.57 with no serving). The nodes are served in turn, so that one serving holds the loop for
+# one node's wait set, not every node's at once (~1 ms for the composed four: 4-5 periods of a real-time run late at
+# each, 1-2 % of its periods).
 SERVICE_INTERVAL = 0.05
 # The most callbacks of rclpy's executor (a service request, a parameter event, ...) one serving runs; it stops at
 # the first wait that finds none ready (one wait-set build when there is nothing to do).
@@ -73,10 +78,13 @@ class HotExecutor:
 
     def __init__(self, components: Sequence[Component], context=None) -> None:
         self.components = list(components)
-        self.executor = SingleThreadedExecutor(context=context)
+        self.executors = []  # rclpy's, one per component: served in turn (SERVICE_INTERVAL)
         for component in self.components:
             guard_services(component)  # a request the node did not expect is refused, never fatal
-            self.executor.add_node(component)
+            take_services(component)  # answered by the runtime (sc_runtime.services), not rclpy's executor
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(component)
+            self.executors.append(executor)
             component.finished_hook = self._on_finished
             component.ports_hook = self._on_ports_changed
         self._context = self.components[0].context if self.components else context
@@ -92,6 +100,7 @@ class HotExecutor:
         self._wait_set = None
         self._wait_entities: list[HotSubscription] = []
         self._serve_now = True
+        self._turn = 0  # the component whose rclpy callbacks are served next
         self._cpu_at_first_message: float | None = None
         self._wire()
 
@@ -99,8 +108,9 @@ class HotExecutor:
     def spin(self, stop: Callable[[], bool]) -> None:
         """Run until every component has finished and its report is out; ``stop()`` asks them to stop."""
         stopping = False
-        next_service = next_batch = next_sweep = 0.0
+        next_service = next_turn = next_batch = next_sweep = 0.0
         take_queued, take_batched, timers = self._take_queued, self._take_batched, self._timers
+        turns = SERVICE_INTERVAL / max(len(self.executors), 1)
         while True:
             if not stopping and stop():
                 stopping = True
@@ -108,11 +118,17 @@ class HotExecutor:
                     if not component.finished:
                         component.on_stop()
             now = time.monotonic()
-            if self._serve_now or now >= next_service:
-                self._serve_now = False
+            if self._serve_now or (now >= next_service and self._slack(now)):
+                every, self._serve_now = self._serve_now, False
                 next_service = now + SERVICE_INTERVAL
-                if self._serve(now):
+                if every:
+                    next_turn = now + turns
+                if self._serve(now, every):
                     return
+            elif now >= next_turn and self._slack(now):
+                next_turn = now + turns
+                self._serve_component(self._turn)
+                self._turn = (self._turn + 1) % len(self.executors)
             if now >= next_sweep:
                 next_sweep = now + (REALTIME_SWEEP_INTERVAL if timers else SWEEP_INTERVAL)
                 self._queue_all()
@@ -197,9 +213,18 @@ class HotExecutor:
                     self._queue.append(hot)
 
     # -- serving -----------------------------------------------------------------------------------
-    def _serve(self, now: float) -> bool:
-        """Everything that is not hot; True when every component has finished and reported."""
-        self._serve_callbacks()
+    def _slack(self, now: float) -> bool:
+        """Time to serve: always in lock-step; in real time only between a period's exchange and the approach of the
+        next deadline."""
+        timers = self._timers
+        return not timers or (not self._queue and min(t.due for t in timers) - now > SPIN_MARGIN)
+
+    def _serve(self, now: float, every: bool) -> bool:
+        """Everything that is not hot (with ``every``, every component's rclpy callbacks too: at a start, an end, a
+        change of ports); True when every component has finished and reported."""
+        if every:
+            for index in range(len(self.components)):
+                self._serve_component(index)
         for component in list(self._not_started):
             if component.finished:
                 self._not_started.remove(component)
@@ -223,12 +248,21 @@ class HotExecutor:
             done &= component.finished and component.reporter.try_send()
         return done
 
-    def _serve_callbacks(self) -> None:
-        """The callbacks of rclpy's executor ready now, SERVE_CALLBACKS at most (its spin_once, without a wait-set
-        build for each call that finds nothing)."""
+    def _serve_component(self, index: int) -> None:
+        """Component ``index``'s requests to its services (sc_runtime.services), and its rclpy executor's callbacks if
+        it has other work for it (an action server, say)."""
+        component = self.components[index]
+        answer_requests(component)
+        if needs_executor(component):
+            self._serve_callbacks(self.executors[index])
+
+    @staticmethod
+    def _serve_callbacks(executor: SingleThreadedExecutor) -> None:
+        """The callbacks of a component's rclpy executor ready now, SERVE_CALLBACKS at most (its spin_once, without a
+        wait-set build for each call that finds nothing)."""
         for _ in range(SERVE_CALLBACKS):
             try:
-                handler, _, _ = self.executor.wait_for_ready_callbacks(timeout_sec=0.0)
+                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
             except (TimeoutException, ShutdownException, ExternalShutdownException):
                 return
             handler()
@@ -357,4 +391,5 @@ class HotExecutor:
             component.reporter.wait_acked(max(0.0, deadline - time.monotonic()))
             for hot in component.hot_subscriptions:
                 hot.close()
-        self.executor.shutdown(timeout_sec=0.0)
+        for executor in self.executors:
+            executor.shutdown(timeout_sec=0.0)

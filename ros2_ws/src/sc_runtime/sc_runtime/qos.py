@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Hot topics in lock-step: reliable, deep enough that a slow reader (the recorder) never loses a
@@ -50,3 +51,10 @@ REPORT_QOS = QoSProfile(
 
 # Fault reports: kept for late joiners (the recorder, a monitor started later).
 DIAGNOSTICS_QOS = REPORT_QOS
+
+# The system's own publishers and subscriptions have no handlers of the middleware's QoS events (rclpy's default: a
+# warning of an incompatible QoS). Each handler is a waitable that rclpy's executor adds to every wait set it builds:
+# 12-14 per node, ~0.4 ms of each serving of a node here, two real-time periods. A reader with an incompatible QoS is
+# warned on its own side.
+NO_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
+NO_SUBSCRIPTION_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)

@@ -12,7 +12,7 @@ from rclpy.node import Node
 from sc_interfaces.msg import RunReport
 
 from sc_runtime.parameters import REPORT_SUBSCRIBERS, declare_all
-from sc_runtime.qos import REPORT_QOS
+from sc_runtime.qos import NO_PUBLISHER_EVENTS, REPORT_QOS
 from sc_runtime.topics import TOPIC_RUN_REPORT
 
 
@@ -49,7 +49,8 @@ class RunReporter:
             expected = declare_all(node, [REPORT_SUBSCRIBERS])[REPORT_SUBSCRIBERS.name]
         self.expected = int(expected)
         self.match_timeout = match_timeout
-        self.publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS)
+        self.publisher = node.create_publisher(RunReport, TOPIC_RUN_REPORT, REPORT_QOS,
+                                               event_callbacks=NO_PUBLISHER_EVENTS)
         self.message: RunReport | None = None
         self.sent = False
         self._deadline = 0.0
