@@ -93,23 +93,28 @@ def drive_advance(state: PlantState, duties: tuple[float, float, float], delayed
 # takes arrays ~1 us: plant_node keeps the drive's memory in a packed record and has each period's published values
 # written into an array, by one call of the same two blocks.
 
-class DriveMemory(NamedTuple):
-    """The drive's memory between two periods, flat (a record of :func:`sc_model.kernel.pack`)."""
-
-    crank_angle: float  # x_k: theta [rad]
-    crank_speed: float  # theta_dot [rad/s]
-    i_d: float  # [A]
-    i_q: float  # [A]
-    i_a: float  # x_k's true drive measurement: phase currents [A]
-    i_b: float
-    i_c: float
-    electrical_angle: float  # [rad]
-    rotor_speed: float  # [rad/s]
-    torque: float  # [N m]
-    delayed_a: float  # the answer kept under the actuation delay (duty cycles)
-    delayed_b: float
-    delayed_c: float
-    noise_state: int  # the current sensors' noise generator
+# The drive's state x_k and its true measurement: the head of the flat records of the drive's memory (DriveMemory) and
+# the closed loop's (sc_system.loop.LoopState), by the same names, so that a block of them takes either record.
+DRIVE_RECORD = [
+    ("crank_angle", float),  # x_k: theta [rad]
+    ("crank_speed", float),  # theta_dot [rad/s]
+    ("i_d", float),  # [A]
+    ("i_q", float),  # [A]
+    ("i_a", float),  # x_k's true drive measurement: phase currents [A]
+    ("i_b", float),
+    ("i_c", float),
+    ("electrical_angle", float),  # [rad]
+    ("rotor_speed", float),  # [rad/s]
+    ("torque", float),  # [N m]
+]
+DriveMemory = NamedTuple("DriveMemory", [
+    *DRIVE_RECORD,
+    ("delayed_a", float),  # the answer kept under the actuation delay (duty cycles)
+    ("delayed_b", float),
+    ("delayed_c", float),
+    ("noise_state", int),  # the current sensors' noise generator
+])
+DriveMemory.__doc__ = "The drive's memory between two periods, flat (a record of :func:`sc_model.kernel.pack`)."
 
 
 # What a period writes for plant_node to publish, in this order: /drive/state's ten float64 fields in message order
@@ -174,7 +179,8 @@ def drive_period(memory, duties: tuple[float, float, float], fault: int, positio
 
 @kernel
 def drive_remeasure(memory, plant) -> None:
-    """The memory's true drive measurement again, under new plant parameters (a change between two periods)."""
+    """The true drive measurement of the state in ``memory`` (a packed record that begins with DRIVE_RECORD: the
+    drive's memory or the loop's) again, under new plant parameters (a change between two periods)."""
     r = memory[0]
     m = measure_drive(PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q), plant[0])
     r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque = (m.i_a, m.i_b, m.i_c, m.electrical_angle,

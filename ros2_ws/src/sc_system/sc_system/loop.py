@@ -31,7 +31,7 @@ from sc_controller.laws.foc import FocMemory, current_loop
 from sc_controller.laws.gains import law_gains
 from sc_controller.laws.position import PositionMemory, position_kernel
 from sc_controller.laws.predictor import STEP_NS, predicted_state, record_sent, sent_history
-from sc_model.drive import drive_advance, drive_config, drive_sample
+from sc_model.drive import DRIVE_RECORD, drive_advance, drive_config, drive_sample
 from sc_model.kernel import kernel, pack
 from sc_model.link import (
     NO_STAMP,
@@ -52,54 +52,45 @@ TRACE = ("crank_angle", "crank_speed", "slider_position", "desired_position", "e
          "beta_hat", "gamma_hat", "iq_ref_unsaturated", "iq_ref", "i_q", "fault")
 
 
-class LoopState(NamedTuple):
-    """The closed loop's memory between two periods, flat (a record of :func:`sc_model.kernel.pack`)."""
-
-    crank_angle: float  # the plant's state x_k: theta [rad]
-    crank_speed: float  # theta_dot [rad/s]
-    i_d: float  # [A]
-    i_q: float  # [A]
-    i_a: float  # x_k's true drive measurement: phase currents [A]
-    i_b: float
-    i_c: float
-    electrical_angle: float  # [rad]
-    rotor_speed: float  # [rad/s]
-    torque: float  # [N m]
-    fault: int  # the power stage's latched fault (sc_model.protection)
-    noise_state: int  # the current sensors' noise generator
-    integral_d: float  # the FOC's memory (sc_controller.laws.foc.FocMemory) [V]
-    integral_q: float  # [V]
-    error_d: float  # [A]
-    error_q: float  # [A]
-    foc_saturated: bool
-    foc_time: float  # [s], NaN before the first sample
-    law_started: bool  # the position law has a memory (a sample has been answered)
-    law: int  # its memory (sc_controller.laws.position.PositionMemory): the law of the last sample
-    beta_hat: float
-    gamma_hat: float  # [A]
-    sliding_surface: float  # [rad/s]
-    f_n: float  # [rad/s^2]
-    law_time: float  # [s]
-    law_integrate: bool
-    switch_offset: float  # [A]
-    switch_time: float  # [s]
-    law_speed_error: float  # the cascade's omega* - theta_dot [rad/s]
-    law_integral: float  # its integral I [A]
-    law_period: float  # the shortest interval between its samples so far [s]
-    law_hold: int  # intervals still to hold after a gap in its samples
-    speed_time: float  # the law's speed estimate (sc_model.sensors.SpeedSample) [s], NaN before the first sample
-    speed_angle: float  # [rad]
-    speed: float  # [rad/s]
-    iq_ref: float  # the law's latest command [A]
-    command_iq: float  # the drive's end of the link (sc_model.link.CommandState): the command in force [A]
-    command_stamp: int  # the stamp of the sample it answers [ns]
-    command_due: int  # when it came due [ns]
-    watchdog_latched: bool  # the communication-loss watchdog tripped
-    applied_iq: float  # iq* the current loop applies [A]
-    applied_time: int  # the period it did [ns]
-    delayed_a: float  # the answer kept under the actuation delay (duty cycles)
-    delayed_b: float
-    delayed_c: float
+LoopState = NamedTuple("LoopState", [
+    *DRIVE_RECORD,  # the plant's state x_k and its true drive measurement (sc_model.drive)
+    ("fault", int),  # the power stage's latched fault (sc_model.protection)
+    ("noise_state", int),  # the current sensors' noise generator
+    ("integral_d", float),  # the FOC's memory (sc_controller.laws.foc.FocMemory) [V]
+    ("integral_q", float),  # [V]
+    ("error_d", float),  # [A]
+    ("error_q", float),  # [A]
+    ("foc_saturated", bool),
+    ("foc_time", float),  # [s], NaN before the first sample
+    ("law_started", bool),  # the position law has a memory (a sample has been answered)
+    ("law", int),  # its memory (sc_controller.laws.position.PositionMemory): the law of the last sample
+    ("beta_hat", float),
+    ("gamma_hat", float),  # [A]
+    ("sliding_surface", float),  # [rad/s]
+    ("f_n", float),  # [rad/s^2]
+    ("law_time", float),  # [s]
+    ("law_integrate", bool),
+    ("switch_offset", float),  # [A]
+    ("switch_time", float),  # [s]
+    ("law_speed_error", float),  # the cascade's omega* - theta_dot [rad/s]
+    ("law_integral", float),  # its integral I [A]
+    ("law_period", float),  # the shortest interval between its samples so far [s]
+    ("law_hold", int),  # intervals still to hold after a gap in its samples
+    ("speed_time", float),  # the law's speed estimate (sc_model.sensors.SpeedSample) [s], NaN before the first sample
+    ("speed_angle", float),  # [rad]
+    ("speed", float),  # [rad/s]
+    ("iq_ref", float),  # the law's latest command [A]
+    ("command_iq", float),  # the drive's end of the link (sc_model.link.CommandState): the command in force [A]
+    ("command_stamp", int),  # the stamp of the sample it answers [ns]
+    ("command_due", int),  # when it came due [ns]
+    ("watchdog_latched", bool),  # the communication-loss watchdog tripped
+    ("applied_iq", float),  # iq* the current loop applies [A]
+    ("applied_time", int),  # the period it did [ns]
+    ("delayed_a", float),  # the answer kept under the actuation delay (duty cycles)
+    ("delayed_b", float),
+    ("delayed_c", float),
+])
+LoopState.__doc__ = "The closed loop's memory between two periods, flat (a record of :func:`sc_model.kernel.pack`)."
 
 
 class LoopParameters(NamedTuple):
@@ -154,16 +145,6 @@ def loop_joints(x, params_plant, params_drive):
     state = PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q)
     drive = DriveMeasurement(r.i_a, r.i_b, r.i_c, r.electrical_angle, r.rotor_speed, r.torque)
     return drive_sample(state, drive, r.fault, True, r.noise_state, params_drive, params_plant).joints
-
-
-@kernel
-def loop_remeasure(x, params_plant) -> None:
-    """The true drive measurement of the loop's state ``x`` (packed LoopState) again, under new plant parameters
-    (plant_node measures its sample again when its parameters change)."""
-    r = x[0]
-    m = measure_drive(PlantState(r.crank_angle, r.crank_speed, r.i_d, r.i_q), params_plant[0])
-    r.i_a, r.i_b, r.i_c = m.i_a, m.i_b, m.i_c
-    r.electrical_angle, r.rotor_speed, r.torque = m.electrical_angle, m.rotor_speed, m.torque
 
 
 @kernel

@@ -26,6 +26,7 @@ from sc_controller.config import (
 )
 from sc_controller.goals import Ended, Goal, GoalSchedule, load_goals
 from sc_controller.laws.gains import MODES, FocGains, PositionGains
+from sc_model.drive import drive_remeasure
 from sc_model.kernel import pack
 from sc_model.link import LinkParams, link_from_mapping, load_blocks, sample_lost
 from sc_model.mechanism import slider_position
@@ -43,7 +44,6 @@ from sc_system.loop import (
     loop_joints,
     loop_parameters,
     loop_period,
-    loop_remeasure,
 )
 
 TRACE_FIELDS = ("time", *TRACE)
@@ -144,7 +144,7 @@ def run_reference(setup: Setup, duration: float, goals: Sequence[Goal] = (),
         while pending and sched.stamp_ns(k) >= round(pending[0][0] * 1e9):
             new = pending.pop(0)[1]
             if new.plant != setup.plant:
-                loop_remeasure(x, pack(new.plant))
+                drive_remeasure(x, pack(new.plant))  # (the loop's record begins with the drive's)
             setup, params = new, loop_parameters(new)
         tick = k % divider == 0 and not sample_lost(sched.stamp_ns(k), params.link, params.outages)
         if tick:  # the schedule's setpoint from the joints the law sees at this sample (none sees a lost one)
