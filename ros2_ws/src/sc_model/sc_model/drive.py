@@ -122,6 +122,7 @@ DriveMemory.__doc__ = "The drive's memory between two periods, flat (a record of
 # what the encoder and the linear scale report at a position tick (JointMeasurement's fields; zeros off a tick), the
 # peak phase current, the fault latched after the sample, and the true phase currents (the protection's).
 DRIVE_STATE_FIELDS = slice(0, 10)
+PHASE_VOLTAGES = slice(6, 9)  # (within them: v_a, v_b, v_c, which drive_step writes)
 JOINT_FIELDS = slice(10, 16)
 PEAK_CURRENT, FAULT = 16, 17
 TRUE_CURRENTS = slice(18, 21)

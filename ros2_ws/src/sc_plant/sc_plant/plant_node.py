@@ -35,6 +35,7 @@ from sc_model.drive import (
     FAULT,
     JOINT_FIELDS,
     PEAK_CURRENT,
+    PHASE_VOLTAGES,
     PUBLISHED_SIZE,
     TRUE_CURRENTS,
     drive_config,
@@ -217,7 +218,7 @@ class PlantNode(ManagedComponent):
         self.scheduled.apply_due(0)
         self._apply_pending()
         self.memory = self._initial_memory()  # (every run draws the same noise)
-        self.published[6:9] = 0.0  # no voltage before sample 0
+        self.published[PHASE_VOLTAGES] = 0.0  # no voltage before sample 0
         self._publish_sample()
         self.pacing.begin()
 
@@ -267,8 +268,7 @@ class PlantNode(ManagedComponent):
         unless the plant's parameters change between them (run-time parameters, scheduled ones)."""
         code = self.fault.latch.code
         stamp = self.schedule.stamp_ns(self.k + 1)
-        scheduled = self.scheduled.pending
-        if not self._pending and not (scheduled and scheduled[0][0] <= stamp):
+        if not self._pending and not self.scheduled.due(stamp):
             drive_period(self.memory, duties, code, self.schedule.is_position_tick(self.k + 1), self.schedule.period,
                          self.substeps, self.drive_config, self.packed, self.published)
             self.k += 1
@@ -277,8 +277,7 @@ class PlantNode(ManagedComponent):
         drive_step(self.memory, duties, code, self.schedule.period, self.substeps, self.drive_config, self.packed,
                    self.published)
         self.k += 1
-        if scheduled:
-            self.scheduled.apply_due(stamp)
+        self.scheduled.apply_due(stamp)
         if self._pending:  # a change of the plant's parameters: the sample of the new ones
             self._apply_pending()
             drive_remeasure(self.memory, self.packed)

@@ -43,14 +43,14 @@ from sc_runtime.services import answer_requests, needs_executor, take_services
 # that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
 # wait): a short slice bounds that cost, at ~200 idle wake-ups per second.
 WAIT_SLICE = 0.005
-# How often the runtime serves everything that is not hot [s of wall time]: rclpy's executor builds its wait set of
-# every entity of a node at each serving (~0.2 ms per node here); every 20 ms cost ~10 % of a pinned lock-step run's
-# speed (RTF 0.51 against 0.57 with no serving). The nodes are served in turn, so that one serving holds the loop for
-# one node's wait set, not every node's at once (~1 ms for the composed four: 4-5 periods of a real-time run late at
-# each, 1-2 % of its periods).
+# How often the runtime serves everything that is not hot [s of wall time], each component in turn: serving every
+# 20 ms cost ~10 % of a pinned lock-step run's speed (RTF 0.51 against 0.57 with no serving). One serving holds the
+# loop for one component (its services' takes, sc_runtime.services, ~0.1-0.15 ms here; the controller's action server
+# through rclpy's executor ~0.4 ms), not for every one at once (~1 ms for the composed four through rclpy's executor:
+# 4-5 periods of a real-time run late at each).
 SERVICE_INTERVAL = 0.05
-# The most callbacks of rclpy's executor (a service request, a parameter event, ...) one serving runs; it stops at
-# the first wait that finds none ready (one wait-set build when there is nothing to do).
+# The most callbacks of rclpy's executor (an action server's request, a subscription's message, ...) one serving of a
+# component runs; it stops at the first wait that finds none ready (one wait-set build when there is nothing to do).
 SERVE_CALLBACKS = 8
 # How often every hot subscription is taken while the loop is busy [s]: samples from other processes
 # are not announced by a publisher of ours (a take that finds nothing costs ~2-6 us here).
@@ -100,7 +100,7 @@ class HotExecutor:
         self._wait_set = None
         self._wait_entities: list[HotSubscription] = []
         self._serve_now = True
-        self._turn = 0  # the component whose rclpy callbacks are served next
+        self._turn = 0  # the index of the component served next
         self._cpu_at_first_message: float | None = None
         self._wire()
 

@@ -20,6 +20,10 @@ class ScheduledParameters:
             raise ValueError(f"scheduled_parameters is not a JSON list of [time, {{name: value}}]: {error}") from None
         self.applied = 0  # changes applied this run
 
+    def due(self, stamp_ns: int) -> bool:
+        """Whether a change is due at the sample stamped ``stamp_ns`` [ns]."""
+        return bool(self.pending) and self.pending[0][0] <= stamp_ns
+
     def apply_due(self, stamp_ns: int) -> None:
         """Apply every change due at the sample stamped ``stamp_ns`` [ns] (refused ones are logged, as a refused
         ``ros2 param set`` is answered)."""

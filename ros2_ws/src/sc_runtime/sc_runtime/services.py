@@ -26,8 +26,7 @@ class RuntimeServices(HotCallbackGroup):
 
 def take_services(node) -> None:
     """Move every service of ``node`` into the runtime's group (once it has them all: after its construction)."""
-    group = next((s.callback_group for s in node.services if isinstance(s.callback_group, RuntimeServices)), None)
-    group = group or RuntimeServices()
+    group = RuntimeServices()
     for service in node.services:
         service.callback_group = group
 
