@@ -24,7 +24,7 @@ from sc_runtime.cdr import decode_current_command, decode_drive_state
 
 FOC_WATCHDOG = 0.05  # foc_node command_watchdog (controller.yaml) [s]
 RAMP_RATE = 2000.0  # foc_node ramp_rate [A/s]
-DURATION = 6.0  # [s] simulated (room for a reset of a trip at the start, below)
+DURATION = 8.0  # [s] simulated (room for a reset of a trip at the start, below: seconds on a loaded machine)
 PAUSE = 0.5  # how long the controller's process stays stopped after the drive tripped [s of wall time]
 SETTLE = 0.02  # [s of simulated time] after the ramp, for the current loop to bring the current to zero (~1 ms)
 ZERO_TORQUE = 0.02  # [N m]: "zero", under 1 % of the motor's rated 2.6 N m (as tests/test_watchdogs.py)
@@ -116,8 +116,10 @@ def test_a_stopped_controller_trips_the_drives_command_watchdog_which_stays_latc
     assert kt * abs(iq_last) > 2 * ZERO_TORQUE, iq_last  # (0.15-1.1 A seen with the force: 0.1-0.7 N m)
     # After SIGCONT the controller commands again (its first answers may be to samples stamped within the pause, the
     # last its transport kept), far from zero: the latched drive does not apply them.
+    # (At least 0.1 s of them at 1 kHz: the trip comes at 1-2 s, or after 5 s on a loaded machine that first tripped at
+    # the start and took seconds to reset it; 313 seen then.)
     after_trip = [iq for stamp, iq in commands if stamp > trip_ns]
-    assert len(after_trip) > 1000 and max(abs(iq) for iq in after_trip) > 0.1
+    assert len(after_trip) > 100 and max(abs(iq) for iq in after_trip) > 0.1, (trip_s, earlier, len(after_trip))
 
     # The bag's drive: the last command held until the watchdog fired (the torque Kt iq*, to 1 %), then iq* ramped to
     # zero at 2000 A/s and the current (the torque) stays zero to the end of the run, SIGCONT and the new commands
