@@ -57,9 +57,23 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
     interrupted = []
     previous_handlers = {sig: signal.signal(sig, lambda *_: interrupted.append(True))
                          for sig in (signal.SIGINT, signal.SIGTERM)}
+    start = time.monotonic()
+
+    def phase(name: str) -> None:
+        result.phases[name] = time.monotonic() - start
+
+    # The processes first: their start-up (imports, the compiled kernels' loading) goes on while the launcher makes
+    # its own node, which hears every report all the same (transient local: sc_runtime.qos.REPORT_QOS).
+    procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch, options.namespace)
+    phase("processes started")
     context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = rclpy.create_node("run_system", namespace=options.namespace, context=context)  # the axis's /run_report
+    try:
+        rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        node = rclpy.create_node("run_system", namespace=options.namespace, context=context,  # the axis's /run_report
+                                 start_parameter_services=False)  # (nothing to set: its options are its command line)
+    except BaseException:
+        stop_processes(procs, timeout=2.0)  # nothing left running
+        raise
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
 
@@ -74,13 +88,6 @@ def run(options: RunOptions | None = None, /, **overrides) -> RunResult:
         }
 
     node.create_subscription(RunReport, TOPIC_RUN_REPORT, on_report, REPORT_QOS)
-    start = time.monotonic()
-
-    def phase(name: str) -> None:
-        result.phases[name] = time.monotonic() - start
-
-    procs = start_processes(processes, params, params_file, out / "logs", netns, cpus, batch, options.namespace)
-    phase("processes started")
     plant_proc = procs[plant_process(options.deployment)]
     lost: set[str] = set()  # processes that died during the run (--keep-going carries on without them)
     records: list[dict] = []
