@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 
-from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT, percentile
+from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT, ranked
 
 
 class LockstepJoin:
@@ -70,7 +70,8 @@ class RealtimeJoin:
 
     It also measures the controller's link on the drive's own clock: from a position tick's sample reaching the
     current loop to the receipt of the command answering it (the joints' way out to the controller, its law, the
-    command's way back), p50 / p99 / max [s]."""
+    command's way back), p50 / p99 / max [s] over the run (its metrics) and over the last /diagnostics period (its
+    diagnostic values: the whole run's, sorted every second, held the real-time loop for milliseconds late in a run)."""
 
     attribution_timeout = 0.0
 
@@ -78,6 +79,7 @@ class RealtimeJoin:
         self.held = None
         self._ticks: dict[int, float] = {}  # a position tick's stamp [ns] -> when its sample came [s, monotonic]
         self.link_latencies: list[float] = []  # [s]
+        self._diagnosed = 0  # how many of them the last diagnostic values covered
 
     def sample(self, stamp_ns: int, position_tick: bool, command_stamp: int | None, sample: tuple) -> bool:  # noqa: ARG002
         if position_tick:
@@ -99,16 +101,21 @@ class RealtimeJoin:
         return 0
 
     def diagnostic_values(self) -> dict[str, object]:
-        return {f"controller link latency {name} [us]": value * 1e6 for name, value in self._link().items()}
+        recent = self.link_latencies[self._diagnosed:]
+        self._diagnosed = len(self.link_latencies)
+        return {f"controller link latency {name}, last period [us]": value * 1e6
+                for name, value in _quantiles(recent).items()}
 
     def metrics(self) -> dict[str, float]:
-        return {f"controller_link_{name}": value for name, value in self._link().items()}
+        return {f"controller_link_{name}": value for name, value in _quantiles(self.link_latencies).items()}
 
-    def _link(self) -> dict[str, float]:
-        values = self.link_latencies
-        if not values:
-            return {}
-        return {"p50": percentile(values, 0.5), "p99": percentile(values, 0.99), "max": max(values)}
+
+def _quantiles(values: list[float]) -> dict[str, float]:
+    """p50, p99 and max of ``values`` (nearest rank; none of an empty list)."""
+    if not values:
+        return {}
+    ordered = sorted(values)  # (once for all three)
+    return {"p50": ranked(ordered, 0.5), "p99": ranked(ordered, 0.99), "max": ordered[-1]}
 
 
 def join_for(node, lockstep: bool, command_timeout: float, describe):

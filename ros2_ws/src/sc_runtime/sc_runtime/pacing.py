@@ -50,7 +50,11 @@ class TimeMaster(Protocol):
 
 def percentile(values: list[float], q: float) -> float:
     """The ``q``-quantile (0..1) of ``values``, nearest rank."""
-    ordered = sorted(values)
+    return ranked(sorted(values), q)
+
+
+def ranked(ordered: list[float], q: float) -> float:
+    """The ``q``-quantile (0..1) of the sorted ``ordered``, nearest rank."""
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 

@@ -14,7 +14,14 @@ def test_the_link_latency_runs_from_a_position_tick_to_the_command_answering_it(
     metrics = join.metrics()
     assert set(metrics) == {"controller_link_p50", "controller_link_p99", "controller_link_max"}
     assert metrics["controller_link_max"] == join.link_latencies[0]
-    assert set(join.diagnostic_values()) == {f"controller link latency {q} [us]" for q in ("p50", "p99", "max")}
+    assert set(join.diagnostic_values()) == {f"controller link latency {q}, last period [us]"
+                                             for q in ("p50", "p99", "max")}
+    assert join.diagnostic_values() == {}  # (none since: the last period's)
+    join.sample(2_000_000, True, None, ())
+    join.command(2_000_000)
+    recent = join.diagnostic_values()
+    assert recent["controller link latency max, last period [us]"] == join.link_latencies[1] * 1e6
+    assert join.metrics()["controller_link_max"] == max(join.link_latencies)  # (the run's)
 
 
 def test_ticks_no_command_answers_are_forgotten():
