@@ -10,9 +10,9 @@ One loop, in this order, until every component has finished and reported (or a s
                batched subscriptions (a recorder's) every BATCH_INTERVAL and when idle
     pace       real time: call each paced timer whose wall-clock deadline has come
     serve      every SERVICE_INTERVAL of wall time: the start gates of components not started yet, overdue
-               lock-step waits, /diagnostics (every second), pending reports, and which hot publishers
-               have a reader outside the process (only those publish through the middleware); and, one
-               component at a time, in turn (each every SERVICE_INTERVAL), its services' requests
+               lock-step waits, pending reports, and which hot publishers have a reader outside the
+               process (only those publish through the middleware); and, one component at a time, in
+               turn (each every SERVICE_INTERVAL), its /diagnostics (every second), its services' requests
                (parameters, lifecycle, ~/reset_fault: sc_runtime.services) and rclpy's executor for what
                else is not hot (an action server, /clock for use_sim_time from another process).
                Real time: only in the slack after a period's exchange, not just before a deadline
@@ -37,7 +37,7 @@ from rosgraph_msgs.msg import Clock
 from sc_runtime.component import Component
 from sc_runtime.guards import guard_services
 from sc_runtime.hot import HotSubscription
-from sc_runtime.services import answer_requests, needs_executor, take_services
+from sc_runtime.services import ExecutorWork, answer_requests, needs_executor, take_services
 
 # The longest single wait [s]. The middleware's wait set now and then misses the wake-up of a sample
 # that arrived just before the wait began (~1 in 1500 round trips here, each then costing the whole
@@ -79,12 +79,14 @@ class HotExecutor:
     def __init__(self, components: Sequence[Component], context=None) -> None:
         self.components = list(components)
         self.executors = []  # rclpy's, one per component: served in turn (SERVICE_INTERVAL)
+        self.executor_work: list[ExecutorWork] = []  # whether each has something to run
         for component in self.components:
             guard_services(component)  # a request the node did not expect is refused, never fatal
             take_services(component)  # answered by the runtime (sc_runtime.services), not rclpy's executor
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(component)
             self.executors.append(executor)
+            self.executor_work.append(ExecutorWork(component, executor))
             component.finished_hook = self._on_finished
             component.ports_hook = self._on_ports_changed
         self._context = self.components[0].context if self.components else context
@@ -224,7 +226,7 @@ class HotExecutor:
         change of ports); True when every component has finished and reported."""
         if every:
             for index in range(len(self.components)):
-                self._serve_component(index)
+                self._serve_component(index, every=True)
         for component in list(self._not_started):
             if component.finished:
                 self._not_started.remove(component)
@@ -244,16 +246,16 @@ class HotExecutor:
         self._refresh_remote()
         done = True
         for component in self.components:
-            component.diagnostics.publish_if_due(now)
             done &= component.finished and component.reporter.try_send()
         return done
 
-    def _serve_component(self, index: int) -> None:
+    def _serve_component(self, index: int, every: bool = False) -> None:
         """Component ``index``'s requests to its services (sc_runtime.services), and its rclpy executor's callbacks if
-        it has other work for it (an action server, say)."""
+        it has other work for it (an action server, say) and some is ready (``every``: in any case)."""
         component = self.components[index]
+        component.diagnostics.publish_if_due(time.monotonic())  # (one component's at a time: ~0.25 ms each here)
         answer_requests(component)
-        if needs_executor(component):
+        if needs_executor(component) and (every or self.executor_work[index].pending()):
             self._serve_callbacks(self.executors[index])
 
     @staticmethod

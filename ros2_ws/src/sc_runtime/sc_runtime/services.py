@@ -6,8 +6,10 @@ waits or not, which holds a real-time loop for more than a 5 kHz period. The run
 itself instead (a take that finds none costs a few microseconds) and answers them as rclpy's executor would: the
 callback with the request and a fresh response, the response sent with the request's header. The services move to
 a callback group the executor never runs, so that it no longer waits on them; what else a node has (an action server,
-a subscription that is not hot, a timer) is still its work (:func:`needs_executor`). The components' service callbacks
-are plain functions (rclpy's parameter and lifecycle services, the components' own): a coroutine is refused.
+a subscription that is not hot, a timer) is still its work (:func:`needs_executor`), handed to it only when there is
+some (:class:`ExecutorWork`: an action server alone costs its executor ~0.2 ms a serving here, its own wait ~0.08 ms).
+The components' service callbacks are plain functions (rclpy's parameter and lifecycle services, the components' own):
+a coroutine is refused.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import inspect
 
 from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from sc_runtime.hot import HotCallbackGroup
 
@@ -54,9 +57,57 @@ def answer_requests(node) -> int:
     return answered
 
 
+def _runs(entity) -> bool:
+    return entity.callback_group.can_execute(entity)
+
+
 def needs_executor(node) -> bool:
     """Whether ``node`` has work for rclpy's executor besides the runtime's services and hot ports: a subscription,
     timer, client or guard condition it runs, a waitable other than a QoS event handler (an action server)."""
-    runs = lambda entity: entity.callback_group.can_execute(entity)  # noqa: E731
-    return (any(runs(e) for e in (*node.subscriptions, *node.timers, *node.clients, *node.guards, *node.services))
+    return (any(map(_runs, (*node.subscriptions, *node.timers, *node.clients, *node.guards, *node.services)))
             or any(not isinstance(w, EventHandler) for w in node.waitables))
+
+
+class ExecutorWork:
+    """Whether ``node``'s rclpy ``executor`` has anything to run now, found without the executor's wait-set build of
+    every entity of the node: a task of it in progress (an action's execute coroutine awaiting its result), or one of
+    the node's waitables ready (an action server's request, its goals' expiry) in a wait set of those alone. A node
+    with other entities for the executor (a subscription, a timer) is always handed to it, as before."""
+
+    def __init__(self, node, executor) -> None:
+        self.node = node
+        self.executor = executor
+        self._waitables: tuple = ()
+        self._wait_set = None
+
+    def pending(self) -> bool:
+        """True when the executor has (or may have) work."""
+        tasks = getattr(self.executor, "_tasks", None)
+        if tasks is None or any(not task.done() for task, _, _ in tasks):
+            return True  # (an rclpy that keeps its tasks otherwise: the executor looks itself)
+        node = self.node
+        if any(map(_runs, (*node.subscriptions, *node.timers, *node.clients, *node.guards, *node.services))):
+            return True
+        waitables = tuple(w for w in node.waitables if not isinstance(w, EventHandler) and _runs(w))
+        if not waitables:
+            return False
+        try:
+            if waitables != self._waitables:
+                self._waitables, self._wait_set = waitables, self._new_wait_set(waitables)
+            wait_set = self._wait_set
+            wait_set.clear_entities()
+            for waitable in waitables:
+                with waitable:
+                    waitable.add_to_wait_set(wait_set)
+            wait_set.wait(0)
+            return any(waitable.is_ready(wait_set) for waitable in waitables)
+        except InvalidHandle:  # destroyed meanwhile: the executor sorts it out
+            self._waitables = ()
+            return True
+
+    def _new_wait_set(self, waitables: tuple):
+        count = waitables[0].get_num_entities()
+        for waitable in waitables[1:]:
+            count += waitable.get_num_entities()
+        return _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions, count.num_timers,
+                              count.num_clients, count.num_services, count.num_events, self.node.context.handle)
