@@ -140,12 +140,6 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
             # to a client whose reader it has not matched yet ("failed to send response (timeout)").
             time.sleep(1.0)
 
-            def send(feedback=None, **fields):
-                handle = probe.call(client.send_goal_async(MoveSlider.Goal(**fields), feedback_callback=feedback))
-                assert handle.accepted
-                answer = probe.call(handle.get_result_async(), timeout=60.0)
-                return answer.status, answer.result
-
             def send_all(goals: list[dict], together: int = 8) -> list:
                 """(status, result) of each goal, ``together`` of them in flight at a time (the action's services
                 keep ten requests waiting)."""
@@ -175,14 +169,19 @@ def test_a_plain_rclpy_action_client_gets_refusals_with_their_reasons_and_feedba
             held = [deserialize_message(data, JointState).position[1] for data in joints[before - 50:]]
             assert max(abs(x - 0.3431) for x in held) < 1e-4, max(abs(x - 0.3431) for x in held)
             stamps = []
-            status, result = send(lambda m: stamps.append(m.feedback.stamp.sec + m.feedback.stamp.nanosec * 1e-9),
-                                  target_position=0.40, duration=0.5)
-            assert status == GoalStatus.STATUS_SUCCEEDED and result.message == "arrived", result.message
-            # The result and the feedback travel apart: the move's last feedback may reach this client after its
-            # result (a run 4x faster than real time sends the last 30 ms of it within 8 ms of wall time).
-            settle = time.monotonic() + 10.0
+            handle = probe.call(client.send_goal_async(
+                MoveSlider.Goal(target_position=0.40, duration=0.5),
+                feedback_callback=lambda m: stamps.append(m.feedback.stamp.sec + m.feedback.stamp.nanosec * 1e-9)))
+            assert handle.accepted
+            # The result only once the feedback is in: the result and the feedback travel apart, and rclpy's client
+            # forgets a goal's feedback callback when its result comes (what comes after it is dropped: 21 of 50 once,
+            # under the whole suite, the run 4x faster than real time).
+            settle = time.monotonic() + 60.0
             while len(stamps) < 50 and time.monotonic() < settle:
                 time.sleep(0.05)
+            answer = probe.call(handle.get_result_async(), timeout=60.0)
+            assert answer.status == GoalStatus.STATUS_SUCCEEDED and answer.result.message == "arrived", \
+                answer.result.message
             gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
             assert len(stamps) >= 50 and max(gaps) <= 0.0100001, (len(stamps), max(gaps))  # every 10 ms of sim time
     finally:
