@@ -7,7 +7,7 @@ One loop, in this order, until every component has finished and reported (or a s
                inboxes: the exchange inside a process is direct, sc_runtime.hot; a callback's
                answer is taken in the next round, no wait), those the wait set reported ready, and
                all of them every SWEEP_INTERVAL (samples from other processes, in a busy loop);
-               batched subscriptions (a recorder's) every BATCH_INTERVAL and when idle
+               batched subscriptions (a recorder's) every BATCH_INTERVAL
     pace       real time: call each paced timer whose wall-clock deadline has come
     serve      every SERVICE_INTERVAL of wall time: the start gates of components not started yet, overdue
                lock-step waits, pending reports, and which hot publishers have a reader outside the
@@ -17,7 +17,7 @@ One loop, in this order, until every component has finished and reported (or a s
                else is not hot (an action server, /clock for use_sim_time from another process).
                Real time: only in the slack after a period's exchange, not just before a deadline
     wait       nothing taken: check the lock-step waits, then block on one wait set of every
-               hot subscription until a message arrives, the next deadline, or WAIT_SLICE
+               hot subscription but the batched until a message arrives, the next deadline, or WAIT_SLICE
 
 rclpy's executor rebuilds its wait set of every entity of every node at each spin (~0.2 ms
 per node here), so the hot path never goes through it; the hot subscriptions belong to a
@@ -68,9 +68,15 @@ BATCH_INTERVAL = 0.002
 # process (the recorder, say) is lost with the writer. Readers in the same process acknowledge at once;
 # another process's do at the writer's next heartbeat (about a second here).
 ACK_TIMEOUT = 5.0
-# Real time: how long before a deadline the runtime stops blocking and polls instead [s] (a wait-set
-# wake-up here comes tens of microseconds late, a fifth of a 5 kHz period).
+# Real time: how long before a deadline the runtime stops blocking and polls instead [s]. A wait set's timed wake-up
+# comes ~15 us after its timeout here (the process's timer slack at 1 ns: sc_runtime.process.precise_timers), but a
+# process that sleeps closer to its deadline is woken later now and then on a shared machine: with 50 us instead of
+# 150, 10 s real-time composed runs had 355-646 periods late against 328-557 (the CPU per period 134-145 us against
+# 200, side by side), so the loop keeps polling for most of a 5 kHz period.
 SPIN_MARGIN = 0.00015
+# Real time: what is not hot (services, rclpy's executor, a recorder's batch) is done only this long before the next
+# deadline at the latest [s] (a serving takes ~0.1-0.25 ms here, most of the slack after a period's exchange).
+SERVE_MARGIN = 0.00015
 
 
 class HotExecutor:
@@ -135,13 +141,13 @@ class HotExecutor:
                 next_sweep = now + (REALTIME_SWEEP_INTERVAL if timers else SWEEP_INTERVAL)
                 self._queue_all()
             taken = take_queued()
-            if now >= next_batch and not (timers and self._queue):  # real time: not between a sample and its answer
+            if now >= next_batch and self._slack(now):  # real time: in the slack after a period's exchange
                 next_batch = now + BATCH_INTERVAL
                 taken += take_batched()
             if timers and not self._queue and self._fire_timers():  # (after what the last step set off)
                 continue
-            if not taken and not self._queue and not take_batched():
-                self._idle()
+            if not taken and not self._queue:  # (batched subscriptions not taken here: each look is a middleware
+                self._idle()                      # take per topic, ~50 us for a recorder's twelve)
 
     def deliver(self, readers: Sequence[HotSubscription]) -> None:
         """A hot publisher of this process has put a sample in the inboxes of ``readers``: take them next round."""
@@ -208,7 +214,7 @@ class HotExecutor:
             wait_set.add_subscription(hot.subscription.handle)
         wait_set.wait(int(timeout * 1e9))
         for index, hot in enumerate(self._wait_entities):
-            if not hot.batched and wait_set.is_ready("subscription", index):
+            if wait_set.is_ready("subscription", index):
                 hot.polled = True
                 if not hot.queued:
                     hot.queued = True
@@ -219,7 +225,7 @@ class HotExecutor:
         """Time to serve: always in lock-step; in real time only between a period's exchange and the approach of the
         next deadline."""
         timers = self._timers
-        return not timers or (not self._queue and min(t.due for t in timers) - now > SPIN_MARGIN)
+        return not timers or (not self._queue and min(t.due for t in timers) - now > SERVE_MARGIN)
 
     def _serve(self, now: float, every: bool) -> bool:
         """Everything that is not hot (with ``every``, every component's rclpy callbacks too: at a start, an end, a
@@ -315,7 +321,7 @@ class HotExecutor:
     def _rebuild(self) -> None:
         """The wiring of the process's writers and readers and the wait set of them all, after a start or an end."""
         self._wire()
-        self._wait_entities = self._hot + self._batched
+        self._wait_entities = list(self._hot)  # (not the batched: taken every BATCH_INTERVAL, never woken for)
         count = len(self._wait_entities)
         self._wait_set = _rclpy.WaitSet(count, 0, 0, 0, 0, 0, self._context.handle) if count else None
 

@@ -60,8 +60,26 @@ def use_middleware_profile() -> None:
     os.environ.setdefault(MIDDLEWARE_PROFILE_ENV, str(middleware_profile()))
 
 
+# The kernel's timer slack of the process's threads [ns]: by default a timed wait may end up to 50 us after its
+# timeout (a wait set's zero-timeout wait took 64 us here, 14 us with 1 ns; one of 100 us 169 us, 125 us), a quarter
+# of a 5 kHz period at every real-time deadline and at every serving of rclpy's executor.
+TIMER_SLACK_NS = 1
+_PR_SET_TIMERSLACK = 29
+
+
+def precise_timers() -> bool:
+    """Set the calling thread's timer slack to TIMER_SLACK_NS (the threads and processes it creates afterwards inherit
+    it: call it first); False where the system has no such setting (not Linux)."""
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
 def init_process(args: Sequence[str] | None = None) -> StopFlag:
-    """rclpy.init without rclpy's signal handlers (ours let the nodes report before shutting down)."""
+    """rclpy.init without rclpy's signal handlers (ours let the nodes report before shutting down), the timers
+    precise (:func:`precise_timers`: before the middleware starts its threads)."""
+    precise_timers()
     use_middleware_profile()
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     faulthandler.enable(all_threads=True)  # a crash (SIGSEGV, SIGABRT, ...): every thread's Python stack to the log
