@@ -63,6 +63,7 @@ REALTIME_SWEEP_INTERVAL = 0.0002
 # process with batched subscriptions only (a recorder of its own), where a wake-up per sample would cost more
 # than the takes (the hot topics keep 1 s of samples for a reader that lags).
 BATCH_INTERVAL = 0.002
+BATCH_OVERDUE = 0.02  # [s] past BATCH_INTERVAL after which a real-time loop takes its batch whatever its slack
 # How long a process waits at its end, at most, for its readers to acknowledge what it published, all
 # publishers together [s]. Only then may it exit: a reliable sample still in flight to a reader of another
 # process (the recorder, say) is lost with the writer. Readers in the same process acknowledge at once;
@@ -141,7 +142,9 @@ class HotExecutor:
                 next_sweep = now + (REALTIME_SWEEP_INTERVAL if timers else SWEEP_INTERVAL)
                 self._queue_all()
             taken = take_queued()
-            if now >= next_batch and self._slack(now):  # real time: in the slack after a period's exchange
+            # (real time: in the slack after a period's exchange, unless a loop behind its deadlines found none for
+            # BATCH_OVERDUE: a real-time reader keeps 0.2 s of /drive/state, sc_runtime.qos.REALTIME_RECORDER_QOS)
+            if now >= next_batch and (self._slack(now) or now >= next_batch + BATCH_OVERDUE):
                 next_batch = now + BATCH_INTERVAL
                 taken += take_batched()
             if timers and not self._queue and self._fire_timers():  # (after what the last step set off)
