@@ -37,6 +37,15 @@ def _stop_all(procs: list[subprocess.Popen]) -> list[str]:
     return outputs
 
 
+def _exits(proc: subprocess.Popen, timeout: float) -> bool:
+    """Whether ``proc`` exits within ``timeout`` [s] (else it is stopped with the others, its output asserted on)."""
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False
+    return True
+
+
 def _command(short: str) -> list[str]:
     """What `ros2 run PKG EXE --ros-args --params-file $(ros2 pkg prefix PKG)/share/PKG/config/FILE` runs."""
     package, executable, config = NODES[short]
@@ -56,13 +65,13 @@ def test_three_nodes_started_by_hand_in_any_order_make_the_reference_run(order):
                 procs[short] = subprocess.Popen(_command(short), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                                 text=True)
                 time.sleep(1.0)  # one after the other, as a user would start them
-            procs["plant"].wait(timeout=120)  # the plant ends its run after DURATION and exits
+            ended = _exits(procs["plant"], 120)  # the plant ends its run after DURATION and exits
             deadline = time.monotonic() + 10
             while len(probe.messages["/joint_states"]) < 1001 and time.monotonic() < deadline:
                 time.sleep(0.05)
         finally:
             outputs = dict(zip(procs, _stop_all(list(procs.values())), strict=True))
-    assert all(proc.returncode == 0 for proc in procs.values()), outputs
+    assert ended and all(proc.returncode == 0 for proc in procs.values()), outputs
     joints = np.array([[from_stamp(m.header.stamp) * 1e-9, *m.position] for m in probe.messages["/joint_states"]])
     ref = run_reference(make_setup("adaptive", "nominal"), DURATION)
     np.testing.assert_array_equal(joints[:, 0], ref["time"])  # every sample, t = 0 ... 1 s
@@ -75,6 +84,7 @@ def test_a_restarted_plant_starts_a_second_run_equal_to_the_first():
     first, both the reference loop's."""
     procs: dict[str, subprocess.Popen] = {}
     plants: list[subprocess.Popen] = []
+    hung = 0  # the run whose plant did not exit within 120 s
     with Probe("restart_probe") as probe:
         probe.record(JointState, "/joint_states")
         try:
@@ -84,14 +94,17 @@ def test_a_restarted_plant_starts_a_second_run_equal_to_the_first():
             for run in (1, 2):
                 plants.append(subprocess.Popen(_command("plant"), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                                text=True))
-                plants[-1].wait(timeout=120)
+                if not _exits(plants[-1], 120):
+                    hung = run  # (asserted below, with every process's output)
+                    break
                 deadline = time.monotonic() + 10
                 while len(probe.messages["/joint_states"]) < 1001 * run and time.monotonic() < deadline:
                     time.sleep(0.05)
         finally:
             outputs = dict(zip(procs, _stop_all(list(procs.values())), strict=True))
             plant_outputs = _stop_all(plants)
-    assert [p.returncode for p in plants] == [0, 0], "\n".join(plant_outputs)
+    assert not hung and [p.returncode for p in plants] == [0, 0], \
+        f"run {hung} did not end:\n" * bool(hung) + "\n".join(plant_outputs) + "\n" + "\n".join(outputs.values())
     assert all(proc.returncode == 0 for proc in procs.values()), outputs
     joints = np.array([[from_stamp(m.header.stamp) * 1e-9, *m.position] for m in probe.messages["/joint_states"]])
     assert len(joints) == 2002, len(joints)
