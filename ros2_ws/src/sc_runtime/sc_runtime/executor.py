@@ -63,6 +63,9 @@ REALTIME_SWEEP_INTERVAL = 0.0002
 # process with batched subscriptions only (a recorder of its own), where a wake-up per sample would cost more
 # than the takes (the hot topics keep 1 s of samples for a reader that lags).
 BATCH_INTERVAL = 0.002
+# How long a component may wait for its peers before it says what it waits for, and how often it says it again [s]
+# (its start_timeout, 0 by default when started by hand, may be no limit).
+START_PATIENCE = 10.0
 BATCH_OVERDUE = 0.02  # [s] past BATCH_INTERVAL after which a real-time loop takes its batch whatever its slack
 # How long a process waits at its end, at most, for its readers to acknowledge what it published, all
 # publishers together [s]. Only then may it exit: a reliable sample still in flight to a reader of another
@@ -249,6 +252,8 @@ class HotExecutor:
                          f"{waiting_for}")
                 component.get_logger().error(error)
                 component.finish(error)
+            elif now - self._created > START_PATIENCE:  # (said every START_PATIENCE while it waits)
+                component.get_logger().info(f"waiting for {waiting_for}", throttle_duration_sec=START_PATIENCE)
         for wait in self._waits:
             if wait.overdue(now):
                 self._timed_out(wait)
