@@ -182,9 +182,18 @@ def test_the_drive_driven_through_its_life_cycle_by_hand():
             # The FOC deactivated: zero voltage (every phase at mid-bus) while the plant runs on.
             assert lifecycle("set", "/foc_node", "deactivate").stdout == "/foc_node: inactive\n"
             sent = len(probe.messages["/drive/pwm_command"])
-            _wait_for(lambda: len(probe.messages["/drive/pwm_command"]) > sent + 500)
-            after = list(probe.messages["/drive/pwm_command"])[sent + 10:]  # (the ones in flight at the switch)
-            assert after and all((m.duty_a, m.duty_b, m.duty_c) == (0.5, 0.5, 0.5) for m in after)
+
+            def zeroed() -> list[bool]:
+                return [(m.duty_a, m.duty_b, m.duty_c) == (0.5, 0.5, 0.5)
+                        for m in list(probe.messages["/drive/pwm_command"])[sent:]]
+
+            _wait_for(lambda: sum(zeroed()) > 500)
+            # From the switch on, every command is zero voltage. (The probe may still be taking ones sent before it: 20
+            # a millisecond at 4x real time; 10 were allowed, and more came once under the whole suite. At most a
+            # second of them.)
+            zero = zeroed()
+            first = zero.index(True)
+            assert first < 20000 and all(zero[first:]), (first, len(zero), sum(zero))
             assert lifecycle("set", "/plant_node", "deactivate").returncode == 0
             # The samples up to the FOC's deactivation, the pause among them, are the reference run's: the pause
             # changed nothing.
