@@ -63,10 +63,10 @@ REALTIME_SWEEP_INTERVAL = 0.0002
 # process with batched subscriptions only (a recorder of its own), where a wake-up per sample would cost more
 # than the takes (the hot topics keep 1 s of samples for a reader that lags).
 BATCH_INTERVAL = 0.002
+BATCH_OVERDUE = 0.02  # [s] past BATCH_INTERVAL after which a real-time loop takes its batch whatever its slack
 # How long a component may wait for its peers before it says what it waits for, and how often it says it again [s]
 # (its start_timeout, 0 by default when started by hand, may be no limit).
 START_PATIENCE = 10.0
-BATCH_OVERDUE = 0.02  # [s] past BATCH_INTERVAL after which a real-time loop takes its batch whatever its slack
 # How long a process waits at its end, at most, for its readers to acknowledge what it published, all
 # publishers together [s]. Only then may it exit: a reliable sample still in flight to a reader of another
 # process (the recorder, say) is lost with the writer. Readers in the same process acknowledge at once;

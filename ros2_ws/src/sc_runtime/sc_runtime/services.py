@@ -61,11 +61,15 @@ def _runs(entity) -> bool:
     return entity.callback_group.can_execute(entity)
 
 
+def _runs_entities(node) -> bool:
+    """Whether rclpy's executor runs a subscription, timer, client, guard condition or service of ``node``."""
+    return any(map(_runs, (*node.subscriptions, *node.timers, *node.clients, *node.guards, *node.services)))
+
+
 def needs_executor(node) -> bool:
     """Whether ``node`` has work for rclpy's executor besides the runtime's services and hot ports: a subscription,
     timer, client or guard condition it runs, a waitable other than a QoS event handler (an action server)."""
-    return (any(map(_runs, (*node.subscriptions, *node.timers, *node.clients, *node.guards, *node.services)))
-            or any(not isinstance(w, EventHandler) for w in node.waitables))
+    return _runs_entities(node) or any(not isinstance(w, EventHandler) for w in node.waitables)
 
 
 class ExecutorWork:
@@ -86,7 +90,7 @@ class ExecutorWork:
         if tasks is None or any(not task.done() for task, _, _ in tasks):
             return True  # (an rclpy that keeps its tasks otherwise: the executor looks itself)
         node = self.node
-        if any(map(_runs, (*node.subscriptions, *node.timers, *node.clients, *node.guards, *node.services))):
+        if _runs_entities(node):
             return True
         waitables = tuple(w for w in node.waitables if not isinstance(w, EventHandler) and _runs(w))
         if not waitables:
