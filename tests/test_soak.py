@@ -78,7 +78,7 @@ def test_twenty_runs_back_to_back(tmp_path):
                 ends[topic][1] += stamp == last
 
             monitor.node.create_subscription(msg_type, topic, count, LOCKSTEP_QOS, raw=True)
-        reached = 0  # runs whose plant published its samples through the middleware: a reader outside was matched
+        reached = 0  # composed runs whose plant published through the middleware: a reader outside was matched
         for i in range(RUNS):
             out = tmp_path / f"run{i:02d}"
             deployment = "processes" if i % 5 == 4 else "composed"
@@ -89,7 +89,9 @@ def test_twenty_runs_back_to_back(tmp_path):
             for node, report in run["reports"].items():
                 peaks.setdefault(node, []).append(report["metrics"]["max_rss_mb"])
             monitor_rss.append(_rss_mib())
-            reached += run["reports"]["plant_node"]["metrics"]["middleware_publications"] >= 2501
+            # (composed only: one process per node publishes through the middleware to its peers in any case)
+            publications = run["reports"]["plant_node"]["metrics"]["middleware_publications"]
+            reached += deployment == "composed" and publications >= 2501
     sampler.kill()
     sampler.wait()
     mapped = set((tmp_path / "mapped.txt").read_text().split()) if (tmp_path / "mapped.txt").exists() else set()
@@ -100,7 +102,7 @@ def test_twenty_runs_back_to_back(tmp_path):
     # run's plant then publishes through the middleware too, and counts it. On a loaded machine the discovery of the
     # monitor may take longer than a composed run of 0.5 s lives (0.4-2 s, start-up included): that run never reaches
     # it, as it would not with the middleware alone (its writer is gone before they match).
-    assert reached >= RUNS // 2, reached
+    assert reached >= RUNS // 4, reached  # (of the 16 composed runs)
     for topic, per_run in (("/drive/state", 2501), ("/joint_states", 501)):
         assert reached <= ends[topic][0] == ends[topic][1], (topic, reached, ends)
         assert taken[topic] == ends[topic][0] * per_run, (topic, taken, ends)  # each of those runs whole
