@@ -117,6 +117,88 @@ def _string_sequence(strings: list[str], offset: int) -> tuple[bytes, int]:
     return bytes(out), offset
 
 
+_COUNT = struct.Struct("<I")
+
+
+def _append_string(out: bytearray, text: str) -> None:
+    """A CDR string at the end of ``out`` (a message so far, encapsulation included: its body starts at byte 4)."""
+    raw = text.encode() + b"\0"
+    out += b"\0" * _pad(len(out), 4)  # (the encapsulation's 4 bytes keep the body's alignment)
+    out += _COUNT.pack(len(raw))
+    out += raw
+
+
+def encode_diagnostic_status(sec: int, nanosec: int, level: int, name: str, message: str, hardware_id: str,
+                             values: list[tuple[str, str]]) -> bytes:
+    """diagnostic_msgs/DiagnosticArray of one DiagnosticStatus (empty frame_id; ``values``: its key-values). A
+    component's /diagnostics: rclpy's conversion of ~20 KeyValue objects took 0.1-0.25 ms here, a 5 kHz period."""
+    out = bytearray(struct.pack("<4siI", ENCAPSULATION, sec, nanosec))
+    _append_string(out, "")  # header.frame_id
+    out += b"\0" * _pad(len(out), 4)
+    out += struct.pack("<IB", 1, level)
+    for text in (name, message, hardware_id):
+        _append_string(out, text)
+    out += b"\0" * _pad(len(out), 4)
+    out += _COUNT.pack(len(values))
+    for key, value in values:
+        _append_string(out, key)
+        _append_string(out, value)
+    out += b"\0" * _pad(len(out), 4)
+    return bytes(out)
+
+
+class DiagnosticFields(NamedTuple):
+    """One diagnostic_msgs/DiagnosticStatus of a DiagnosticArray."""
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: list[tuple[str, str]]  # (key, value)
+
+
+def _read_string(data: bytes, offset: int) -> tuple[str, int]:
+    """The CDR string at (or aligned after) ``offset`` of a message (its encapsulation included), the offset after."""
+    offset += _pad(offset, 4)
+    (length,) = _COUNT.unpack_from(data, offset)
+    offset += 4
+    if length < 1 or offset + length > len(data):
+        raise CdrError("a string runs past the message's end")
+    return data[offset:offset + length - 1].decode(), offset + length
+
+
+def _read_count(data: bytes, offset: int) -> tuple[int, int]:
+    offset += _pad(offset, 4)
+    return _COUNT.unpack_from(data, offset)[0], offset + 4
+
+
+def decode_diagnostic_array(data: bytes) -> tuple[int, list[DiagnosticFields]]:
+    """(stamp [ns], the statuses) of a diagnostic_msgs/DiagnosticArray in little-endian CDR (CdrError for any other
+    bytes). The drive's faults are read from /diagnostics in real time: rclpy's conversion took ~0.1 ms a message."""
+    if data[:4] != ENCAPSULATION:
+        raise CdrError("not little-endian CDR")
+    try:
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        _, offset = _read_string(data, 12)  # header.frame_id
+        count, offset = _read_count(data, offset)
+        statuses = []
+        for _ in range(count):
+            level = data[offset]
+            name, offset = _read_string(data, offset + 1)
+            message, offset = _read_string(data, offset)
+            hardware_id, offset = _read_string(data, offset)
+            n_values, offset = _read_count(data, offset)
+            values = []
+            for _ in range(n_values):
+                key, offset = _read_string(data, offset)
+                value, offset = _read_string(data, offset)
+                values.append((key, value))
+            statuses.append(DiagnosticFields(level, name, message, hardware_id, values))
+    except (struct.error, IndexError, UnicodeDecodeError) as error:
+        raise CdrError(f"not a DiagnosticArray: {error}") from None
+    return sec * NS + nanosec, statuses
+
+
 def _joint_state_layout(names: list[str]) -> tuple[bytes, struct.Struct]:
     """(the bytes from frame_id to the last name, the struct of the three sequences) of a sensor_msgs/JointState
     with an empty frame_id and these names."""

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+from sc_runtime.cdr import encode_diagnostic_status
 from sc_runtime.qos import DIAGNOSTICS_QOS, NO_PUBLISHER_EVENTS
 from sc_runtime.topics import TOPIC_DIAGNOSTICS
 
@@ -42,11 +43,14 @@ class Diagnostics:
         self._last_time = time.monotonic()
         self._last_received: dict[str, int] = {}
         self._last_dropped: dict[str, int] = {}
+        self._names: dict[str, str] = {}  # a topic -> its resolved name (/axis1/drive/pwm_command)
 
-    def publish_if_due(self, now: float) -> None:
-        """Publish when PERIOD has passed since the last publication (the runtime calls this)."""
-        if now >= self._due:
-            self.publish(now)
+    def publish_if_due(self, now: float) -> bool:
+        """Publish when PERIOD has passed since the last publication (the runtime calls this); True if it did."""
+        if now < self._due:
+            return False
+        self.publish(now)
+        return True
 
     def publish(self, now: float | None = None) -> None:
         """Publish the component's status now (and the next one PERIOD later)."""
@@ -59,7 +63,9 @@ class Diagnostics:
         dropped_lately = False
         for topic in sorted(set(counts.received) | set(counts.dropped)):
             received, dropped = counts.received[topic], counts.dropped[topic]
-            name = component.resolve_topic_name(topic)  # /drive/pwm_command, /axis1/drive/pwm_command
+            name = self._names.get(topic)
+            if name is None:  # (rclpy's resolution, ~2 us, once per topic)
+                name = self._names[topic] = component.resolve_topic_name(topic)
             values[f"{name} received"] = received
             values[f"{name} dropped"] = dropped
             values[f"{name} rate [1/s]"] = (received - self._last_received.get(topic, 0)) / elapsed
@@ -72,12 +78,9 @@ class Diagnostics:
         if dropped_lately and level == OK:
             level, message = WARN, f"{message}; dropped messages in the last {elapsed:.1f} s"
         self._last_time = now
-        status = DiagnosticStatus(level=level, name=component.get_fully_qualified_name().lstrip("/"),
-                                  message=message, hardware_id=HARDWARE_ID,
-                                  values=[KeyValue(key=k, value=_text(v)) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
         stamp = component.report_stamp()
-        if stamp is not None:
-            array.header.stamp = stamp
-        self.publisher.publish(array)
+        sec, nanosec = (stamp.sec, stamp.nanosec) if stamp is not None else (0, 0)
+        self.publisher.publish(encode_diagnostic_status(  # (the bytes rclpy would make of the message, ~10x faster)
+            sec, nanosec, ord(level), component.get_fully_qualified_name().lstrip("/"), message, HARDWARE_ID,
+            [(key, _text(value)) for key, value in values.items()]))
         self.published += 1

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 
+from sc_runtime.cdr import CdrError, decode_diagnostic_array
 from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT, ranked
 
 
@@ -131,7 +132,6 @@ class DriveFaultListener:
 
     def __init__(self, node) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.serialization import deserialize_message
 
         from sc_runtime.qos import DIAGNOSTICS_QOS
         from sc_runtime.topics import TOPIC_DIAGNOSTICS
@@ -139,14 +139,19 @@ class DriveFaultListener:
         prefix = node.get_namespace().rstrip("/")
         self._drive_nodes = {f"{prefix}/{name}".lstrip("/") for name in ("plant_node", "foc_node")}
         self.faulted: set[str] = set()  # the drive's nodes with a latched fault
-        self._decode = lambda data: deserialize_message(data, DiagnosticArray)
+        self.unreadable = 0  # /diagnostics messages that were not a DiagnosticArray in little-endian CDR (dropped)
         node.create_hot_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_data, DIAGNOSTICS_QOS)
 
     def _on_data(self, data: bytes) -> None:
         """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
-        for status in self._decode(data).status:
+        try:
+            _, statuses = decode_diagnostic_array(data)  # (rclpy's conversion: ~0.1 ms, two periods late)
+        except CdrError:
+            self.unreadable += 1
+            return
+        for status in statuses:
             if status.name in self._drive_nodes:
-                fault = next((kv.value for kv in status.values if kv.key == "fault"), "0")
+                fault = next((value for key, value in status.values if key == "fault"), "0")
                 (self.faulted.add if fault != "0" else self.faulted.discard)(status.name)
 
 

@@ -4,6 +4,7 @@ import math
 import random
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sc_interfaces.msg import ControllerState, CurrentCommand, DriveState, PwmCommand
@@ -128,3 +129,39 @@ def test_the_hot_decoders_read_the_nodes_layout_at_once_and_any_other_in_full(fr
     for short in (cdr.encode_drive_state(0, values, True, 0)[:101], cdr.encode_pwm(0, 0.1, 0.2, 0.3)[:43]):
         with pytest.raises((cdr.CdrError, ValueError)):
             (cdr.decode_drive_state if len(short) > 50 else cdr.decode_pwm)(short)
+
+
+@pytest.mark.parametrize("values", [[], [("k", "v")], [("x" * i, "y" * (7 - i)) for i in range(8)],
+                                    [("/drive/pwm_command received", "15001"), ("fault reason", "")]])
+@pytest.mark.parametrize("level", [DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR])
+def test_diagnostic_status(values, level):
+    """A component's /diagnostics as rclpy reads it: every string's alignment after strings of every length."""
+    message = "waiting for 1 subscriber(s) of /drive/state (have 0), ünïcode" if values else ""
+    data = cdr.encode_diagnostic_status(12, 345_678_901, ord(level), "axis1/plant_node", message,
+                                        "slider_crank_drive", values)
+    expected = DiagnosticArray(status=[DiagnosticStatus(level=level, name="axis1/plant_node", message=message,
+                                                        hardware_id="slider_crank_drive",
+                                                        values=[KeyValue(key=k, value=v) for k, v in values])])
+    expected.header.stamp.sec, expected.header.stamp.nanosec = 12, 345_678_901
+    assert _aligned_and_zero_padded(data)
+    assert deserialize_message(data, DiagnosticArray) == expected
+    assert len(data) - len(serialize_message(expected)) in range(4)  # the same but for the final padding
+
+
+def test_diagnostic_array_decoded():
+    """Every status of an array as rclpy writes it (strings of every length, so every alignment), and bytes that are
+    not one refused with CdrError."""
+    statuses = [DiagnosticStatus(level=bytes([i % 3]), name="n" * i, message="m" * (5 - i), hardware_id="h" * (i % 4),
+                                 values=[KeyValue(key="k" * j, value="ä" * (i + j)) for j in range(i)])
+                for i in range(6)]
+    array = DiagnosticArray(status=statuses)
+    array.header.stamp.sec, array.header.stamp.nanosec, array.header.frame_id = 3, 4, "frame"
+    stamp, decoded = cdr.decode_diagnostic_array(serialize_message(array))
+    assert stamp == 3 * 10**9 + 4
+    assert decoded == [(ord(s.level), s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+                       for s in statuses]
+    data = cdr.encode_diagnostic_status(0, 0, 2, "plant_node", "tripped", "h", [("fault", "3")])
+    assert cdr.decode_diagnostic_array(data)[1] == [(2, "plant_node", "tripped", "h", [("fault", "3")])]
+    for bad in (data[:-12], b"\x00\x00" + data[2:], data[:4], b""):
+        with pytest.raises(cdr.CdrError):
+            cdr.decode_diagnostic_array(bad)
