@@ -264,10 +264,13 @@ class HotExecutor:
         return done
 
     def _serve_component(self, index: int, every: bool = False) -> None:
-        """Component ``index``'s requests to its services (sc_runtime.services), and its rclpy executor's callbacks if
-        it has other work for it (an action server, say) and some is ready (``every``: in any case)."""
+        """Component ``index``'s /diagnostics when due, its requests to its services (sc_runtime.services), and its
+        rclpy executor's callbacks if it has other work for it (an action server, say) and some is ready (``every``: in
+        any case). Real time: a turn that published /diagnostics (~0.1-0.2 ms here) leaves the rest to the next turn
+        (the services' takes cost as much: both together, 0.3-0.5 ms, held the loop for two periods and more)."""
         component = self.components[index]
-        component.diagnostics.publish_if_due(time.monotonic())  # (one component's at a time: ~0.25 ms each here)
+        if component.diagnostics.publish_if_due(time.monotonic()) and self._timers and not every:
+            return
         answer_requests(component)
         if needs_executor(component) and (every or self.executor_work[index].pending()):
             self._serve_callbacks(self.executors[index])
