@@ -27,6 +27,10 @@ from sc_model.timing import StepSchedule, seconds
 # Lock-step: a command of a writer the graph has not attributed yet is held this long [s] (real time: dropped).
 LOCKSTEP_ATTRIBUTION_TIMEOUT = 0.5
 STALL_GAP = 0.002  # [s] between two deadlines served: the process did not run (the machine stalled it)
+# Real time: the deadlines start with sample 0's first command, once the loop has gone round (the serving that started
+# the plant, a recorder's first batch of the start-up's messages: ~3-5 ms here, 15-25 periods late at every start), or
+# this long after sample 0 without one [s].
+FIRST_COMMAND_WAIT = 0.1
 
 Duties = tuple[float, float, float]
 
@@ -175,12 +179,14 @@ class RealtimePacing:
         self.duties = SAFE_DUTIES  # the newest command (zero voltage until the first)
         self._latest: tuple[int, Duties] | None = None
         self._publish_wall.clear()
+        self._first_command = False  # the deadlines wait for it (after a begin)
         self._running_since_command = 0.0  # wall time [s] the plant has run since the newest command
         self._last_deadline: float | None = None  # monotonic time of the last deadline served
 
     def begin(self) -> None:
-        """Sample 0 is out: the deadlines start now."""
-        self.timer.start(time.monotonic())
+        """Sample 0 is out: the deadlines start with its first command (FIRST_COMMAND_WAIT at the latest)."""
+        self._first_command = True
+        self.timer.start(time.monotonic() + FIRST_COMMAND_WAIT)
 
     def published(self, stamp_ns: int) -> None:
         """Sample ``stamp_ns`` went out now (the command latency counts from here)."""
@@ -198,6 +204,9 @@ class RealtimePacing:
 
     def command(self, stamp_ns: int, duties: Duties) -> None:
         """The newest command: applied from the next deadline on."""
+        if self._first_command:  # the loop has gone round once: the deadlines start now
+            self._first_command = False
+            self.timer.start(time.monotonic())
         self._latest = (stamp_ns, duties)
         self._running_since_command = 0.0
         sent = self._publish_wall.pop(stamp_ns, None)
