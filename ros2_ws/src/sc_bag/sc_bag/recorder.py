@@ -94,6 +94,9 @@ class Recorder(Component):
                "/parameter_events": _EVENTS_QOS, "/rosout": _ROSOUT_QOS, "/diagnostics": REPORT_QOS,
                ACTION_FEEDBACK: _EVENTS_QOS, ACTION_STATUS: _STATUS_QOS}  # as rclpy's ActionServer offers them
         self.bag_names: dict[str, str] = {}  # a root name of RUN_TOPICS -> the bag's (this namespace's) name
+        # The schemas now, not at each topic's first message (~1 ms each, read from the packages' .msg files: a
+        # real-time loop in this process would be late for five periods at each).
+        self.definitions = {topic: message_definition(type_name) for topic, type_name in RUN_TOPICS.items()}
         for topic, type_name in RUN_TOPICS.items():
             subscribed = subscribed_name(topic)
             self.bag_names[topic] = self.resolve_topic_name(subscribed)
@@ -124,8 +127,7 @@ class Recorder(Component):
 
         def take(data: bytes) -> None:
             if topic not in writer.topics:
-                writer.add_topic(topic, RUN_TOPICS[root_name], message_definition(RUN_TOPICS[root_name]),
-                                 self._offered_qos(topic))
+                writer.add_topic(topic, RUN_TOPICS[root_name], self.definitions[root_name], self._offered_qos(topic))
             if stamped:
                 log_time = cdr_stamp_ns(data)
                 if log_time > self.sim_time:

@@ -114,7 +114,10 @@ class PositionControllerNode(Component):
         self.create_hot_subscription(JointState, TOPIC_JOINTS, self.joints_in, qos)
         self.drive_faults = drive_faults_for(self, lockstep)  # real time: the drive's latched faults (pacing)
         self._decode_joints = joint_state_decoder(JOINT_NAMES)
-        for mode in MODES:  # the compiled law loaded now, not at a sample (every law's branch run once)
+        # The compiled kernels loaded now, not at the first sample (a first call loads one from numba's cache: ~4 ms,
+        # 20 periods of a real-time drive late): the speed estimate, and every law's branch run once.
+        crank_speed_estimate(NO_SPEED_SAMPLE, 0.0, self.branch_angle, 0.0, self.speed_filter)
+        for mode in MODES:
             position_law_in_place(self.branch_angle, 0.0, 0.0, self.branch_angle, 0.0, 0.0,
                                   pack(law_gains(self.gains._replace(mode=mode))), self.nominal_packed,
                                   pack(NO_MEMORY), False, True, self.law_output)
