@@ -146,7 +146,7 @@ class FocNode(ManagedComponent):
                                             attribution_timeout=self.join.attribution_timeout)
         self.create_hot_subscription(CurrentCommand, TOPIC_CURRENT_COMMAND, self.command_in, self.qos,
                                      writers=self.command_writers)
-        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self.state_in, self.qos)
+        self.create_hot_subscription(DriveState, TOPIC_DRIVE_STATE, self.state_in, self.qos, urgent=True)
         self.configured = True
         return None
 

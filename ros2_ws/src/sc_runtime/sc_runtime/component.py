@@ -60,12 +60,15 @@ class Component(Node):
 
     # -- ports -----------------------------------------------------------------------------------
     def create_hot_subscription(self, msg_type, topic: str, callback: Callable[[bytes], None], qos,
-                                writers: WriterFilter | None = None, batched: bool = False) -> HotSubscription:
+                                writers: WriterFilter | None = None, batched: bool = False,
+                                urgent: bool = False) -> HotSubscription:
         """A raw subscription that the runtime takes and hands to ``callback(bytes)``; ``batched``: taken every
-        few milliseconds rather than at every round (a reader that only needs everything, in order)."""
+        few milliseconds rather than at every round (a reader that only needs everything, in order); ``urgent``:
+        taken first of the readers a publication in this process reached (a sample whose answer is due within the
+        current-loop period: the FOC's)."""
         subscription = self.create_subscription(msg_type, topic, callback, qos, raw=True,
                                                 callback_group=self.hot_group, event_callbacks=NO_SUBSCRIPTION_EVENTS)
-        hot = HotSubscription(subscription, callback, writers, batched)
+        hot = HotSubscription(subscription, callback, writers, batched, urgent)
         self.hot_subscriptions.append(hot)
         if self.ports_hook is not None:
             self.ports_hook(self)

@@ -162,7 +162,10 @@ class HotExecutor:
             if hot.active and not hot.queued and not hot.batched:
                 hot.queued = True
                 hot.polled = False  # the inbox only (unless the sweep or the wait set queues it as well)
-                queue.append(hot)
+                if hot.urgent:  # (the FOC's samples before the controller's, which the plant publishes first)
+                    queue.insert(0, hot)
+                else:
+                    queue.append(hot)
 
     def _queue_all(self) -> None:
         for hot in self._hot:
@@ -172,12 +175,20 @@ class HotExecutor:
                 self._queue.append(hot)
 
     def _take_queued(self) -> int:
-        """Take the subscriptions queued so far (those their callbacks queue are taken in the next round)."""
+        """Take the subscriptions queued so far, each followed at once by those its callbacks queued (the answer to a
+        sample before the next reader of the round: in real time the FOC's command reached the plant after the
+        controller's law at every position tick, 60-120 us, the p99 of the command latency); what those queue is taken
+        in the next round."""
         queue, self._queue = self._queue, []
         n = 0
         for hot in queue:
             hot.queued = False
             n += hot.take_all()
+            if self._queue:
+                answers, self._queue = self._queue, []
+                for answer in answers:
+                    answer.queued = False
+                    n += answer.take_all()
         if n and self._cpu_at_first_message is None:
             self._first_message()
         return n

@@ -57,13 +57,14 @@ class HotSubscription:
     up again until the filter's attribution timeout.
     """
 
-    __slots__ = ("subscription", "callback", "writers", "batched", "queued", "polled", "active", "inbox",
+    __slots__ = ("subscription", "callback", "writers", "batched", "urgent", "queued", "polled", "active", "inbox",
                  "local_gids", "_taker", "_handle", "_type", "_held", "_next_retry")
 
     def __init__(self, subscription, callback: Callable[[bytes], None], writers: WriterFilter | None = None,
-                 batched: bool = False) -> None:
+                 batched: bool = False, urgent: bool = False) -> None:
         self.subscription = subscription
         self.batched = batched
+        self.urgent = urgent  # taken first of the readers queued (sc_runtime.component.create_hot_subscription)
         self.queued = False  # in the runtime's queue of subscriptions to take
         self.polled = True  # the middleware's samples are taken too, not only the inbox (cleared by an inbox delivery)
         self.active = False  # set by the runtime: its node has started and not finished
