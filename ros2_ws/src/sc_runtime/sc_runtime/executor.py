@@ -4,8 +4,9 @@ One loop, in this order, until every component has finished and reported (or a s
 
     take       the hot subscriptions that may have data, each message handed to its node's
                callback: those a hot publisher of this process has just handed bytes to (their
-               inboxes: the exchange inside a process is direct, sc_runtime.hot; a callback's
-               answer is taken in the next round, no wait), those the wait set reported ready, and
+               inboxes: the exchange inside a process is direct, sc_runtime.hot; the urgent ones
+               first, the FOC's samples; a callback's answers right after it, what those answer
+               in the next round, no wait), those the wait set reported ready, and
                all of them every SWEEP_INTERVAL (samples from other processes, in a busy loop);
                batched subscriptions (a recorder's) every BATCH_INTERVAL
     pace       real time: call each paced timer whose wall-clock deadline has come
