@@ -27,9 +27,11 @@ from sc_model.timing import StepSchedule, seconds
 # Lock-step: a command of a writer the graph has not attributed yet is held this long [s] (real time: dropped).
 LOCKSTEP_ATTRIBUTION_TIMEOUT = 0.5
 STALL_GAP = 0.002  # [s] between two deadlines served: the process did not run (the machine stalled it)
-# Real time: the deadlines start with sample 0's first command, once the loop has gone round (the serving that started
-# the plant, a recorder's first batch of the start-up's messages: ~3-5 ms here, 15-25 periods late at every start), or
-# this long after sample 0 without one [s].
+# Real time: the deadlines start FIRST_COMMAND_SETTLE after sample 0's first command, once the loop has gone round a
+# few times (the serving that started the plant, a recorder's first batches: the start-up's messages and each topic's
+# declaration at its first sample, 2-5 ms here, were 15-25 periods late at every start), or FIRST_COMMAND_WAIT after
+# sample 0 without one [s].
+FIRST_COMMAND_SETTLE = 0.01
 FIRST_COMMAND_WAIT = 0.1
 
 Duties = tuple[float, float, float]
@@ -172,6 +174,7 @@ class RealtimePacing:
         self.max_lateness = 0.0
         self.lateness = 0.0  # of the last deadline served [s]: how far behind its clock the plant is
         self.command_age_max = 0
+        self.start_delay = 0.0  # [s] from sample 0 to the deadlines' start
         self._in_stall = False
         self._forget()
 
@@ -184,9 +187,11 @@ class RealtimePacing:
         self._last_deadline: float | None = None  # monotonic time of the last deadline served
 
     def begin(self) -> None:
-        """Sample 0 is out: the deadlines start with its first command (FIRST_COMMAND_WAIT at the latest)."""
+        """Sample 0 is out: the deadlines start after its first command (FIRST_COMMAND_WAIT at the latest)."""
         self._first_command = True
-        self.timer.start(time.monotonic() + FIRST_COMMAND_WAIT)
+        self._begun = time.monotonic()
+        self.start_delay = FIRST_COMMAND_WAIT
+        self.timer.start(self._begun + FIRST_COMMAND_WAIT)
 
     def published(self, stamp_ns: int) -> None:
         """Sample ``stamp_ns`` went out now (the command latency counts from here)."""
@@ -204,9 +209,11 @@ class RealtimePacing:
 
     def command(self, stamp_ns: int, duties: Duties) -> None:
         """The newest command: applied from the next deadline on."""
-        if self._first_command:  # the loop has gone round once: the deadlines start now
+        if self._first_command:  # the loop has gone round: the deadlines start soon
             self._first_command = False
-            self.timer.start(time.monotonic())
+            origin = time.monotonic() + FIRST_COMMAND_SETTLE
+            self.start_delay = origin - self._begun
+            self.timer.start(origin)
         self._latest = (stamp_ns, duties)
         self._running_since_command = 0.0
         sent = self._publish_wall.pop(stamp_ns, None)
@@ -285,7 +292,8 @@ class RealtimePacing:
                "commands_late": float(self.commands_late), "max_lateness": self.max_lateness,
                "final_lateness": self.lateness,
                "command_age_max": seconds(self.command_age_max),
-               "achieved_rate": self.node.k / wall_time if wall_time > 0 else 0.0}
+               "deadlines_start_delay": self.start_delay,
+               "achieved_rate": self.node.k / (wall_time - self.start_delay) if wall_time > self.start_delay else 0.0}
         if self.latencies:
             out["latency_p50"] = percentile(self.latencies, 0.5)
             out["latency_p99"] = percentile(self.latencies, 0.99)
