@@ -213,12 +213,15 @@ def test_in_real_time_a_trip_then_a_reset_recovers_without_a_second_trip(tmp_pat
         assert run.returncode in (3, 4) and "TRIPPED: plant_node at " in output, output
     finally:
         stop(run)
-    codes = [decode_drive_fault(m.data)[0] for m in Bag(out).raw(["/drive/state"])]
+    # (by the samples' stamps: a real-time recorder may miss samples of /drive/state, best effort, so their index is
+    # not their step)
+    states = list(Bag(out).raw(["/drive/state"]))
+    codes = [decode_drive_fault(m.data)[0] for m in states]
     changes = [codes[k] for k in range(1, len(codes)) if codes[k] != codes[k - 1]]
     assert codes[0] == FAULT_NONE and len(changes) == 2 and changes[-1] == FAULT_NONE  # tripped once, then cleared
-    trip, reset = (k for k in range(1, len(codes)) if codes[k] != codes[k - 1])
+    trip, reset = (states[k].log_time * 1e-9 for k in range(1, len(codes)) if codes[k] != codes[k - 1])  # [s]
     s = _states(out)
-    tripped = (s["time"] > (trip // 5 + 5) * 1e-3) & (s["time"] < reset // 5 * 1e-3)  # 5 ms after the trip: heard
+    tripped = (s["time"] > trip + 5e-3) & (s["time"] < reset)  # 5 ms after the trip: heard
     assert len(set(s["gamma_hat"][tripped])) == 1 and len(set(s["beta_hat"][tripped])) == 1  # held, tripped
     # No wind-up: after the reset the run is the step from rest with the new limit, as a fresh start makes it (the
     # estimates reach what they reach there, not more).
@@ -226,5 +229,5 @@ def test_in_real_time_a_trip_then_a_reset_recovers_without_a_second_trip(tmp_pat
     for name in ("gamma_hat", "beta_hat"):
         assert np.max(np.abs(s[name])) <= 1.1 * np.max(np.abs(fresh[name])), name
     assert s["slider_position"].max() <= fresh["slider_position"].max() + 1e-3
-    assert s["time"][-1] - reset * 2e-4 > 5.0  # time to settle after the reset
+    assert s["time"][-1] - reset > 5.0  # time to settle after the reset
     assert abs(s["slider_position"][-1] - s["target_position"][-1]) < 0.5e-3  # recovered: at the target
