@@ -21,6 +21,7 @@ from sc_bag.bag_reader import Bag
 from sc_model.protection import FAULT_COMMAND_TIMEOUT
 from sc_plant.config import load_plant_params
 from sc_runtime.cdr import decode_current_command, decode_drive_state
+from sc_runtime.executor import BATCH_OVERDUE
 
 FOC_WATCHDOG = 0.05  # foc_node command_watchdog (controller.yaml) [s]
 RAMP_RATE = 2000.0  # foc_node ramp_rate [A/s]
@@ -126,9 +127,13 @@ def test_a_stopped_controller_trips_the_drives_command_watchdog_which_stays_latc
     # included.
     drive = [(stamp, values.torque) for stamp, values, _, _ in map(decode_drive_state,
                                                                     (m.data for m in bag.raw(["/drive/state"])))]
+    # (On a starved machine, exit 4, the plant catches up on missed deadlines with the FOC's newest duties, computed
+    # for an earlier sample: the current settles off its reference, by 20 % once under the whole suite; the command is
+    # held all the same.)
     held = [torque for stamp, torque in drive if last_ns + 5_000_000 <= stamp < trip_ns]
-    assert len(held) > 100 and all(abs(torque - kt * iq_last) < 0.01 * kt * abs(iq_last) for torque in held), \
-        (kt * iq_last, min(held), max(held))
+    tolerance = 0.01 if proc.returncode == 3 else 0.25
+    assert len(held) > 100 and all(abs(torque - kt * iq_last) < tolerance * kt * abs(iq_last) for torque in held), \
+        (kt * iq_last, min(held), max(held), proc.returncode)
     zero_from = trip_ns + round((abs(iq_last) / RAMP_RATE + SETTLE) * 1e9)
     silent = [abs(torque) for stamp, torque in drive if stamp >= zero_from]
     assert len(silent) > 2500 and max(silent) < ZERO_TORQUE, max(silent)  # (> 0.5 s of samples)
@@ -139,8 +144,11 @@ def test_a_stopped_controller_trips_the_drives_command_watchdog_which_stays_latc
     statuses = _foc_statuses(bag)
     levels = [level for _, level, _ in statuses if level != 1]  # (not the WARN of waiting to start)
     assert [level for i, level in enumerate(levels) if i == 0 or levels[i - 1] != level] == [0, 2] * (earlier + 1)
+    # (The recorder logs a status at the newest loop stamp it has taken: a real-time loop behind its deadlines takes
+    # its batch up to BATCH_OVERDUE, 20 ms, late; 11.8 and 18.6 ms seen under load.)
     faulted = [(log_time, values) for log_time, level, values in statuses if level == 2 and log_time > trip_ns - 10e6]
-    assert abs(faulted[0][0] - trip_ns) < 10_000_000 and faulted[-1][0] == round(DURATION * 1e9), faulted[-1][0]
+    assert abs(faulted[0][0] - trip_ns) < 10_000_000 + round(BATCH_OVERDUE * 1e9), (faulted[0][0], trip_ns)
+    assert faulted[-1][0] == round(DURATION * 1e9), faulted[-1][0]
     assert all(values["fault"] == str(FAULT_COMMAND_TIMEOUT) and "no current command for more than 50 ms"
                in values["fault reason"] for _, values in faulted)
     assert abs(float(faulted[0][1]["iq* applied [A]"]) - iq_last) < 1e-4
