@@ -157,19 +157,21 @@ class DiagnosticFields(NamedTuple):
     values: list[tuple[str, str]]  # (key, value)
 
 
-def _read_string(data: bytes, offset: int) -> tuple[str, int]:
-    """The CDR string at (or aligned after) ``offset`` of a message (its encapsulation included), the offset after."""
-    offset += _pad(offset, 4)
-    (length,) = _COUNT.unpack_from(data, offset)
-    offset += 4
-    if length < 1 or offset + length > len(data):
-        raise CdrError("a string runs past the message's end")
-    return data[offset:offset + length - 1].decode(), offset + length
-
-
 def _read_count(data: bytes, offset: int) -> tuple[int, int]:
+    """The uint32 at (or aligned after) ``offset`` of a message (its encapsulation included: offsets from byte 0, whose
+    alignment is the body's), the offset after it."""
     offset += _pad(offset, 4)
+    if offset + 4 > len(data):
+        raise CdrError("message too short")
     return _COUNT.unpack_from(data, offset)[0], offset + 4
+
+
+def _read_string(data: bytes, offset: int, what: str = "a string") -> tuple[str, int]:
+    """The CDR string at (or aligned after) ``offset`` (as :func:`_read_count`), the offset after it."""
+    length, offset = _read_count(data, offset)
+    if length < 1 or offset + length > len(data):
+        raise CdrError(f"bad {what}")
+    return data[offset:offset + length - 1].decode(errors="replace"), offset + length
 
 
 def decode_diagnostic_array(data: bytes) -> tuple[int, list[DiagnosticFields]]:
@@ -194,7 +196,7 @@ def decode_diagnostic_array(data: bytes) -> tuple[int, list[DiagnosticFields]]:
                 value, offset = _read_string(data, offset)
                 values.append((key, value))
             statuses.append(DiagnosticFields(level, name, message, hardware_id, values))
-    except (struct.error, IndexError, UnicodeDecodeError) as error:
+    except (struct.error, IndexError) as error:  # (a header or a level byte past the end)
         raise CdrError(f"not a DiagnosticArray: {error}") from None
     return sec * NS + nanosec, statuses
 
@@ -299,12 +301,8 @@ def decode_drive_fault(data: bytes) -> tuple[int, str]:
     if 4 + off + 4 > len(data):
         raise CdrError("message too short")
     fault = data[4 + off - 1]
-    off += _pad(off, 4)
-    (length,) = struct.unpack_from("<I", data, 4 + off)
-    start = 4 + off + 4
-    if length < 1 or start + length > len(data):
-        raise CdrError("bad fault_reason")
-    return fault, data[start:start + length - 1].decode(errors="replace")
+    reason, _ = _read_string(data, 4 + off, "fault_reason")
+    return fault, reason
 
 
 def decode_pwm(data: bytes) -> tuple[int, tuple[float, float, float]]:
@@ -330,22 +328,15 @@ def decode_current_command(data: bytes) -> tuple[int, float, float]:
 def decode_joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...]]:
     """(stamp [ns], names, positions, velocities) of sensor_msgs/JointState bytes."""
     stamp, off = _header(data)
+    count, at = _read_count(data, 4 + off)
     names = []
-    off += _pad(off, 4)
-    (count,) = struct.unpack_from("<I", data, 4 + off)
-    off += 4
     for _ in range(count):
-        off += _pad(off, 4)
-        (length,) = struct.unpack_from("<I", data, 4 + off)
-        start = 4 + off + 4
-        if length < 1 or start + length > len(data):
-            raise CdrError("bad joint name")
-        names.append(data[start:start + length - 1].decode(errors="replace"))
-        off += 4 + length
+        name, at = _read_string(data, at, "joint name")
+        names.append(name)
     sequences = []
     for _ in range(2):  # position, velocity
-        off += _pad(off, 4)
-        (n,) = struct.unpack_from("<I", data, 4 + off)
-        values, off = _doubles(data, off + 4, n)
+        n, at = _read_count(data, at)
+        values, off = _doubles(data, at - 4, n)
+        at = 4 + off
         sequences.append(values)
     return stamp, names, sequences[0], sequences[1]

@@ -16,6 +16,7 @@ import time
 
 from sc_runtime.cdr import CdrError, decode_diagnostic_array
 from sc_runtime.pacing import LOCKSTEP_ATTRIBUTION_TIMEOUT, ranked
+from sc_runtime.topics import TOPIC_DIAGNOSTICS
 
 
 class LockstepJoin:
@@ -134,20 +135,19 @@ class DriveFaultListener:
         from diagnostic_msgs.msg import DiagnosticArray
 
         from sc_runtime.qos import DIAGNOSTICS_QOS
-        from sc_runtime.topics import TOPIC_DIAGNOSTICS
 
         prefix = node.get_namespace().rstrip("/")
         self._drive_nodes = {f"{prefix}/{name}".lstrip("/") for name in ("plant_node", "foc_node")}
         self.faulted: set[str] = set()  # the drive's nodes with a latched fault
-        self.unreadable = 0  # /diagnostics messages that were not a DiagnosticArray in little-endian CDR (dropped)
+        self._counts = node.counts
         node.create_hot_subscription(DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_data, DIAGNOSTICS_QOS)
 
     def _on_data(self, data: bytes) -> None:
         """Keep which of the drive's nodes has a latched fault (its status's ``fault`` value not 0)."""
         try:
             _, statuses = decode_diagnostic_array(data)  # (rclpy's conversion: ~0.1 ms, two periods late)
-        except CdrError:
-            self.unreadable += 1
+        except CdrError as error:
+            self._counts.drop(TOPIC_DIAGNOSTICS, str(error))
             return
         for status in statuses:
             if status.name in self._drive_nodes:
