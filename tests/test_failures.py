@@ -8,6 +8,7 @@ import signal
 import time
 
 from conftest import DOMAIN_ID, _processes_in_domain, pid_of, start_run_system, stop, wait_for_steps
+from sc_bag.bag_reader import Bag
 
 
 def test_a_frozen_foc_times_out_naming_the_node_and_the_stamp(tmp_path):
@@ -88,3 +89,12 @@ def test_a_real_time_run_starved_on_purpose_says_so_and_exits_4(tmp_path):
     assert 0 <= plant["missed_deadlines_in_stalls"] <= plant["missed_deadlines"] <= plant["steps"] + 1
     assert 0 <= plant["commands_late"] <= plant["steps"] + 1  # every step, the last included, can miss
     assert "missed deadlines" in stdout and "commands late" in stdout
+    # The controller link's latency on the drive's clock (a position sample at the FOC to its command's receipt):
+    # p50 / p99 / max in run.json, the summary and, over the last second, the FOC's /diagnostics.
+    foc = run["reports"]["foc_node"]["metrics"]
+    link = [foc[f"controller_link_{q}"] for q in ("p50", "p99", "max")]
+    assert 0 < link[0] <= link[1] <= link[2], foc
+    assert f"controller link        p50 {link[0] * 1e6:.0f} us, p99 {link[1] * 1e6:.0f} us" in stdout, stdout
+    keys = {kv.key for _, _, array in Bag(out).decoded(["/diagnostics"]) for status in array.status
+            if status.name == "foc_node" for kv in status.values}
+    assert {f"controller link latency {q}, last period [us]" for q in ("p50", "p99", "max")} <= keys, keys
