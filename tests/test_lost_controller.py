@@ -16,12 +16,13 @@ import subprocess
 import sys
 import time
 
+import pytest
 from conftest import DOMAIN_ID, ROOT, _processes_in_domain, pid_of, start_run_system, stop, wait_for_steps
+from sc_bag.analyze import load_run
 from sc_bag.bag_reader import Bag
 from sc_model.protection import FAULT_COMMAND_TIMEOUT
 from sc_plant.config import load_plant_params
 from sc_runtime.cdr import decode_current_command, decode_drive_state
-from sc_runtime.executor import BATCH_OVERDUE
 
 FOC_WATCHDOG = 0.05  # foc_node command_watchdog (controller.yaml) [s]
 RAMP_RATE = 2000.0  # foc_node ramp_rate [A/s]
@@ -50,10 +51,12 @@ def _wait_for_trips(log: pathlib.Path, count: int, timeout: float) -> bool:
 
 
 def _foc_statuses(bag: Bag) -> list[tuple[int, int, dict[str, str]]]:
-    """(log time [ns], level, key-values) of every status of foc_node on /diagnostics in the bag."""
-    return [(log_time, status.level[0] if isinstance(status.level, bytes) else status.level,
+    """(stamp [ns], level, key-values) of every status of foc_node on /diagnostics in the bag; the stamp is the FOC's
+    last sample's when it reported (simulated time, whatever the recorder's lag)."""
+    return [(array.header.stamp.sec * 1_000_000_000 + array.header.stamp.nanosec,
+             status.level[0] if isinstance(status.level, bytes) else status.level,
              {kv.key: kv.value for kv in status.values})
-            for _, log_time, array in bag.decoded(["/diagnostics"]) for status in array.status
+            for _, _, array in bag.decoded(["/diagnostics"]) for status in array.status
             if status.name == "foc_node"]
 
 
@@ -144,15 +147,15 @@ def test_a_stopped_controller_trips_the_drives_command_watchdog_which_stays_latc
     statuses = _foc_statuses(bag)
     levels = [level for _, level, _ in statuses if level != 1]  # (not the WARN of waiting to start)
     assert [level for i, level in enumerate(levels) if i == 0 or levels[i - 1] != level] == [0, 2] * (earlier + 1)
-    # (The recorder logs a status at the newest loop stamp it has taken: a real-time loop behind its deadlines takes
-    # its batch up to BATCH_OVERDUE, 20 ms, late; 11.8 and 18.6 ms seen under load.)
-    faulted = [(log_time, values) for log_time, level, values in statuses if level == 2 and log_time > trip_ns - 10e6]
-    assert abs(faulted[0][0] - trip_ns) < 10_000_000 + round(BATCH_OVERDUE * 1e9), (faulted[0][0], trip_ns)
+    # (By the statuses' stamps: the recorder logs a status at the newest loop stamp it has taken, and a real-time loop
+    # behind its deadlines takes its batch up to 20 ms late, so a log time may fall after the ramp: seen on CI.)
+    faulted = [(stamp, values) for stamp, level, values in statuses if level == 2 and stamp >= trip_ns]
+    assert faulted[0][0] == trip_ns, (faulted[0][0], trip_ns)  # published at the sample that tripped
     assert faulted[-1][0] == round(DURATION * 1e9), faulted[-1][0]
     assert all(values["fault"] == str(FAULT_COMMAND_TIMEOUT) and "no current command for more than 50 ms"
                in values["fault reason"] for _, values in faulted)
     assert abs(float(faulted[0][1]["iq* applied [A]"]) - iq_last) < 1e-4
-    assert all(float(values["iq* applied [A]"]) == 0.0 for log_time, values in faulted if log_time >= zero_from)
+    assert all(float(values["iq* applied [A]"]) == 0.0 for stamp, values in faulted if stamp >= zero_from)
 
     # The controller's estimates: they moved before the pause, and hold from its last sample before the pause to the
     # end (no wind-up over the pause, nor while the drive reports the fault, which the controller heard). Its last
@@ -172,3 +175,10 @@ def test_a_stopped_controller_trips_the_drives_command_watchdog_which_stays_latc
     controller_statuses = [{kv.key: kv.value for kv in status.values} for _, _, array in bag.decoded(["/diagnostics"])
                            for status in array.status if status.name == "position_controller_node"]
     assert controller_statuses[-1]["adaptation held (drive faults)"] == "foc_node"
+
+    # The bag's analysis shades the trip from its sample to the end (sc_bag.analyze, by the FOC's statuses' stamps;
+    # times from the first /controller/state sample), and a trip reset at the start from then to its clearing.
+    foc_faults = [(start, end) for start, end, node, _ in load_run(out).faults if node == "foc_node"]
+    assert len(foc_faults) == earlier + 1 and foc_faults[-1] == (pytest.approx((trip_ns - stamps[0]) * 1e-9), None), \
+        foc_faults
+    assert all(end is not None and 0 <= start < end for start, end in foc_faults[:-1]), foc_faults

@@ -54,7 +54,7 @@ from sc_runtime.cdr import DriveSample, decode_current_command, decode_drive_sta
 from sc_runtime.faults import FaultChannel
 from sc_runtime.joins import join_for
 from sc_runtime.managed import ManagedComponent
-from sc_runtime.messages import all_finite
+from sc_runtime.messages import all_finite, to_stamp
 from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
@@ -204,6 +204,10 @@ class FocNode(ManagedComponent):
     def last_stamp(self) -> int | None:
         """The stamp [ns] of the last sample taken (None before the run's first)."""
         return self.state_in.last
+
+    def report_stamp(self):
+        """The simulated time of a status or report: the stamp of the last sample taken (None before the first)."""
+        return None if self.last_stamp is None else to_stamp(self.last_stamp)
 
     def not_ready(self) -> str | None:
         """Configured, and its PWM commands are not sent before the plant (and the recorder) are matched."""

@@ -47,7 +47,7 @@ from sc_runtime.cdr import (
 )
 from sc_runtime.component import Component
 from sc_runtime.joins import drive_faults_for
-from sc_runtime.messages import all_finite
+from sc_runtime.messages import all_finite, to_stamp
 from sc_runtime.parameters import RuntimeParameters, declare_all
 from sc_runtime.ports import StampedInput
 from sc_runtime.process import component_main
@@ -238,6 +238,10 @@ class PositionControllerNode(Component):
                       "final_error": final_error(slider, target),
                       "final_crank_angle": theta, "final_sliding_surface": out.sliding_surface,
                       "final_beta_hat": out.beta_hat, "final_gamma_hat": out.gamma_hat}
+
+    def report_stamp(self):
+        """The simulated time of a status or report: the stamp of the last sample taken (None before the first)."""
+        return None if self.joints_in.last is None else to_stamp(self.joints_in.last)
 
     def metrics(self) -> dict[str, float]:
         """The run's final values, and its tracking over every sample (sc_model.metrics: the studies' too)."""
