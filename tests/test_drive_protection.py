@@ -45,11 +45,11 @@ def test_an_overcurrent_trips_the_drive_whatever_the_controller_asks(tmp_path):
     assert final == pytest.approx(ref["slider_position"][-1], abs=1e-12)
 
 
-# How soon the controller hears of a trip depends on the scheduling of 5 kHz Python processes (make test-realtime).
-@pytest.mark.realtime_timing
 def test_in_real_time_the_adaptation_holds_while_the_drive_is_tripped(tmp_path):
     """The controller learns of the trip from /diagnostics (at once on the trip, not from a 5 kHz topic) and its
-    estimates stop integrating: no wind-up while the drive applies nothing (they moved freely before)."""
+    estimates stop integrating: no wind-up while the drive applies nothing (they moved freely before). Composed, the
+    trip's status reaches the controller inside the process ahead of the next sample, whatever the machine's speed:
+    held from the first sample after the trip (through the middleware it came 25-40 ms late at a run's start)."""
     result, _ = run_system(tmp_path, "--duration", "2.0", "--mode", "realtime", "--deployment", "composed",
                            "--param", f"plant.drive_current_limit={DRIVE_LIMIT}",
                            "--param", "controller.current_limit=20.0", "--param", "controller.drive_current_limit=25.0")
@@ -58,8 +58,8 @@ def test_in_real_time_the_adaptation_holds_while_the_drive_is_tripped(tmp_path):
     bag = Bag(tmp_path)
     trip = next(m.log_time for m in bag.raw(["/drive/state"]) if decode_drive_fault(m.data)[0] == FAULT_OVERCURRENT)
     states = [(log_time, msg.beta_hat, msg.gamma_hat) for _, log_time, msg in bag.decoded(["/controller/state"])]
-    late = {(b, g) for t, b, g in states if t > trip + 500_000_000}  # 0.5 s after the trip: the news has come
-    assert len(late) == 1, sorted(late)[:5]  # held from then on
+    after = {(b, g) for t, b, g in states if t > trip}
+    assert len(after) == 1, (trip, sorted(after)[:5])  # held from the first sample after the trip
     # Lock-step does not listen (its samples alone decide a run): there the estimates wind up, as they did in real
     # time before (the reference loop of the same setting).
     ref = run_reference(make_setup("adaptive", "nominal", plant_overrides={"drive_current_limit": DRIVE_LIMIT},

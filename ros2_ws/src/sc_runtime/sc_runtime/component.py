@@ -85,6 +85,11 @@ class Component(Node):
             self.ports_hook(self)
         return hot
 
+    def wired_publishers(self) -> list[HotPublisher]:
+        """Every hot publisher the runtime wires to this process's readers: the hot ports' and /diagnostics' (which
+        stays through a lifecycle cleanup)."""
+        return [*self.hot_publishers, self.diagnostics.publisher]
+
     def release_ports(self) -> None:
         """Destroy every hot publisher and subscription (a lifecycle cleanup: the node's DDS resources go; its
         readers lose the writers, its writers' history goes with them). The runtime stops taking them."""

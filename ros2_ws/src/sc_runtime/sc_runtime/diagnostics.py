@@ -6,7 +6,13 @@ change (a trip, a reset, the start, the end): its level (OK, WARN while it waits
 it dropped messages in the last period, ERROR while a fault is latched or when its run failed),
 a message, and key-values: the state, each input topic's messages received and dropped and its
 rate over the last period, and the node's own figures (fault code and reason, loop rate, peak
-current, lock-step waits, ...).
+current, lock-step waits, ...). The header's stamp is the node's simulated time (its last sample's).
+
+The publisher is a hot one (sc_runtime.hot): the readers in the node's process (the position controller's
+drive-fault listener, a recorder beside it) get a status at once from its inbox, not through the middleware, whose
+reliable in-order delivery held a trip's status behind the repair of a start-up status lost in discovery (the next
+heartbeat, up to 50 ms: a composed controller heard a trip at a run's start 25-35 ms late, and its estimates wound
+up meanwhile); through the middleware while a reader elsewhere is matched. A lifecycle cleanup keeps it.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from sc_runtime.cdr import encode_diagnostic_status
+from sc_runtime.hot import HotPublisher
 from sc_runtime.qos import DIAGNOSTICS_QOS, NO_PUBLISHER_EVENTS
 from sc_runtime.topics import TOPIC_DIAGNOSTICS
 
@@ -36,8 +43,9 @@ class Diagnostics:
 
     def __init__(self, component) -> None:
         self.component = component
-        self.publisher = component.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS,
-                                                    event_callbacks=NO_PUBLISHER_EVENTS)
+        self.publisher = HotPublisher(component.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, DIAGNOSTICS_QOS,
+                                                                 event_callbacks=NO_PUBLISHER_EVENTS),
+                                      0, (component.get_namespace(), component.get_name()))
         self.published = 0
         self._due = 0.0
         self._last_time = time.monotonic()
@@ -54,6 +62,9 @@ class Diagnostics:
 
     def publish(self, now: float | None = None) -> None:
         """Publish the component's status now (and the next one PERIOD later)."""
+        if not self.publisher.attached:  # (not wired to this process's readers yet: at the runtime's first look)
+            self._due = 0.0
+            return
         now = time.monotonic() if now is None else now
         self._due = now + PERIOD
         component, counts = self.component, self.component.counts

@@ -364,7 +364,7 @@ class HotExecutor:
                     readers.setdefault(topic, []).append(hot)
         writers: dict[str, list] = {}
         for component in self.components:
-            for publisher in component.hot_publishers:
+            for publisher in component.wired_publishers():
                 writers.setdefault(publisher.topic_name, []).append(publisher)
                 here = readers.get(publisher.topic_name, [])
                 publisher.attach(self.deliver)
@@ -403,7 +403,7 @@ class HotExecutor:
         subscriptions of its topic in this process (a reader elsewhere, or one here that is not hot)."""
         local = self._local_readers
         for component in self.components:
-            for publisher in component.hot_publishers:
+            for publisher in component.wired_publishers():
                 publisher.set_remote(publisher.publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
 
     def _first_message(self) -> None:
@@ -417,7 +417,7 @@ class HotExecutor:
         is acknowledged by its readers, then free the take buffers."""
         deadline = time.monotonic() + ack_timeout
         for component in self.components:
-            for publisher in component.hot_publishers:
+            for publisher in component.wired_publishers():
                 publisher.wait_acked(max(0.0, deadline - time.monotonic()))
             component.reporter.wait_acked(max(0.0, deadline - time.monotonic()))
             for hot in component.hot_subscriptions:

@@ -192,6 +192,11 @@ class HotPublisher:
         self._notify = notify
 
     @property
+    def attached(self) -> bool:
+        """Whether the runtime has wired it to this process's readers (:meth:`attach`)."""
+        return self._notify is not None
+
+    @property
     def gid(self) -> bytes:
         """The middleware's GID of this writer."""
         if self._gid is None:
