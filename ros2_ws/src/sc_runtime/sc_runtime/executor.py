@@ -417,8 +417,8 @@ class HotExecutor:
         is acknowledged by its readers, then free the take buffers."""
         deadline = time.monotonic() + ack_timeout
         for component in self.components:
-            for publisher in component.wired_publishers():
-                publisher.wait_acked(max(0.0, deadline - time.monotonic()))
+            for publisher in component.hot_publishers:  # (not /diagnostics: a reader stopped elsewhere would use up
+                publisher.wait_acked(max(0.0, deadline - time.monotonic()))  # the time the loop's samples need)
             component.reporter.wait_acked(max(0.0, deadline - time.monotonic()))
             for hot in component.hot_subscriptions:
                 hot.close()
