@@ -11,7 +11,7 @@ current, lock-step waits, ...). The header's stamp is the node's simulated time 
 The publisher is a hot one (sc_runtime.hot): the readers in the node's process (the position controller's
 drive-fault listener, a recorder beside it) get a status at once from its inbox, not through the middleware, whose
 reliable in-order delivery held a trip's status behind the repair of a start-up status lost in discovery (the next
-heartbeat, up to 50 ms: a composed controller heard a trip at a run's start 25-35 ms late, and its estimates wound
+heartbeat, up to 50 ms: a composed controller heard a trip at a run's start 25-40 ms late, and its estimates wound
 up meanwhile); through the middleware while a reader elsewhere is matched. A lifecycle cleanup keeps it.
 """
 
