@@ -1,6 +1,7 @@
 #!/bin/bash
 # Side by side: a measurement of an earlier commit and of this checkout, alternated (so that the machine's
-# noise hits both alike). WHAT is "composed" (the default: the composed lock-step 3 s run with the recorder, its
+# noise hits both alike), the order swapped every round (REV first in odd rounds, this checkout first in even ones:
+# the first run of a pair ran ahead of the second here, even with the same code on both sides). WHAT is "composed" (the default: the composed lock-step 3 s run with the recorder, its
 # real-time factor) or "study" (make bench's study rows: the sequential reference loop's and the batch engine's
 # scenarios of 3 s per second, and the whole study of 1000 scenarios).
 #
@@ -26,7 +27,9 @@ for tree in "$old/tree" "$here"; do  # compile and load every kernel once
      --out "$old/warm" --overwrite > /dev/null && if [ "$what" = study ]; then python -m sc_study.batch; fi)
 done
 for round in $(seq "$rounds"); do
-  for tree in "$old/tree" "$here"; do
+  order=("$old/tree" "$here")
+  if (( round % 2 == 0 )); then order=("$here" "$old/tree"); fi
+  for tree in "${order[@]}"; do
     label=$([ "$tree" = "$here" ] && echo "this checkout" || echo "$rev")
     if [ "$what" = study ]; then
       (cd "$tree/scripts" && source ../env.sh && python -c "import sys; from bench import study_speed; \
