@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -126,6 +127,10 @@ def test_killed_controller_torque_goes_to_zero_and_a_reset_resumes(tmp_path):
     assert resumed and max(resumed) > 10 * max(silent) + 1e-4  # the run continues under control
 
 
+WATCHDOG_REASON = re.compile(r"last answered (\d+\.\d+) s, came at (\d+\.\d+) s"
+                             r"(?:; (\d+\.\d+) ms of simulated time caught up meanwhile)?\)")
+
+
 # Real time on this shared 2-core machine: passed 7 of the last 9 runs here (the failures were stalls of the whole
 # machine, e.g. a restart taking 7 s or a later over-current trip); `make test-realtime` runs it.
 @pytest.mark.realtime_timing
@@ -162,8 +167,13 @@ def test_killed_foc_trips_the_power_stage_to_zero_voltage_until_a_reset(tmp_path
     faulted = [(stamp, reason) for (stamp, _, _, _), (code, reason) in drive if code == FAULT_COMMAND_TIMEOUT]
     trip, reason = faulted[0]
     assert "no PWM command for more than 250 ms" in reason
-    # Tripped one watchdog period after the last command (the plant may have missed the FOC's very last ones).
-    assert abs(trip - (last_pwm + round(PWM_WATCHDOG * 1e9))) <= 5_000_000
+    # Tripped once the plant had run the watchdog's 250 ms of wall time since the last command came (a stall counted
+    # as one period): 250 ms of simulated time after it came plus what the plant caught up meanwhile (steps back to
+    # back after a stall: 19-31 ms here with one process per node), never before the last recorded command's 250 ms.
+    answered, came, caught_up = WATCHDOG_REASON.search(reason).groups()
+    assert float(answered) <= float(came) and trip >= last_pwm + round(PWM_WATCHDOG * 1e9) - 200_000, (trip, reason)
+    caught_up_ns = round(float(caught_up or 0.0) * 1e6)
+    assert abs(trip - round(float(came) * 1e9) - round(PWM_WATCHDOG * 1e9) - caught_up_ns) <= 1_000_000, (trip, reason)
     cleared = next(stamp for (stamp, _, _, _), (code, _) in drive if stamp > trip and code == FAULT_NONE)
     assert cleared > first_new_pwm  # the reset succeeded only once the new FOC's commands arrived
     # Zero voltage from the trip until the reset, PWM commands of the new FOC included (a sample reports the

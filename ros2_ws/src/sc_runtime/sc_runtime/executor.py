@@ -65,6 +65,10 @@ REALTIME_SWEEP_INTERVAL = 0.0002
 # than the takes (the hot topics keep 1 s of samples for a reader that lags).
 BATCH_INTERVAL = 0.002
 BATCH_OVERDUE = 0.02  # [s] past BATCH_INTERVAL after which a real-time loop takes its batch whatever its slack
+# [s] past SERVICE_INTERVAL after which a real-time loop serves whatever its slack: one behind its deadlines has none,
+# and its services (a ~/reset_fault, a parameter) went unanswered (one process per node in real time, 15-50 % of its
+# periods late here: a reset unanswered in five calls of 2 s).
+SERVICE_OVERDUE = 0.1
 # How long a component may wait for its peers before it says what it waits for, and how often it says it again [s]
 # (its start_timeout, 0 by default when started by hand, may be no limit).
 START_PATIENCE = 10.0
@@ -131,14 +135,14 @@ class HotExecutor:
                     if not component.finished:
                         component.on_stop()
             now = time.monotonic()
-            if self._serve_now or (now >= next_service and self._slack(now)):
+            if self._serve_now or (now >= next_service and (self._slack(now) or now >= next_service + SERVICE_OVERDUE)):
                 every, self._serve_now = self._serve_now, False
                 next_service = now + SERVICE_INTERVAL
                 if every:
                     next_turn = now + turns
                 if self._serve(now, every):
                     return
-            elif now >= next_turn and self._slack(now):
+            elif now >= next_turn and (self._slack(now) or now >= next_turn + SERVICE_OVERDUE):
                 next_turn = now + turns
                 self._serve_component(self._turn)
                 self._turn = (self._turn + 1) % len(self.executors)
