@@ -135,14 +135,14 @@ class HotExecutor:
                     if not component.finished:
                         component.on_stop()
             now = time.monotonic()
-            if self._serve_now or (now >= next_service and (self._slack(now) or now >= next_service + SERVICE_OVERDUE)):
+            if self._serve_now or self._may_serve(now, next_service):
                 every, self._serve_now = self._serve_now, False
                 next_service = now + SERVICE_INTERVAL
                 if every:
                     next_turn = now + turns
                 if self._serve(now, every):
                     return
-            elif now >= next_turn and (self._slack(now) or now >= next_turn + SERVICE_OVERDUE):
+            elif self._may_serve(now, next_turn):
                 next_turn = now + turns
                 self._serve_component(self._turn)
                 self._turn = (self._turn + 1) % len(self.executors)
@@ -248,6 +248,10 @@ class HotExecutor:
         next deadline."""
         timers = self._timers
         return not timers or (not self._queue and min(t.due for t in timers) - now > SERVE_MARGIN)
+
+    def _may_serve(self, now: float, due: float) -> bool:
+        """A serving ``due`` [s, monotonic] may run now: in the slack, or SERVICE_OVERDUE after it came due."""
+        return now >= due and (self._slack(now) or now >= due + SERVICE_OVERDUE)
 
     def _serve(self, now: float, every: bool) -> bool:
         """Everything that is not hot (with ``every``, every component's rclpy callbacks too: at a start, an end, a

@@ -184,7 +184,7 @@ class RealtimePacing:
         self._publish_wall.clear()
         self._first_command = False  # the deadlines wait for it (after a begin)
         self._running_since_command = 0.0  # wall time [s] the plant has run since the newest command
-        self._command_came = 0  # the stamp [ns] of the plant's sample when the newest command arrived
+        self._command_came = 0  # the plant's sample (its k) when the newest command arrived
         self._last_deadline: float | None = None  # monotonic time of the last deadline served
 
     def begin(self) -> None:
@@ -217,7 +217,7 @@ class RealtimePacing:
             self.timer.start(origin)
         self._latest = (stamp_ns, duties)
         self._running_since_command = 0.0
-        self._command_came = self.node.schedule.stamp_ns(self.node.k)
+        self._command_came = self.node.k  # (its stamp only at a trip)
         sent = self._publish_wall.pop(stamp_ns, None)
         if sent is not None:
             self.latencies.append(time.perf_counter() - sent)
@@ -255,8 +255,9 @@ class RealtimePacing:
             self.duties = latest[1]
             self.command_age_max = max(self.command_age_max, stamp_ns - latest[0])
             if self._running_since_command > self.watchdog:
+                came = seconds(node.schedule.stamp_ns(self._command_came))
                 self.trip(f"no PWM command for more than {self.watchdog * 1e3:g} ms of running (last answered "
-                          f"{seconds(latest[0]):.4f} s, came at {seconds(self._command_came):.4f} s"
+                          f"{seconds(latest[0]):.4f} s, came at {came:.4f} s"
                           f"{self._caught_up(stamp_ns)}): zero voltage", stamp_ns)
         if node.k == node.last_step:
             node.end()
@@ -271,7 +272,7 @@ class RealtimePacing:
     def _caught_up(self, stamp_ns: int) -> str:
         """What of the simulated time since the newest command came the plant did not run in wall time (steps run
         back to back after a stall or a late period: the watchdog counts a gap of at most one period), said, or ""."""
-        caught_up = seconds(stamp_ns - self._command_came) - self._running_since_command
+        caught_up = seconds(stamp_ns - self.node.schedule.stamp_ns(self._command_came)) - self._running_since_command
         return f"; {caught_up * 1e3:.1f} ms of simulated time caught up meanwhile" if caught_up >= 1e-3 else ""
 
     def resume(self) -> None:
