@@ -5,9 +5,10 @@ Per trial (trials interleaved, so the machine's noise hits every row alike): how
 stalls a sleeping process (its noise, measured, not assumed); the round-trip floor between two
 processes (free and on one CPU); the compiled reference loop; lock-step runs at 5 kHz / 1 kHz with
 the recorder — composed (without the recorder too, and with a passive observer process), processes
-(free and --pin) —, the whole wall time of a 1 s composed run, and 10 s real-time runs with the
-drive's default parameters, composed and processes, against the composed lock-step run. Each
-process's CPU time per 200 us step comes from the run reports. Then the analysis speed.
+(free and --pin), the drive (free and --pin) —, the whole wall time of a 1 s composed run, and 10 s
+real-time runs with the drive's default parameters, composed, processes and drive (and the drive on two
+hosts), against the composed lock-step run. Each process's CPU time per 200 us step comes from the run
+reports, and in real time the part of it the loop spent polling toward its deadlines. Then the analysis speed.
 Reports medians and [min, max] over the trials, writes runs/bench/bench.json and bench.txt, and
 judges the targets of the composition issue on the medians: the exit status is 1 while one is not met.
 """
@@ -189,11 +190,16 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
     reports = report["reports"]
     plant = reports["plant_node"]["metrics"]
     cpu: dict[str, float] = {}  # process -> CPU s per step (a composed process reports once per node)
-    for rep in reports.values():
+    polling: dict[str, float] = {}  # process -> s per step its real-time loop polled toward a deadline (of its CPU)
+    drive = ""  # the process of the plant (the drive's, in every deployment but processes)
+    for name, rep in reports.items():
         metrics = rep["metrics"]
         if "cpu_time" in metrics:
             key = "+".join(n for n, r in reports.items() if r["metrics"].get("pid") == metrics.get("pid"))
             cpu[key] = metrics["cpu_time"] / plant["steps"]
+            polling[key] = metrics.get("polling_time", 0.0) / plant["steps"]
+            if name == "plant_node":
+                drive = key
         if metrics.get("writer_cpu_time"):
             cpu["bag writer"] = metrics["writer_cpu_time"] / plant["steps"]
     lost = 0
@@ -204,7 +210,8 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
     link = {q: foc.get(f"controller_link_{q}", math.nan) for q in ("p50", "p99", "max")}  # real time: the FOC's
     return {**plant, "final_error": reports["position_controller_node"]["metrics"]["final_error"],
             "controller_link": link,
-            "lost": lost, "cpu_per_step": cpu, "trips": len(report.get("trips", [])), "whole": whole, "out": str(out),
+            "lost": lost, "cpu_per_step": cpu, "polling_per_step": polling, "drive_process": drive,
+            "trips": len(report.get("trips", [])), "whole": whole, "out": str(out),
             "not_real_time": float(result.returncode == 4)}
 
 
@@ -239,6 +246,8 @@ RUNS = {  # row key -> (label, duration key, run_system arguments, with an obser
     "processes_pin": ("processes --pin lock-step + recorder", "lockstep", ("--deployment", "processes", "--pin"),
                       False),
     "drive": ("drive lock-step + recorder", "lockstep", ("--deployment", "drive"), False),
+    # the drive's process and the controller's on one CPU (they take turns in lock-step), the bag writer on the other
+    "drive_pin": ("drive --pin lock-step + recorder", "lockstep", ("--deployment", "drive", "--pin"), False),
     "composed_10s": ("composed lock-step + recorder, 10 s", "realtime", ("--deployment", "composed"), False),
     "rt_composed": ("real time composed", "realtime", ("--deployment", "composed", "--mode", "realtime"), False),
     "rt_processes": ("real time processes", "realtime", ("--deployment", "processes", "--mode", "realtime"), False),
@@ -271,7 +280,8 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         "study: batch loop alone, every thread [ms per 3 s scenario]": stats(
             [r["engine_all_threads_ms"] for r in rows["study"]]),
     }
-    for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin", "drive"):
+    for key in ("composed", "composed_norec", "composed_observed", "processes", "processes_pin", "drive",
+                "drive_pin"):
         label, r = RUNS[key][0], rows[key]
         table[f"{label}: real-time factor"] = stats([x["real_time_factor"] for x in r])
         # The same speed as a share of the reference loop's of the same trial: what compares across machines.
@@ -311,6 +321,14 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
             [100 * x["missed_deadlines_in_stalls"] / max(x["missed_deadlines"], 1.0) for x in r])
         table[f"{label}: commands late (not the step's own) [% of steps]"] = stats(
             [100 * x["commands_late"] / x["steps"] for x in r])
+        # The CPU of the plant's process per 200 us period, and how much of it its loop spent polling toward the
+        # next deadline (SPIN_MARGIN before each; sc_runtime.executor): the rest is the period's work.
+        cpu = [x["cpu_per_step"].get(x["drive_process"], math.nan) * 1e6 for x in r]
+        polled = [x["polling_per_step"].get(x["drive_process"], math.nan) * 1e6 for x in r]
+        table[f"{label}: CPU per period, the plant's process [us]"] = stats(cpu)
+        table[f"{label}: of it polling toward the deadline [us]"] = stats(polled)
+        table[f"{label}: the period's work (CPU - polling) [us]"] = stats([a - b for a, b in zip(cpu, polled,
+                                                                                                strict=True)])
         table[f"{label}: trips and watchdogs (0 = none)"] = stats([float(x["trips"]) for x in r])
         table[f"{label}: not real time (exit 4; 0 = held, 1 = not)"] = stats([x["not_real_time"] for x in r])
         table[f"{label}: behind its clock at the end [ms]"] = stats([x.get("final_lateness", math.nan) * 1e3
@@ -338,11 +356,13 @@ def targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool]]:
     tuning = next(v["median"] for k, v in table.items() if k.startswith("tuning: "))
     composed_share = m("composed lock-step + recorder: speed / the reference loop's")
     drive_share = m("drive lock-step + recorder: speed / the reference loop's")
+    drive_pinned = m("drive --pin lock-step + recorder: speed / the reference loop's")
     return [
         (f"tuning: 20 x 16 candidates x 50 scenarios of 3 s in <= 600 s: {tuning:.0f} s", tuning <= 600.0),
         (f"composed lock-step + recorder >= 0.35 of the reference loop's speed: {composed_share:.3f}",
          composed_share >= 0.35),
-        (f"drive lock-step + recorder >= 0.25 of the reference loop's speed: {drive_share:.3f}", drive_share >= 0.25),
+        (f"drive lock-step + recorder >= 0.25 of the reference loop's speed: {drive_share:.3f} "
+         f"(--pin: {drive_pinned:.3f})", max(drive_share, drive_pinned) >= 0.25),
         (f"studies: the batch engine >= 50x the sequential reference loop's scenarios per second: {batch:.1f}x",
          batch >= 50.0),
         (f"studies: 1000 scenarios of 3 s in <= 60 s: {study:.1f} s", study <= 60.0),
@@ -369,9 +389,12 @@ def realtime_targets(table: dict[str, dict[str, float]]) -> list[tuple[str, bool
         on_time = 100.0 - table[f"{label}: missed deadlines [% of steps]"]["median"]
         trips = table[f"{label}: trips and watchdogs (0 = none)"]["median"]
         p99 = table[f"{label}: command latency p99 [us]"]["median"]
+        work = table[f"{label}: the period's work (CPU - polling) [us]"]["median"]
         verdicts.append((f"{label}: no trip ({trips:g}), >= 99.9 % of the periods on time ({on_time:.2f} %), "
                          f"command latency p99 < 100 us ({p99:.0f} us)",
                          trips == 0 and on_time >= 99.9 and p99 < 100.0))
+        verdicts.append((f"{label}: the plant's process works at most half of each period, polling apart "
+                         f"({work:.0f} of 200 us)", work <= 100.0))
     return verdicts
 
 

@@ -119,13 +119,17 @@ class HotExecutor:
         self._serve_now = True
         self._turn = 0  # the index of the component served next
         self._cpu_at_first_message: float | None = None
+        # [s of wall time] the loop spent polling toward real-time deadlines (rounds that only looked, SPIN_MARGIN
+        # before each): CPU that waits, reported beside the process's CPU (Component.polling_time)
+        self.polling_time = 0.0
+        self._polling_at_first_message = 0.0
         self._wire()
 
     # -- the loop ----------------------------------------------------------------------------------
     def spin(self, stop: Callable[[], bool]) -> None:
         """Run until every component has finished and its report is out; ``stop()`` asks them to stop."""
-        stopping = False
-        next_service = next_turn = next_batch = next_sweep = 0.0
+        stopping = polling = False
+        next_service = next_turn = next_batch = next_sweep = polled_at = 0.0
         take_queued, take_batched, timers = self._take_queued, self._take_batched, self._timers
         turns = SERVICE_INTERVAL / max(len(self.executors), 1)
         while True:
@@ -135,6 +139,9 @@ class HotExecutor:
                     if not component.finished:
                         component.on_stop()
             now = time.monotonic()
+            if polling:  # the last round did nothing but look: its time was spent polling toward a deadline
+                self.polling_time += now - polled_at
+            polling = served = False
             if self._serve_now or self._may_serve(now, next_service):
                 every, self._serve_now = self._serve_now, False
                 next_service = now + SERVICE_INTERVAL
@@ -142,10 +149,12 @@ class HotExecutor:
                     next_turn = now + turns
                 if self._serve(now, every):
                     return
+                served = True
             elif self._may_serve(now, next_turn):
                 next_turn = now + turns
                 self._serve_component(self._turn)
                 self._turn = (self._turn + 1) % len(self.executors)
+                served = True
             if now >= next_sweep:
                 next_sweep = now + (REALTIME_SWEEP_INTERVAL if timers else SWEEP_INTERVAL)
                 self._queue_all()
@@ -157,8 +166,11 @@ class HotExecutor:
                 taken += take_batched()
             if timers and not self._queue and self._fire_timers():  # (after what the last step set off)
                 continue
-            if not taken and not self._queue:  # (batched subscriptions not taken here: each look is a middleware
-                self._idle()                      # take per topic, ~50 us for a recorder's twelve)
+            # (batched subscriptions not taken here: each look is a middleware take per topic, ~50 us for a
+            # recorder's twelve)
+            if not taken and not self._queue:
+                polling = self._idle() and not served
+                polled_at = now
 
     def deliver(self, readers: Sequence[HotSubscription]) -> None:
         """A hot publisher of this process has put a sample in the inboxes of ``readers``: take them next round."""
@@ -213,24 +225,25 @@ class HotExecutor:
             fired |= timer.fire(now)
         return fired
 
-    def _idle(self) -> None:
-        """Nothing to take: fail overdue waits, then block until a message, the next deadline or WAIT_SLICE."""
+    def _idle(self) -> bool:
+        """Nothing to take: fail overdue waits, then block until a message, the next deadline or WAIT_SLICE; True
+        when it did not block (real time, the deadline within SPIN_MARGIN: the loop polls)."""
         now = time.monotonic()
         for wait in self._waits:
             if wait.overdue(now):
                 self._timed_out(wait)
         if not self._hot and self._batched:  # a recorder alone: take in batches, not at every sample's wake-up
             time.sleep(BATCH_INTERVAL)
-            return
+            return False
         timeout = WAIT_SLICE
         if self._timers:
             timeout = min(timeout, min(t.due for t in self._timers) - SPIN_MARGIN - now)
             if timeout <= 0.0:
-                return  # the deadline is close: poll
+                return True  # the deadline is close: poll
         wait_set = self._wait_set
         if wait_set is None:
             time.sleep(timeout)
-            return
+            return False
         wait_set.clear_entities()
         for hot in self._wait_entities:
             wait_set.add_subscription(hot.subscription.handle)
@@ -241,6 +254,7 @@ class HotExecutor:
                 if not hot.queued:
                     hot.queued = True
                     self._queue.append(hot)
+        return False
 
     # -- serving -----------------------------------------------------------------------------------
     def _slack(self, now: float) -> bool:
@@ -414,10 +428,15 @@ class HotExecutor:
             for publisher in component.wired_publishers():
                 publisher.set_remote(publisher.publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
 
+    def _polling_since_first_message(self) -> float:
+        return self.polling_time - self._polling_at_first_message
+
     def _first_message(self) -> None:
         self._cpu_at_first_message = time.process_time()
+        self._polling_at_first_message = self.polling_time
         for component in self.components:
             component.cpu_at_first_message = self._cpu_at_first_message
+            component.polling_time = self._polling_since_first_message
 
     # -- the end -----------------------------------------------------------------------------------
     def shutdown(self, ack_timeout: float = ACK_TIMEOUT) -> None:
