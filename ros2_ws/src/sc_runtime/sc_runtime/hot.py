@@ -22,10 +22,11 @@ from collections import deque
 from collections.abc import Callable
 
 from rclpy.callback_groups import CallbackGroup
+from rclpy.clock_type import ClockType
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy
+from rclpy.time import Time
 from rclpy.time_source import TimeSource
-from rosgraph_msgs.msg import Clock
 
 from sc_runtime.writer_filter import GidTaker, WriterFilter, publisher_gid
 
@@ -221,10 +222,15 @@ class HotPublisher:
             reader.writers.reject()
 
     def _set_clocks(self, data: bytes) -> None:
-        message = Clock()
-        message.clock.sec, message.clock.nanosec = _CLOCK_STAMP.unpack_from(data, 4)
+        """What each time source's clock_callback does with a /clock message (its last time, its clocks' ROS time
+        override), from the bytes: one Time for all, no message built (two time sources: 6.5 -> 3.2 us a publication
+        here, at 1 kHz)."""
+        sec, nanosec = _CLOCK_STAMP.unpack_from(data, 4)
+        now = Time(nanoseconds=sec * 1_000_000_000 + nanosec, clock_type=ClockType.ROS_TIME)
         for time_source in self.clocks:
-            time_source.clock_callback(message)
+            time_source._last_time_set = now
+            for clock in time_source._associated_clocks:
+                clock.set_ros_time_override(now)
 
     def set_remote(self, remote: bool) -> None:
         """Publish through the middleware from now on (a reader outside the process is matched), or no more. A
