@@ -95,16 +95,34 @@ def _param_set(name: str, value: str) -> None:
     assert done.returncode == 0, done.stdout + done.stderr
 
 
-def _set_mode(probe, mode: str) -> None:
-    """Set the controller's mode from the probe's own node: at once, where a param_set.py process takes a second or
-    two to start, while the composed run goes on at several times real time (it may end before the last switch)."""
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
+class ModeSetter:
+    """Sets the controller's mode from the probe's own node, at once: where a param_set.py process takes a second or
+    two to start, and a new parameter client as long to be discovered (a fast machine's composed run went 10 s of
+    simulated time further meanwhile, its last switch 0.5 s before its end), while the run goes on at several times
+    real time. One client, discovered and tried (a get of the mode: both directions of the service matched) before the
+    switches need it."""
 
-    client = AsyncParameterClient(probe.node, "/position_controller_node")
-    assert client.wait_for_services(timeout_sec=10.0), "no parameter services of /position_controller_node"
-    result = probe.call(client.set_parameters([Parameter("mode", value=mode)])).results[0]
-    assert result.successful, result.reason
+    def __init__(self, probe) -> None:
+        from rclpy.parameter_client import AsyncParameterClient
+
+        self.probe = probe
+        self.client = AsyncParameterClient(probe.node, "/position_controller_node")
+        assert self.client.wait_for_services(timeout_sec=30.0), "no parameter services of /position_controller_node"
+        for _ in range(5):  # (an answer sent before the server matched the client's reader is lost: asked again)
+            try:
+                answer = probe.call(self.client.get_parameters(["mode"]), timeout=3.0)
+                break
+            except TimeoutError:
+                continue
+        else:
+            raise AssertionError("no answer from /position_controller_node's get_parameters in five calls")
+        assert answer.values[0].string_value == "robust"
+
+    def __call__(self, mode: str) -> None:
+        from rclpy.parameter import Parameter
+
+        result = self.probe.call(self.client.set_parameters([Parameter("mode", value=mode)])).results[0]
+        assert result.successful, result.reason
 
 
 def _wait_for_simulated_time(probe, seconds: float, timeout: float = 120.0) -> None:
@@ -120,7 +138,7 @@ def _wait_for_simulated_time(probe, seconds: float, timeout: float = 120.0) -> N
         time.sleep(0.05)
 
 
-SWITCH_RUN = 15.0  # [s] of simulated time: room for two switches, each a param_set.py process's start apart
+SWITCH_RUN = 15.0  # [s] of simulated time: room for three switches a second of simulated time apart
 
 
 def _simulated_time_of_mode(probe, mode: str, timeout: float = 120.0) -> float:
@@ -148,11 +166,12 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
         run = start_run_system(out, "--deployment", "composed", "--controller", "robust",
                                "--duration", str(SWITCH_RUN), "--goals", str(goals))
         try:
+            set_mode = ModeSetter(probe)
             _wait_for_simulated_time(probe, 1.5)  # a cycle of the motion behind it, whatever the machine's speed
             for mode in ("cascade", "adaptive"):
-                _set_mode(probe, mode)
+                set_mode(mode)
                 _wait_for_simulated_time(probe, _simulated_time_of_mode(probe, mode) + 1.0)
-            _set_mode(probe, "robust")
+            set_mode("robust")
             output = run.communicate(timeout=240)[0]
             assert run.returncode == 0, output
         finally:
