@@ -191,6 +191,7 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
     plant = reports["plant_node"]["metrics"]
     cpu: dict[str, float] = {}  # process -> CPU s per step (a composed process reports once per node)
     polling: dict[str, float] = {}  # process -> s per step its real-time loop polled toward a deadline (of its CPU)
+    loop: dict[str, float] = {}  # process -> CPU s per step of its loop's thread (the rest: the middleware's threads)
     drive = ""  # the process of the plant (the drive's, in every deployment but processes)
     for name, rep in reports.items():
         metrics = rep["metrics"]
@@ -198,6 +199,7 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
             key = "+".join(n for n, r in reports.items() if r["metrics"].get("pid") == metrics.get("pid"))
             cpu[key] = metrics["cpu_time"] / plant["steps"]
             polling[key] = metrics.get("polling_time", 0.0) / plant["steps"]
+            loop[key] = metrics.get("loop_cpu_time", math.nan) / plant["steps"]
             if name == "plant_node":
                 drive = key
         if metrics.get("writer_cpu_time"):
@@ -210,7 +212,8 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
     link = {q: foc.get(f"controller_link_{q}", math.nan) for q in ("p50", "p99", "max")}  # real time: the FOC's
     return {**plant, "final_error": reports["position_controller_node"]["metrics"]["final_error"],
             "controller_link": link,
-            "lost": lost, "cpu_per_step": cpu, "polling_per_step": polling, "drive_process": drive,
+            "lost": lost, "cpu_per_step": cpu, "polling_per_step": polling, "loop_cpu_per_step": loop,
+            "drive_process": drive,
             "trips": len(report.get("trips", [])), "whole": whole, "out": str(out),
             "not_real_time": float(result.returncode == 4)}
 
@@ -329,6 +332,9 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
         table[f"{label}: of it polling toward the deadline [us]"] = stats(polled)
         table[f"{label}: the period's work (CPU - polling) [us]"] = stats([a - b for a, b in zip(cpu, polled,
                                                                                                 strict=True)])
+        loop = [x["loop_cpu_per_step"].get(x["drive_process"], math.nan) * 1e6 for x in r]
+        table[f"{label}: of the work, the middleware's threads (CPU - the loop's thread) [us]"] = stats(
+            [a - b for a, b in zip(cpu, loop, strict=True)])
         table[f"{label}: trips and watchdogs (0 = none)"] = stats([float(x["trips"]) for x in r])
         table[f"{label}: not real time (exit 4; 0 = held, 1 = not)"] = stats([x["not_real_time"] for x in r])
         table[f"{label}: behind its clock at the end [ms]"] = stats([x.get("final_lateness", math.nan) * 1e3

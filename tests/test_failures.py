@@ -92,9 +92,11 @@ def test_a_real_time_run_starved_on_purpose_says_so_and_exits_4(tmp_path):
     # The CPU per period of the plant's process and, of it, the loop's polling toward the deadlines (apart from the
     # period's work; tests/test_runtime_polling.py): in run.json and the summary.
     cpu, polled = plant["cpu_time"] / plant["steps"], plant["polling_time"] / plant["steps"]
-    assert 0.0 <= polled < cpu, plant
+    loop = plant["loop_cpu_time"] / plant["steps"]  # the loop's thread; the rest the middleware's threads
+    assert 0.0 <= polled < cpu and 0.0 < loop <= cpu, plant
     assert (f"CPU per period         {cpu * 1e6:.0f} us in the plant's process, {polled * 1e6:.0f} us of it polling "
-            f"toward the deadlines: the period's work {(cpu - polled) * 1e6:.0f} us") in stdout, stdout
+            f"toward the deadlines: the period's work {(cpu - polled) * 1e6:.0f} us (the loop's "
+            f"{(loop - polled) * 1e6:.0f}, the middleware's threads {(cpu - loop) * 1e6:.0f})") in stdout, stdout
     # The controller link's latency on the drive's clock (a position sample at the FOC to its command's receipt):
     # p50 / p99 / max in run.json, the summary and, over the last second, the FOC's /diagnostics.
     foc = run["reports"]["foc_node"]["metrics"]

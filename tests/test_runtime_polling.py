@@ -1,5 +1,6 @@
 """The runtime counts the time its real-time loop polls toward a deadline apart from the work of a period (the
-plant's report: ``polling_time`` beside ``cpu_time``; the run's summary: "CPU per period"), and a loop with no
+plant's report: ``polling_time`` beside ``cpu_time`` and the loop thread's ``loop_cpu_time``; the run's summary: "CPU
+per period"), and a loop with no
 deadline never polls. Real rclpy nodes in this process (this session's ROS_DOMAIN_ID, conftest), no timing asserted
 but what holds on any machine: the polled time and the work together never exceed the loop's wall time."""
 
@@ -95,11 +96,11 @@ def test_a_real_time_loop_reports_its_polling_apart_from_the_work():
     assert probe.looks == LOOKS_PER_STEP * STEPS  # every step was looked at before it was done
     assert metrics["polling_time"] > 0.0
     assert metrics["polling_time"] + probe.work <= wall  # the work's rounds are not polling
-    assert metrics["polling_time"] <= metrics["cpu_time"] + 0.05  # (wall time of the loop's one thread, ~its CPU)
+    assert 0.0 < metrics["loop_cpu_time"] <= metrics["cpu_time"]  # the loop's thread: part of the process's CPU
 
 
 def test_a_loop_without_deadlines_never_polls():
     probe, _ = _run(paced=False)
     metrics = probe.reported()
     assert probe.status == "ok" and probe.steps == STEPS
-    assert metrics["polling_time"] == 0.0 and metrics["cpu_time"] > 0.0
+    assert metrics["polling_time"] == 0.0 and 0.0 < metrics["loop_cpu_time"] <= metrics["cpu_time"]

@@ -105,11 +105,13 @@ def summary(options: RunOptions, result: RunResult) -> str:
                          f"commands late "
                          f"{100 * plant['commands_late'] / steps:.1f} %, latency p50 "
                          f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
-            if "cpu_time" in plant and "polling_time" in plant:
+            if "cpu_time" in plant and "polling_time" in plant and "loop_cpu_time" in plant:
                 cpu, polled = plant["cpu_time"] / steps, plant["polling_time"] / steps
+                loop = plant["loop_cpu_time"] / steps
                 lines.append(f"  CPU per period         {cpu * 1e6:.0f} us in the plant's process, "
                              f"{polled * 1e6:.0f} us of it polling toward the deadlines: the period's work "
-                             f"{(cpu - polled) * 1e6:.0f} us")
+                             f"{(cpu - polled) * 1e6:.0f} us (the loop's {(loop - polled) * 1e6:.0f}, the "
+                             f"middleware's threads {(cpu - loop) * 1e6:.0f})")
         foc = result.reports.get("foc_node", {}).get("metrics", {})
         if "controller_link_p50" in foc:
             lines.append(f"  controller link        p50 {foc['controller_link_p50'] * 1e6:.0f} us, p99 "

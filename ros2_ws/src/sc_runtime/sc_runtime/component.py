@@ -56,8 +56,9 @@ class Component(Node):
         self.finished_hook: Callable[[Component], None] | None = None  # set by the runtime
         self.ports_hook: Callable[[Component], None] | None = None  # set by the runtime: the hot ports changed
         self.cpu_at_first_message: float | None = None  # process CPU time [s], set by the runtime
-        # [s] the runtime's loop has polled toward real-time deadlines since then (set by the runtime)
-        self.polling_time: Callable[[], float] | None = None
+        # since then [s]: the CPU time of the runtime's loop thread and how long it polled toward real-time deadlines
+        # (set by the runtime: sc_runtime.executor.HotExecutor._loop_figures)
+        self.loop_figures: Callable[[], dict[str, float]] | None = None
         self.refused_requests = 0  # service requests that raised, answered as failures (sc_runtime.guards)
 
     # -- ports -----------------------------------------------------------------------------------
@@ -178,12 +179,12 @@ class Component(Node):
         if self.status is not None:
             return
         self.status = status
+        # loop_cpu_time, polling_time [s]: parts of the process's CPU time (read first: the process's after, so more)
+        loop = self.loop_figures() if self.cpu_at_first_message is not None and self.loop_figures else {}
         cpu = None if self.cpu_at_first_message is None else time.process_time() - self.cpu_at_first_message
         metrics = {**self.metrics(), "pid": float(os.getpid()),
                    # of the hot publications, those that went through the middleware (a reader outside the process)
-                   "middleware_publications": float(sum(p.remote_count for p in self.hot_publishers))}
-        if cpu is not None and self.polling_time is not None:
-            metrics["polling_time"] = self.polling_time()  # [s] of the process's loop, part of its CPU time
+                   "middleware_publications": float(sum(p.remote_count for p in self.hot_publishers)), **loop}
         self.reporter.prepare(self.counts, status, metrics, self.report_stamp(), self.fault_lines(), cpu)
         if self.finished_hook is not None:
             self.finished_hook(self)

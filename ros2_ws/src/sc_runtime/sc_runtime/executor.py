@@ -120,9 +120,9 @@ class HotExecutor:
         self._turn = 0  # the index of the component served next
         self._cpu_at_first_message: float | None = None
         # [s of wall time] the loop spent polling toward real-time deadlines (rounds that only looked, SPIN_MARGIN
-        # before each): CPU that waits, reported beside the process's CPU (Component.polling_time)
+        # before each): CPU that waits, reported beside the process's CPU (Component.loop_figures)
         self.polling_time = 0.0
-        self._polling_at_first_message = 0.0
+        self._polling_at_first_message = self._loop_cpu_at_first_message = 0.0
         self._wire()
 
     # -- the loop ----------------------------------------------------------------------------------
@@ -428,15 +428,19 @@ class HotExecutor:
             for publisher in component.wired_publishers():
                 publisher.set_remote(publisher.publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
 
-    def _polling_since_first_message(self) -> float:
-        return self.polling_time - self._polling_at_first_message
+    def _loop_figures(self) -> dict[str, float]:
+        """Since the first message [s]: the CPU time of the loop's own thread (called from it; the rest of the
+        process's is the middleware's threads) and the wall time it polled toward real-time deadlines."""
+        return {"loop_cpu_time": time.thread_time() - self._loop_cpu_at_first_message,
+                "polling_time": self.polling_time - self._polling_at_first_message}
 
     def _first_message(self) -> None:
         self._cpu_at_first_message = time.process_time()
+        self._loop_cpu_at_first_message = time.thread_time()
         self._polling_at_first_message = self.polling_time
         for component in self.components:
             component.cpu_at_first_message = self._cpu_at_first_message
-            component.polling_time = self._polling_since_first_message
+            component.loop_figures = self._loop_figures
 
     # -- the end -----------------------------------------------------------------------------------
     def shutdown(self, ack_timeout: float = ACK_TIMEOUT) -> None:
