@@ -12,6 +12,7 @@ import threading
 import time
 
 import pytest
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RUN_SYSTEM = ROOT / "launch_scripts" / "run_system.py"
@@ -191,9 +192,13 @@ def stop(*procs: subprocess.Popen | None, timeout: float = 20.0) -> None:
             proc.wait()
 
 
+# The newest sample only (best effort, keep last 1): a probe that follows a lock-step run's progress does not fall
+# behind it (rclpy's executor takes ~0.1-0.2 ms a message, and a composed run publishes several thousand a second).
+NEWEST_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
 class Probe:
     """An rclpy node in the test process, in its own context, recording topics in a thread."""
-
     def __init__(self, name: str = "probe") -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -208,8 +213,9 @@ class Probe:
         self._thread: threading.Thread | None = None
         self._running = False
 
-    def record(self, msg_type, topic: str, lockstep: bool = True) -> None:
-        """Keep every message of ``topic`` (of a lock-step run, or of a real-time one: best effort)."""
+    def record(self, msg_type, topic: str, lockstep: bool = True, qos=None) -> None:
+        """Keep every message of ``topic`` (of a lock-step run, or of a real-time one: best effort), or with ``qos``
+        what that QoS delivers (NEWEST_QOS: the newest only, for a probe that follows a run's progress)."""
         from sc_runtime.qos import loop_qos
 
         self.messages[topic] = []
@@ -218,7 +224,7 @@ class Probe:
             with self.lock:
                 self.messages[topic].append(msg)
 
-        self.node.create_subscription(msg_type, topic, keep, loop_qos(lockstep))
+        self.node.create_subscription(msg_type, topic, keep, qos or loop_qos(lockstep))
 
     def __enter__(self) -> Probe:
         self._running = True

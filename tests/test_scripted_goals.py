@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 from ament_index_python.packages import get_package_share_directory
-from conftest import ROOT, Probe, run_system, start_run_system, stop, wait_for_steps
+from conftest import NEWEST_QOS, ROOT, Probe, run_system, start_run_system, stop, wait_for_steps
 from sc_bag.analyze import analyze, load_run
 from sc_bag.bag_reader import Bag
 from sc_bag.topics import ACTION_FEEDBACK, ACTION_STATUS
@@ -162,7 +162,7 @@ def test_a_mode_switch_while_the_slider_moves_gives_no_step_in_the_current_comma
     goals.write_text("- {time: 0.2, profile: reciprocate, target_position: 0.40, duration: 1.0}\n")  # until cancelled
     out = tmp_path / "run"
     with Probe("switch_probe") as probe:
-        probe.record(ControllerState, "/controller/state")
+        probe.record(ControllerState, "/controller/state", qos=NEWEST_QOS)  # its progress, never behind it
         run = start_run_system(out, "--deployment", "composed", "--controller", "robust",
                                "--duration", str(SWITCH_RUN), "--goals", str(goals))
         try:
