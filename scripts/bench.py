@@ -25,6 +25,8 @@ import subprocess
 import sys
 import time
 
+from sc_launch.result import cpu_per_period
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "bench"
 RUN_SYSTEM = ROOT / "launch_scripts" / "run_system.py"
@@ -190,18 +192,11 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
     reports = report["reports"]
     plant = reports["plant_node"]["metrics"]
     cpu: dict[str, float] = {}  # process -> CPU s per step (a composed process reports once per node)
-    polling: dict[str, float] = {}  # process -> s per step its real-time loop polled toward a deadline (of its CPU)
-    loop: dict[str, float] = {}  # process -> CPU s per step of its loop's thread (the rest: the middleware's threads)
-    drive = ""  # the process of the plant (the drive's, in every deployment but processes)
-    for name, rep in reports.items():
+    for rep in reports.values():
         metrics = rep["metrics"]
         if "cpu_time" in metrics:
             key = "+".join(n for n, r in reports.items() if r["metrics"].get("pid") == metrics.get("pid"))
             cpu[key] = metrics["cpu_time"] / plant["steps"]
-            polling[key] = metrics.get("polling_time", 0.0) / plant["steps"]
-            loop[key] = metrics.get("loop_cpu_time", math.nan) / plant["steps"]
-            if name == "plant_node":
-                drive = key
         if metrics.get("writer_cpu_time"):
             cpu["bag writer"] = metrics["writer_cpu_time"] / plant["steps"]
     lost = 0
@@ -212,8 +207,7 @@ def run(name: str, duration: float, *extra: str, observer: bool = False, hosts: 
     link = {q: foc.get(f"controller_link_{q}", math.nan) for q in ("p50", "p99", "max")}  # real time: the FOC's
     return {**plant, "final_error": reports["position_controller_node"]["metrics"]["final_error"],
             "controller_link": link,
-            "lost": lost, "cpu_per_step": cpu, "polling_per_step": polling, "loop_cpu_per_step": loop,
-            "drive_process": drive,
+            "lost": lost, "cpu_per_step": cpu, "cpu_per_period": cpu_per_period(plant) or {},
             "trips": len(report.get("trips", [])), "whole": whole, "out": str(out),
             "not_real_time": float(result.returncode == 4)}
 
@@ -261,6 +255,11 @@ RUNS = {  # row key -> (label, duration key, run_system arguments, with an obser
 }
 MULTIHOST = ROOT / "launch_scripts" / "run_multihost.sh"
 ON_HOSTS = {"rt_drive_hosts"}  # the rows run through MULTIHOST
+
+
+PERIOD_ROWS = (("cpu", "CPU per period, the plant's process"), ("polling", "of it polling toward the deadline"),
+               ("work", "the period's work (CPU - polling)"),
+               ("middleware_threads", "of the work, the middleware's threads (CPU - the loop's thread)"))
 
 
 def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
@@ -324,17 +323,10 @@ def table_of(rows: dict[str, list]) -> dict[str, dict[str, float]]:
             [100 * x["missed_deadlines_in_stalls"] / max(x["missed_deadlines"], 1.0) for x in r])
         table[f"{label}: commands late (not the step's own) [% of steps]"] = stats(
             [100 * x["commands_late"] / x["steps"] for x in r])
-        # The CPU of the plant's process per 200 us period, and how much of it its loop spent polling toward the
-        # next deadline (SPIN_MARGIN before each; sc_runtime.executor): the rest is the period's work.
-        cpu = [x["cpu_per_step"].get(x["drive_process"], math.nan) * 1e6 for x in r]
-        polled = [x["polling_per_step"].get(x["drive_process"], math.nan) * 1e6 for x in r]
-        table[f"{label}: CPU per period, the plant's process [us]"] = stats(cpu)
-        table[f"{label}: of it polling toward the deadline [us]"] = stats(polled)
-        table[f"{label}: the period's work (CPU - polling) [us]"] = stats([a - b for a, b in zip(cpu, polled,
-                                                                                                strict=True)])
-        loop = [x["loop_cpu_per_step"].get(x["drive_process"], math.nan) * 1e6 for x in r]
-        table[f"{label}: of the work, the middleware's threads (CPU - the loop's thread) [us]"] = stats(
-            [a - b for a, b in zip(cpu, loop, strict=True)])
+        # The CPU of the plant's process per 200 us period and its parts (sc_launch.result.cpu_per_period): the loop's
+        # polling toward the next deadline (SPIN_MARGIN before each; sc_runtime.executor), the rest the period's work.
+        for part, row in PERIOD_ROWS:
+            table[f"{label}: {row} [us]"] = stats([x["cpu_per_period"].get(part, math.nan) * 1e6 for x in r])
         table[f"{label}: trips and watchdogs (0 = none)"] = stats([float(x["trips"]) for x in r])
         table[f"{label}: not real time (exit 4; 0 = held, 1 = not)"] = stats([x["not_real_time"] for x in r])
         table[f"{label}: behind its clock at the end [ms]"] = stats([x.get("final_lateness", math.nan) * 1e3

@@ -1,8 +1,8 @@
 #!/bin/bash
 # Side by side: a measurement of an earlier commit and of this checkout, alternated (so that the machine's
 # noise hits both alike), the order swapped every round (REV first in odd rounds, this checkout first in even ones:
-# the first run of a pair ran ahead of the second here, even with the same code on both sides). WHAT is "composed" (the default: the composed lock-step 3 s run with the recorder, its
-# real-time factor) or "study" (make bench's study rows: the sequential reference loop's and the batch engine's
+# the first run of a pair ran ahead of the second here, even with the same code on both sides). WHAT is "composed"
+# (the default: the composed lock-step 3 s run with the recorder, its real-time factor) or "study" (make bench's study rows: the sequential reference loop's and the batch engine's
 # scenarios of 3 s per second, and the whole study of 1000 scenarios).
 #
 #     scripts/side_by_side.sh REV [ROUNDS] [WHAT]      (after make setup; ROUNDS default 4)

@@ -199,6 +199,7 @@ NEWEST_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=Re
 
 class Probe:
     """An rclpy node in the test process, in its own context, recording topics in a thread."""
+
     def __init__(self, name: str = "probe") -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor

@@ -20,6 +20,18 @@ MISSED_SHARE_LIMIT = 0.01
 BEHIND_LIMIT = 0.05
 
 
+def cpu_per_period(plant: dict[str, float]) -> dict[str, float] | None:
+    """The CPU of the plant's process per period [s] from its report, and its parts: the loop's polling toward the
+    deadlines, the period's work (the rest), of which the loop thread's and the middleware's threads'; None without
+    those figures (a report from before the first message)."""
+    if not {"steps", "cpu_time", "polling_time", "loop_cpu_time"} <= plant.keys():
+        return None
+    steps = max(plant["steps"], 1.0)
+    cpu, polling, loop = (plant[key] / steps for key in ("cpu_time", "polling_time", "loop_cpu_time"))
+    return {"cpu": cpu, "polling": polling, "work": cpu - polling, "loop_work": loop - polling,
+            "middleware_threads": cpu - loop}
+
+
 @dataclass
 class RunResult:
     """What a run produced: the nodes' reports, exit codes, failures and the drive's trips; ``wall_time`` [s]
@@ -105,13 +117,12 @@ def summary(options: RunOptions, result: RunResult) -> str:
                          f"commands late "
                          f"{100 * plant['commands_late'] / steps:.1f} %, latency p50 "
                          f"{plant.get('latency_p50', 0) * 1e6:.0f} us, p99 {plant.get('latency_p99', 0) * 1e6:.0f} us")
-            if "cpu_time" in plant and "polling_time" in plant and "loop_cpu_time" in plant:
-                cpu, polled = plant["cpu_time"] / steps, plant["polling_time"] / steps
-                loop = plant["loop_cpu_time"] / steps
-                lines.append(f"  CPU per period         {cpu * 1e6:.0f} us in the plant's process, "
-                             f"{polled * 1e6:.0f} us of it polling toward the deadlines: the period's work "
-                             f"{(cpu - polled) * 1e6:.0f} us (the loop's {(loop - polled) * 1e6:.0f}, the "
-                             f"middleware's threads {(cpu - loop) * 1e6:.0f})")
+            period = cpu_per_period(plant)
+            if period is not None:
+                us = {key: f"{value * 1e6:.0f}" for key, value in period.items()}
+                lines.append(f"  CPU per period         {us['cpu']} us in the plant's process, {us['polling']} us of "
+                             f"it polling toward the deadlines: the period's work {us['work']} us (the loop's "
+                             f"{us['loop_work']}, the middleware's threads {us['middleware_threads']})")
         foc = result.reports.get("foc_node", {}).get("metrics", {})
         if "controller_link_p50" in foc:
             lines.append(f"  controller link        p50 {foc['controller_link_p50'] * 1e6:.0f} us, p99 "
