@@ -33,7 +33,9 @@ def main(argv: list[str] | None = None) -> int:
         fail("lifecycle", f"{args.node!r} is not a node's fully qualified name (e.g. /plant_node)")
     import rclpy
     from sc_runtime.lifecycle_client import LifecycleClient, LifecycleError, TransitionRefusedError
+    from sc_runtime.process import use_middleware_profile
 
+    use_middleware_profile()  # and with it Fast DDS's own messages on stderr: stdout is the answer alone
     rclpy.init()
     node = rclpy.create_node("lifecycle_client")
     try:

@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     from action_msgs.msg import GoalStatus
     from rclpy.action import ActionClient
     from sc_interfaces.action import MoveSlider
+    from sc_runtime.process import use_middleware_profile
 
+    use_middleware_profile()
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     interrupted = []
     signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))

@@ -33,8 +33,10 @@ def main(argv: list[str]) -> int:
     import rclpy
     from rclpy.parameter import Parameter, parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
+    from sc_runtime.process import use_middleware_profile
 
     node_name, name = argv[0], argv[1]
+    use_middleware_profile()
     rclpy.init()
     node = rclpy.create_node("param_set_client")
     try:

@@ -18,8 +18,10 @@ def main(argv: list[str]) -> int:
         print("reset_fault: usage: reset_fault.py /NODE  (e.g. /plant_node or /foc_node)", file=sys.stderr)
         return 2
     import rclpy
+    from sc_runtime.process import use_middleware_profile
     from std_srvs.srv import Trigger
 
+    use_middleware_profile()
     rclpy.init()
     node = rclpy.create_node("reset_fault_client")
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pathlib
@@ -105,10 +106,43 @@ def wait_for_subscribers(publisher, count: int, timeout: float) -> None:
         time.sleep(0.005)
 
 
+@contextlib.contextmanager
+def shared_memory_ports_held(domain: str = DOMAIN_ID, participants: int = 12):
+    """Hold, as another process would, the locks of Fast DDS's shared-memory ports of the first ``participants``
+    participant ids of ``domain`` that no live participant holds: a participant started meanwhile fails to open its
+    port (Fast DDS logs "Failed init_port ... open_and_lock_file failed", as it did in CI when a process elsewhere held
+    one) and goes on with another. A port's segment whose lock nobody held is a dead participant's: it is removed
+    (as Fast DDS removes one it finds unhealthy), so that the new participant creates the port and meets the lock.
+    Yields the ports held; removes the lock files it made."""
+    import fcntl
+
+    base = 7400 + 250 * int(domain) + 11  # the RTPS well-known user unicast port of participant 0 (+2 per id)
+    held: list[tuple[int, int, pathlib.Path | None]] = []
+    try:
+        for participant in range(participants):
+            port = base + 2 * participant
+            segment = pathlib.Path(f"/dev/shm/fastrtps_port{port}")
+            lock = segment.with_name(segment.name + "_el")
+            made = not lock.exists()
+            fd = os.open(lock, os.O_CREAT | os.O_RDONLY, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:  # a live participant's port
+                os.close(fd)
+                continue
+            held.append((port, fd, lock if made else None))
+            segment.unlink(missing_ok=True)
+        yield [port for port, _, _ in held]
+    finally:
+        for _, fd, lock in held:
+            os.close(fd)
+            if lock is not None:
+                lock.unlink(missing_ok=True)
+
+
 def call_main(module: str, args: list[str]) -> subprocess.CompletedProcess:
     """A tool's ``module.main(args)`` called in this process: its exit code, stdout and stderr, as a process of
     it would give them (for the command lines that start nothing: no interpreter to start for each)."""
-    import contextlib
     import importlib
     import io
 

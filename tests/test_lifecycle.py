@@ -22,7 +22,7 @@ import sys
 import time
 
 import numpy as np
-from conftest import Probe
+from conftest import Probe, shared_memory_ports_held
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from sc_interfaces.msg import PwmCommand, RunReport
@@ -153,8 +153,14 @@ def test_the_drive_driven_through_its_life_cycle_by_hand():
                                      stderr=subprocess.STDOUT, text=True)
             procs.append(plant)
             _hostile_requests(probe, procs, {"/plant_node": "unconfigured", "/foc_node": "unconfigured"})
-            # What the states offer, and one line (exit 2) for a transition they do not.
-            assert lifecycle("get", "/plant_node").stdout == "/plant_node: unconfigured\n"
+            # What the states offer, and one line (exit 2) for a transition they do not. The state is all the tool
+            # prints on stdout, also when Fast DDS reports trouble (here a shared-memory port another process holds,
+            # as in a CI run where its error came first on stdout): the middleware's messages go to stderr.
+            with shared_memory_ports_held() as held:
+                state = lifecycle("get", "/plant_node")
+            complained = "RTPS_TRANSPORT_SHM" in state.stderr and "open_and_lock_file failed" in state.stderr
+            assert held and complained, (held, state)
+            assert (state.returncode, state.stdout) == (0, "/plant_node: unconfigured\n"), state
             refused = lifecycle("set", "/plant_node", "activate")
             assert refused.returncode == 2, refused
             assert refused.stderr == ("lifecycle: /plant_node: activate is not a transition of state unconfigured "

@@ -52,6 +52,7 @@ def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, star
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from sc_runtime.messages import to_stamp
+    from sc_runtime.process import use_middleware_profile
 
     from sc_bag.topics import in_namespace, message_class
 
@@ -61,6 +62,7 @@ def play(bag_path: str, rate: float = 1.0, topics: list[str] | None = None, star
     for m in messages:
         type_name, n = per_topic.get(m.topic, (m.type, 0))
         per_topic[m.topic] = (type_name, n + 1)
+    use_middleware_profile()
     rclpy.init()
     node = rclpy.create_node("sc_bag_play")
     try:

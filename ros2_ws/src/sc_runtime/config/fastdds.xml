@@ -8,8 +8,12 @@
      leaseAnnouncement: a participant announces itself every 0.5 s instead of every 3 s. One that missed
      another's initial announcements (five in the first 0.5 s of its life) discovered it only at the next:
      a 1 s composed run waited up to 3 s at its end for the launcher's report subscription, about one run in
-     five here. -->
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+     five here.
+     log: Fast DDS's own messages (its errors, e.g. a shared-memory port another process holds, after which it
+     takes another) go to stderr, beside the ROS log, instead of Fast DDS's default stdout: a tool's stdout is its
+     answer alone (launch_scripts/lifecycle.py get prints the state and nothing else). -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+<profiles>
   <participant profile_name="sc_default_participant" is_default_profile="true">
     <rtps>
       <builtin>
@@ -25,3 +29,11 @@
     </times>
   </data_writer>
 </profiles>
+<log>
+  <use_default>FALSE</use_default>
+  <consumer>
+    <class>StdoutErrConsumer</class>
+    <property><name>stderr_threshold</name><value>Log::Kind::Info</value></property>
+  </consumer>
+</log>
+</dds>
