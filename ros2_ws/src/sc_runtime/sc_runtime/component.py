@@ -16,7 +16,6 @@ calls :meth:`finish` with "ok" or the error; the runtime then sends its report.
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable
 
 from rclpy.node import Node
@@ -55,9 +54,8 @@ class Component(Node):
         self.started = False  # set by the runtime when the node is ready and has started
         self.finished_hook: Callable[[Component], None] | None = None  # set by the runtime
         self.ports_hook: Callable[[Component], None] | None = None  # set by the runtime: the hot ports changed
-        self.cpu_at_first_message: float | None = None  # process CPU time [s], set by the runtime
-        # since then [s]: the CPU time of the runtime's loop thread and how long it polled toward real-time deadlines
-        # (set by the runtime: sc_runtime.executor.HotExecutor._loop_figures)
+        # since the first message [s]: the process's CPU time, its loop thread's and how long the loop polled toward
+        # real-time deadlines (set by the runtime at the first message: sc_runtime.executor.HotExecutor._loop_figures)
         self.loop_figures: Callable[[], dict[str, float]] | None = None
         self.refused_requests = 0  # service requests that raised, answered as failures (sc_runtime.guards)
 
@@ -179,9 +177,8 @@ class Component(Node):
         if self.status is not None:
             return
         self.status = status
-        # loop_cpu_time, polling_time [s]: parts of the process's CPU time (read first: the process's after, so more)
-        loop = self.loop_figures() if self.cpu_at_first_message is not None and self.loop_figures else {}
-        cpu = None if self.cpu_at_first_message is None else time.process_time() - self.cpu_at_first_message
+        loop = self.loop_figures() if self.loop_figures is not None else {}
+        cpu = loop.pop("cpu_time", None)  # the rest, loop_cpu_time and polling_time [s], are parts of it
         metrics = {**self.metrics(), "pid": float(os.getpid()),
                    # of the hot publications, those that went through the middleware (a reader outside the process)
                    "middleware_publications": float(sum(p.remote_count for p in self.hot_publishers)), **loop}

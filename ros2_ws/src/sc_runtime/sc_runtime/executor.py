@@ -429,9 +429,11 @@ class HotExecutor:
                 publisher.set_remote(publisher.publisher.get_subscription_count() > local.get(publisher.topic_name, 0))
 
     def _loop_figures(self) -> dict[str, float]:
-        """Since the first message [s]: the CPU time of the loop's own thread (called from it; the rest of the
-        process's is the middleware's threads) and the wall time it polled toward real-time deadlines."""
-        return {"loop_cpu_time": time.thread_time() - self._loop_cpu_at_first_message,
+        """Since the first message [s]: the process's CPU time, the CPU time of the loop's own thread (called from it;
+        the rest of the process's is the middleware's threads) and the wall time it polled toward real-time
+        deadlines (the thread's read first: the process's after it, so never less)."""
+        loop = time.thread_time() - self._loop_cpu_at_first_message
+        return {"cpu_time": time.process_time() - self._cpu_at_first_message, "loop_cpu_time": loop,
                 "polling_time": self.polling_time - self._polling_at_first_message}
 
     def _first_message(self) -> None:
@@ -439,7 +441,6 @@ class HotExecutor:
         self._loop_cpu_at_first_message = time.thread_time()
         self._polling_at_first_message = self.polling_time
         for component in self.components:
-            component.cpu_at_first_message = self._cpu_at_first_message
             component.loop_figures = self._loop_figures
 
     # -- the end -----------------------------------------------------------------------------------
